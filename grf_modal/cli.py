@@ -1,0 +1,140 @@
+"""grf-modal: the offline command-line tool (no ROS needed).
+
+  grf-modal fit PATH [--json] [--method joint|stagewise]
+  grf-modal modal MODEL [--json]
+  grf-modal simulate MODEL --out FILE.csv [--rate HZ]
+  grf-modal models
+
+Bad input ends with a one-line error and exit code 2.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+
+import numpy as np
+
+from grf_modal.errors import GrfModalError
+from grf_modal.modal_model import PARAM_NAMES
+
+EXIT_BAD_INPUT = 2
+
+
+def _finite(v):
+    return v if not (isinstance(v, float) and not math.isfinite(v)) else None
+
+
+def cmd_fit(args) -> int:
+    from grf_modal.batch import analyse
+    from grf_modal.io.recording import read_recording
+    rec = read_recording(args.path)
+    results = analyse(rec, method=args.method, workers=args.workers)
+    if not any(r.fit is not None for r in results):
+        raise GrfModalError(f'{args.path}: no complete stance found '
+                            f'({len(results)} partial, {rec.t.size} samples)')
+    rows = [r.row() for r in results]
+    if args.json:
+        json.dump({'source': str(args.path), 'method': args.method,
+                   'stances': [{k: _finite(v) for k, v in row.items()} for row in rows]},
+                  sys.stdout, indent=1)
+        sys.stdout.write('\n')
+        return 0
+    cols = ['index', 'touchdown_s', 'liftoff_s', *PARAM_NAMES, 'nrmse_pct', 'fit_ms', 'status']
+    print(' '.join(f'{c:>10}' for c in cols))
+    for row in rows:
+        print(' '.join(f'{row[c]:>10}' if isinstance(row[c], (int, str))
+                       else f'{row[c]:>10.4g}' for c in cols))
+    return 0
+
+
+def cmd_modal(args) -> int:
+    from grf_modal.lpm import get_model
+    from grf_modal.lpm import linear_network
+    net = linear_network(get_model(args.model))
+    if net is None:
+        raise GrfModalError(f'model {args.model!r} is nonlinear: no modal analysis')
+    ana = net.analysis()
+    modes = net.modes()
+    out = []
+    for mode in modes:
+        out.append({'kind': mode.kind, 'eigenvalue_re': mode.a, 'eigenvalue_im': mode.omega,
+                    'fn_hz': mode.fn_hz, 'fd_hz': mode.fd_hz, 'zeta': mode.zeta,
+                    'G_N': mode.G, 'phi_rad': mode.phi, 'E_N': mode.E})
+    if args.json:
+        json.dump({'model': args.model, 'eigenvalues': [[float(e.real), float(e.imag)]
+                                                        for e in ana.eigenvalues],
+                   'modes': out}, sys.stdout, indent=1)
+        sys.stdout.write('\n')
+        return 0
+    print(f'{"mode":>4} {"kind":>11} {"Re(alpha)":>11} {"Im(alpha)":>10} {"fn_Hz":>9} '
+          f'{"zeta":>7} {"G_N":>10} {"phi_rad":>8} {"E_N":>9}')
+    for i, m in enumerate(out, start=1):
+        print(f'{i:>4} {m["kind"]:>11} {m["eigenvalue_re"]:>11.2f} {m["eigenvalue_im"]:>10.2f} '
+              f'{m["fn_hz"]:>9.2f} {m["zeta"]:>7.4f} {m["G_N"]:>10.2f} {m["phi_rad"]:>8.4f} '
+              f'{m["E_N"]:>9.2f}')
+    return 0
+
+
+def cmd_simulate(args) -> int:
+    from grf_modal.io.csv_reader import write_csv
+    from grf_modal.lpm import get_model
+    if not args.rate > 0:
+        raise GrfModalError(f'--rate must be > 0, got {args.rate}')
+    t, f = get_model(args.model).stance(args.rate)
+    # one flight phase either side, so the file reads as a recording with one full stance
+    pad = int(round(0.1 * args.rate))
+    tt = np.arange(t.size + 2 * pad) / args.rate
+    ff = np.concatenate([np.zeros(pad), f, np.zeros(pad)])
+    write_csv(args.out, tt, ff)
+    print(f'{args.out}: {args.model}, {t.size} stance samples at {args.rate:g} Hz, '
+          f'contact {t[-1]:.4f} s, peak {np.max(f):.1f} N')
+    return 0
+
+
+def cmd_models(_args) -> int:
+    from grf_modal.lpm import IMPLAUSIBLE
+    from grf_modal.lpm import linear_network
+    from grf_modal.lpm import MODELS
+    for name in sorted(MODELS):
+        kind = 'linear' if linear_network(MODELS[name]()) is not None else 'nonlinear'
+        note = f'  WARNING: {IMPLAUSIBLE[name]}' if name in IMPLAUSIBLE else ''
+        print(f'{name:16} {kind}{note}')
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog='grf-modal', description=__doc__.splitlines()[0])
+    sub = p.add_subparsers(dest='command', required=True)
+    fit = sub.add_parser('fit', help='segment a recording and fit every stance')
+    fit.add_argument('path')
+    fit.add_argument('--json', action='store_true')
+    fit.add_argument('--method', choices=('joint', 'stagewise'), default='joint')
+    fit.add_argument('--workers', type=int, default=1, help='processes for fitting')
+    fit.set_defaults(func=cmd_fit)
+    modal = sub.add_parser('modal', help='modal analysis of a linear LPM')
+    modal.add_argument('model')
+    modal.add_argument('--json', action='store_true')
+    modal.set_defaults(func=cmd_modal)
+    sim = sub.add_parser('simulate', help="write an LPM's GRF as a CSV")
+    sim.add_argument('model')
+    sim.add_argument('--out', required=True)
+    sim.add_argument('--rate', type=float, default=1000.0, help='sample rate (Hz)')
+    sim.set_defaults(func=cmd_simulate)
+    models = sub.add_parser('models', help='list the LPM catalogue')
+    models.set_defaults(func=cmd_models)
+    return p
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    try:
+        return args.func(args)
+    except (GrfModalError, ValueError, OSError) as exc:
+        print(f'grf-modal {args.command}: error: {exc}', file=sys.stderr)
+        return EXIT_BAD_INPUT
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,22 @@
+"""Exceptions of grf_modal, one class per concern (the core raises, nodes and CLI report)."""
+from __future__ import annotations
+
+
+class GrfModalError(Exception):
+    """Base class of every grf_modal error."""
+
+
+class ConfigError(GrfModalError, ValueError):
+    """An invalid parameter value; the message names the parameter and the rule."""
+
+
+class DataError(GrfModalError, ValueError):
+    """A recording that cannot be read or interpreted (missing column, unknown units, ...)."""
+
+
+class BagError(GrfModalError):
+    """A bag that cannot be opened, written or repaired."""
+
+
+class CodecError(GrfModalError, ValueError):
+    """A Float64MultiArray whose layout does not match the expected one."""

@@ -1,0 +1,342 @@
+"""Online stance segmentation of a vertical GRF stream (one class, used sample by sample by the
+segmenter node and over whole arrays by the offline tools, with identical results).
+
+State machine per sample, on the force above the tracked baseline (f - b):
+
+* flight: b is the mean of the current flight's samples (after a guard of ``guard_s`` past
+  liftoff, blended with the previous baseline weighted as BASELINE_PRIOR_SAMPLES), so a drifting plate offset is followed from step to step. ``f - b`` rising above
+  ``touchdown`` opens a contact; touchdown is refined back to the baseline crossing: the last
+  sample at or below ``edge_N`` above the baseline (edge_N, default 10 N, is about one standard
+  deviation of a plate's flight noise, the level at which a crossing can be told from noise),
+  taken from a short pre-trigger buffer.
+* contact: ``f - b`` falling below ``liftoff`` (< touchdown: hysteresis) looks for the baseline
+  crossing; the first sample at or below the baseline is liftoff and the stance is emitted at
+  once (low latency). A touchdown needs ``min_flight_s`` of flight since the last liftoff.
+* a contact shorter than ``min_contact_s`` (a tap, a noise burst) or longer than
+  ``max_contact_s`` (standing, walking double support) is rejected and counted, not emitted.
+
+Bad samples are never silently used: NaN/inf samples and stamps that do not increase are
+dropped and counted; a gap of up to ``max_gap_samples`` inside a contact is filled by linear
+interpolation and flagged, a longer one aborts the contact (counted). Stances cut by the start or
+the end of the stream carry PARTIAL_START / PARTIAL_END flags.
+"""
+from __future__ import annotations
+
+from collections import Counter
+from collections import deque
+from dataclasses import dataclass
+from dataclasses import field
+import math
+
+import numpy as np
+from numpy.typing import NDArray
+
+from grf_modal.errors import ConfigError
+
+# Quality flags (bit mask) of a stance.
+PARTIAL_START = 1        # the stream started inside this contact
+PARTIAL_END = 2          # the stream ended (or the segmenter was flushed) inside this contact
+GAP_REPAIRED = 4         # missing samples were filled by linear interpolation
+SATURATED = 8            # samples at or above the plate's saturation level
+DRIFT = 16               # the baseline moved by more than drift_warn_N since the last stance
+NAN_DROPPED = 32         # non-finite samples were dropped inside this contact
+FLAG_NAMES = {PARTIAL_START: 'partial_start', PARTIAL_END: 'partial_end',
+              GAP_REPAIRED: 'gap_repaired', SATURATED: 'saturated', DRIFT: 'drift',
+              NAN_DROPPED: 'nan_dropped'}
+PARTIAL = PARTIAL_START | PARTIAL_END
+BASELINE_PRIOR_SAMPLES = 10     # weight (in samples) of the previous baseline in a new flight
+
+
+def flag_names(flags: int) -> list[str]:
+    """Names of the bits set in a stance's flags."""
+    return [name for bit, name in FLAG_NAMES.items() if flags & bit]
+
+
+@dataclass(frozen=True)
+class SegmenterConfig:
+    """Segmenter settings; forces in N (or body weights, see threshold_unit), times in s."""
+
+    touchdown: float = 60.0           # rise above baseline that opens a contact
+    liftoff: float = 30.0             # fall below this (above baseline) ends the contact
+    edge_N: float = 10.0              # edges are refined to this level above the baseline
+    threshold_unit: str = 'N'         # 'N' or 'BW' (multiples of body_weight_N)
+    body_weight_N: float = 0.0        # needed when threshold_unit == 'BW'
+    min_contact_s: float = 0.08
+    max_contact_s: float = 1.0
+    min_flight_s: float = 0.03
+    liftoff_confirm_s: float = 0.01   # the force must stay below liftoff this long after edge
+    guard_s: float = 0.015            # flight samples this close to an edge do not update b
+    pretrigger_s: float = 0.1         # history kept to refine touchdown back to the baseline
+    max_gap_samples: int = 5
+    saturation_N: float = math.inf
+    drift_warn_N: float = 50.0
+    initial_baseline_N: float = 0.0
+
+    def validate(self) -> SegmenterConfig:
+        """Raise ConfigError naming the first parameter that breaks its rule."""
+        rules = [
+            ('touchdown', self.touchdown > 0, 'must be > 0'),
+            ('liftoff', 0 < self.liftoff < self.touchdown, 'must be > 0 and < touchdown'),
+            ('edge_N', 0 <= self.edge_N < self.liftoff, 'must be >= 0 and < liftoff'),
+            ('threshold_unit', self.threshold_unit in ('N', 'BW'), "must be 'N' or 'BW'"),
+            ('body_weight_N', self.threshold_unit != 'BW' or self.body_weight_N > 0,
+             "must be > 0 when threshold_unit is 'BW'"),
+            ('min_contact_s', self.min_contact_s > 0, 'must be > 0'),
+            ('max_contact_s', self.max_contact_s > self.min_contact_s, 'must be > min_contact_s'),
+            ('min_flight_s', self.min_flight_s >= 0, 'must be >= 0'),
+            ('liftoff_confirm_s', 0 <= self.liftoff_confirm_s < self.min_flight_s,
+             'must be >= 0 and < min_flight_s'),
+            ('guard_s', self.guard_s >= self.liftoff_confirm_s, 'must be >= liftoff_confirm_s'),
+            ('pretrigger_s', self.pretrigger_s > 0, 'must be > 0'),
+            ('max_gap_samples', self.max_gap_samples >= 0, 'must be >= 0'),
+            ('saturation_N', self.saturation_N > 0, 'must be > 0'),
+            ('drift_warn_N', self.drift_warn_N > 0, 'must be > 0'),
+        ]
+        for name, ok, rule in rules:
+            if not ok:
+                raise ConfigError(f'{name} {rule}, got {getattr(self, name)!r}')
+        if not math.isfinite(self.initial_baseline_N):
+            raise ConfigError(f'initial_baseline_N must be finite, got {self.initial_baseline_N}')
+        return self
+
+    def thresholds_N(self) -> tuple[float, float]:
+        """(touchdown, liftoff) in N."""
+        scale = self.body_weight_N if self.threshold_unit == 'BW' else 1.0
+        return self.touchdown * scale, self.liftoff * scale
+
+
+@dataclass(frozen=True)
+class Stance:
+    """One contact: stamps (s, from the data), vertical force with the baseline removed (N)."""
+
+    index: int
+    t: NDArray[np.float64]
+    fz: NDArray[np.float64]
+    offset_N: float
+    rate_hz: float
+    flags: int = 0
+
+    @property
+    def touchdown_s(self) -> float:
+        return float(self.t[0])
+
+    @property
+    def liftoff_s(self) -> float:
+        return float(self.t[-1])
+
+    @property
+    def complete(self) -> bool:
+        """False for a stance cut by the start or end of the stream."""
+        return not self.flags & PARTIAL
+
+
+@dataclass
+class _Contact:
+    t: list
+    f: list
+    offset: float
+    flags: int
+    below: bool = False
+    end: int = -1                      # candidate liftoff index, -1 = none
+
+
+@dataclass
+class StanceSegmenter:
+    """Feed samples (stamp s, force N) in order; completed stances come back from feed()."""
+
+    config: SegmenterConfig = field(default_factory=SegmenterConfig)
+    rate_hz: float = 0.0              # nominal rate; 0 = estimated from the stream
+
+    def __post_init__(self):
+        self.config.validate()
+        self._td, self._lo = self.config.thresholds_N()
+        self.counters: Counter = Counter()
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the stream (keeps counters): the next samples start a new stream."""
+        self._history: deque = deque()
+        self._contact: _Contact | None = None
+        self._baseline = self.config.initial_baseline_N
+        self._flight_sum = 0.0
+        self._flight_n = 0
+        self._prior = self._baseline
+        self._pending: deque = deque()
+        self._last_stamp = -math.inf
+        self._last_liftoff = -math.inf
+        self._last_offset: float | None = None
+        self._first = True
+        self._dts: deque = deque(maxlen=50)
+        self._index = 0
+
+    @property
+    def baseline_N(self) -> float:
+        """Current baseline (plate offset) estimate (N)."""
+        return self._baseline
+
+    @property
+    def in_contact(self) -> bool:
+        return self._contact is not None
+
+    def _period(self) -> float:
+        if self.rate_hz > 0:
+            return 1.0 / self.rate_hz
+        return float(np.median(self._dts)) if self._dts else 0.0
+
+    def feed(self, stamps_s, fz_N) -> list[Stance]:
+        """Process samples in stamp order; return the stances completed by them."""
+        out: list[Stance] = []
+        for stamp, f in zip(np.asarray(stamps_s, dtype=float).ravel(),
+                            np.asarray(fz_N, dtype=float).ravel()):
+            stance = self._step(float(stamp), float(f))
+            if stance is not None:
+                out.append(stance)
+        return out
+
+    def flush(self) -> list[Stance]:
+        """End of stream: return an open contact flagged PARTIAL_END (never fitted as whole)."""
+        c = self._contact
+        self._contact = None
+        if c is None or len(c.t) < 2:
+            return []
+        return [self._emit(c, c.flags | PARTIAL_END)]
+
+    def _step(self, stamp: float, f: float) -> Stance | None:
+        cfg = self.config
+        if not (math.isfinite(stamp) and math.isfinite(f)):
+            self.counters['rejected_non_finite'] += 1
+            if self._contact is not None:
+                self._contact.flags |= NAN_DROPPED
+            return None
+        if stamp <= self._last_stamp:
+            self.counters['rejected_duplicate_stamp' if stamp == self._last_stamp
+                          else 'rejected_out_of_order'] += 1
+            return None
+        dt = stamp - self._last_stamp
+        self._last_stamp = stamp
+        self.counters['samples'] += 1
+        period = self._period()
+        gap = period > 0 and dt > 1.5 * period
+        if gap:
+            self.counters['gaps'] += 1
+            self._history.clear()
+        elif math.isfinite(dt):
+            self._dts.append(dt)
+        first, self._first = self._first, False
+        if f >= cfg.saturation_N:
+            self.counters['saturated_samples'] += 1
+        c = self._contact
+        if c is not None:
+            return self._in_contact(c, stamp, f, dt, period, gap)
+        self._in_flight(stamp, f, first)
+        return None
+
+    def _in_flight(self, stamp, f, first):
+        cfg = self.config
+        h = self._history
+        h.append((stamp, f))
+        while h[0][0] < stamp - cfg.pretrigger_s:
+            h.popleft()
+        if f - self._baseline > self._td and (first or
+                                               stamp - self._last_liftoff >= cfg.min_flight_s):
+            self._open_contact(first)
+            return
+        # Samples enter the baseline once guard_s old, so the start of a rise never does.
+        p = self._pending
+        p.append((stamp, f))
+        while p and p[0][0] <= stamp - cfg.guard_s:
+            s, v = p.popleft()
+            if s >= self._last_liftoff + cfg.guard_s:
+                self._flight_sum += v
+                self._flight_n += 1
+                self._baseline = ((self._prior * BASELINE_PRIOR_SAMPLES + self._flight_sum)
+                                  / (BASELINE_PRIOR_SAMPLES + self._flight_n))
+
+    def _open_contact(self, partial):
+        cfg = self.config
+        h = list(self._history)
+        start = len(h) - 1
+        while start > 0 and h[start - 1][1] - self._baseline > cfg.edge_N:
+            start -= 1
+        if start > 0:
+            start -= 1              # the baseline crossing itself is the touchdown sample
+        else:
+            partial = partial or len(h) == 1
+        flags = PARTIAL_START if partial else 0
+        if (self._last_offset is not None
+                and abs(self._baseline - self._last_offset) > cfg.drift_warn_N):
+            flags |= DRIFT
+        pts = h[start:]
+        self._contact = _Contact(t=[p[0] for p in pts], f=[p[1] for p in pts],
+                                 offset=self._baseline, flags=flags)
+        self._history.clear()
+        self._pending.clear()
+
+    def _in_contact(self, c, stamp, f, dt, period, gap):
+        cfg = self.config
+        if gap:
+            missing = int(round(dt / period)) - 1
+            if missing > cfg.max_gap_samples:
+                self.counters['rejected_gap_in_contact'] += 1
+                self._contact = None
+                self._end_flight(stamp)
+                return None
+            t0, f0 = c.t[-1], c.f[-1]
+            for k in range(1, missing + 1):
+                c.t.append(t0 + k * dt / (missing + 1))
+                c.f.append(f0 + (f - f0) * k / (missing + 1))
+            c.flags |= GAP_REPAIRED
+        c.t.append(stamp)
+        c.f.append(f)
+        if f >= cfg.saturation_N:
+            c.flags |= SATURATED
+        above = f - c.offset
+        if stamp - c.t[0] > cfg.max_contact_s:
+            self.counters['rejected_long_contact'] += 1
+            self._contact = None
+            self._end_flight(stamp)
+            return None
+        if above < self._lo:
+            c.below = True
+        elif above > self._td:
+            c.below = False
+        if c.end >= 0 and above > self._lo:
+            c.end = -1                     # the force came back: a dip, not a liftoff
+        if c.end < 0 and c.below and above <= cfg.edge_N:
+            c.end = len(c.t) - 1
+        if c.end >= 0 and stamp - c.t[c.end] >= cfg.liftoff_confirm_s:
+            self._contact = None
+            self._end_flight(c.t[c.end])
+            del c.t[c.end + 1:], c.f[c.end + 1:]
+            if c.t[-1] - c.t[0] < cfg.min_contact_s:
+                self.counters['rejected_short_contact'] += 1
+                return None
+            return self._emit(c, c.flags)
+        return None
+
+    def _end_flight(self, stamp):
+        self._last_liftoff = stamp
+        self._flight_sum = 0.0
+        self._flight_n = 0
+        self._prior = self._baseline
+        self._history.clear()
+        self._pending.clear()
+
+    def _emit(self, c, flags) -> Stance:
+        period = self._period()
+        t = np.array(c.t)
+        stance = Stance(index=self._index, t=t, fz=np.array(c.f) - c.offset, offset_N=c.offset,
+                        rate_hz=1.0 / period if period > 0 else float('nan'), flags=flags)
+        self._index += 1
+        self._last_offset = c.offset
+        self.counters['stances'] += 1
+        if flags & PARTIAL:
+            self.counters['partial_stances'] += 1
+        return stance
+
+
+def segment(t_s, fz_N, *, config: SegmenterConfig | None = None,
+            rate_hz: float = 0.0) -> list[Stance]:
+    """All stances of a whole recording, partial ones at the ends included (flagged)."""
+    seg = StanceSegmenter(config or SegmenterConfig(), rate_hz=rate_hz)
+    return seg.feed(t_s, fz_N) + seg.flush()

@@ -1,0 +1,46 @@
+"""ament_python package grf_modal; the version lives in package.xml only."""
+from glob import glob
+import re
+import sys
+
+from setuptools import find_packages
+from setuptools import setup
+
+PACKAGE = 'grf_modal'
+VERSION = re.search(r'<version>([^<]+)</version>', open('package.xml').read()).group(1)
+NODES = ('player', 'segmenter', 'decomposer', 'simulator', 'recorder', 'bag_player')
+# colcon (ament_python) runs `setup.py install|develop` with install-scripts = lib/grf_modal, where
+# `ros2 run grf_modal player` looks: there the nodes also get their short names. A pip install
+# (PEP 517 wheel) gets only the prefixed grf-modal-* scripts, so bin/ is not polluted.
+ROS_LAYOUT = bool({'install', 'develop'} & set(sys.argv[1:]))
+
+setup(
+    name=PACKAGE,
+    version=VERSION,
+    packages=find_packages(exclude=['test', 'test.*', 'bench']),
+    package_data={PACKAGE: ['resources/*.json']},
+    data_files=[
+        ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
+        (f'share/{PACKAGE}', ['package.xml']),
+        (f'share/{PACKAGE}/config', glob('config/*.yaml')),
+    ],
+    python_requires='>=3.10',
+    install_requires=['numpy', 'scipy', 'matplotlib', 'pyyaml', 'rosbags>=0.10', 'mcap',
+                      'mcap-ros2-support', 'tqdm'],
+    extras_require={
+        'ros': ['ros-jazzy-rclpy', 'ros-jazzy-common-interfaces',
+                'ros-jazzy-rmw-fastrtps-cpp'],
+        'test': ['pytest', 'flake8', 'colcon-core', 'colcon-ros', 'colcon-python-setup-py',
+                 'ros-jazzy-ament-package'],
+    },
+    zip_safe=True,
+    maintainer='grf_modal developers',
+    maintainer_email='grf-modal@example.org',
+    description='Modal decomposition of running vertical GRFs, streamed through ROS 2.',
+    license='MIT',
+    entry_points={
+        'console_scripts': [f'grf-modal = {PACKAGE}.cli:main']
+        + [f'grf-modal-{n.replace("_", "-")} = {PACKAGE}.nodes.{n}:main' for n in NODES]
+        + ([f'{n} = {PACKAGE}.nodes.{n}:main' for n in NODES] if ROS_LAYOUT else []),
+    },
+)

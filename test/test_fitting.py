@@ -1,0 +1,99 @@
+"""Per-stance fitting: the thesis stances, noise, failures, and the bundled real data."""
+import numpy as np
+import pytest
+
+from grf_modal.fitting import active_region_start
+from grf_modal.fitting import fit_stance
+from grf_modal.modal_model import evaluate
+from grf_modal.reference import THESIS_STANCES
+from grf_modal.reference import thesis_stance
+from grf_modal.stance import segment
+
+
+@pytest.mark.parametrize('name', THESIS_STANCES)
+def test_joint_fit_recovers_a_clean_thesis_stance(name):
+    """Tables 15-20 synthesized at their rates fit to NRMSE <= 0.1 %."""
+    t, f, _ = thesis_stance(name)
+    res = fit_stance(t, f)
+    assert res.status == 'ok', res.message
+    assert res.nrmse_pct <= 0.1
+
+
+@pytest.mark.parametrize('name', THESIS_STANCES)
+def test_joint_fit_with_one_percent_white_noise(name):
+    """Seeded white noise of 1 % of peak: NRMSE <= 1.2 % (the noise alone is ~1 %)."""
+    t, f, _ = thesis_stance(name)
+    rng = np.random.default_rng(2021)
+    noisy = f + rng.normal(0.0, 0.01 * f.max(), f.size)
+    res = fit_stance(t, noisy)
+    assert res.status == 'ok'
+    assert res.nrmse_pct <= 1.2
+
+
+def test_stagewise_is_biased_and_joint_removes_it():
+    """On the model's own curve the stagewise fit leaves >= 0.05 % NRMSE; joint < 0.01 %."""
+    t, f, _ = thesis_stance('tongen_wunderlich_avg10')
+    stage = fit_stance(t, f, method='stagewise')
+    joint = fit_stance(t, f)
+    assert stage.nrmse_pct >= 0.05
+    assert joint.nrmse_pct < 0.01
+
+
+def test_joint_keeps_the_stagewise_split_of_the_offsets():
+    """E1 + E2 is identified, not each: joint keeps E2 from the stagewise residual fit."""
+    t, f, _ = thesis_stance('derrick_2000')
+    res = fit_stance(t, f)
+    assert res.params.E2 == res.stagewise.E2
+    model = evaluate(res.params, t - t[0])
+    assert np.sqrt(np.mean((model - f) ** 2)) == pytest.approx(res.rmse_N)
+
+
+def test_overdamped_mode_stays_decaying():
+    t, f, _ = thesis_stance('wojtusch_male_4mps')
+    assert fit_stance(t, f).params.a3 < 0
+
+
+def test_active_region_starts_at_the_dip_after_an_impact_peak():
+    """Derrick (high impact peak) has a dip; the smooth Wojtusch female 2 m/s stance has none."""
+    t, f, _ = thesis_stance('derrick_2000')
+    i0 = active_region_start(t, f)
+    assert 0.02 < t[i0] < 0.06
+    t2, f2, _ = thesis_stance('wojtusch_female_2mps')
+    assert active_region_start(t2, f2) == 0
+
+
+@pytest.mark.parametrize('t, f, status', [
+    (np.arange(5) / 1000, np.ones(5), 'too_short'),
+    (np.arange(100) / 1000, np.zeros(100), 'no_load'),
+    (np.arange(100) / 1000, -np.ones(100), 'no_load'),
+    (np.arange(100) / 1000, np.r_[np.ones(50), np.nan, np.ones(49)], 'not_finite'),
+    (np.r_[0.0, np.arange(99) / 1000], np.ones(100), 'error'),
+    (np.arange(100) / 1000, np.ones(101), 'error'),
+])
+def test_an_unfittable_stance_gets_a_status_not_an_exception(t, f, status):
+    res = fit_stance(t, f)
+    assert res.status == status
+    assert res.params is None
+    assert res.message
+
+
+def test_unknown_method_is_refused():
+    with pytest.raises(ValueError, match="method must be one of"):
+        fit_stance(np.arange(50) / 1e3, np.ones(50), method='magic')
+
+
+def test_every_real_stance_converges_and_joint_beats_stagewise(treadmill):
+    """Bundled treadmill data: all full stances fit, joint <= stagewise, median near 2.2 %."""
+    stances = [s for s in segment(treadmill.t, treadmill.fz) if s.complete]
+    assert len(stances) >= 90
+    joint, stage = [], []
+    for s in stances:
+        j = fit_stance(s.t, s.fz)
+        st = fit_stance(s.t, s.fz, method='stagewise')
+        assert j.status == 'ok' and st.status == 'ok'
+        joint.append(j.nrmse_pct)
+        stage.append(st.nrmse_pct)
+    joint, stage = np.array(joint), np.array(stage)
+    assert np.all(joint <= stage + 1e-9)
+    assert np.median(joint) <= 2.25
+    assert np.max(joint) <= 3.5
