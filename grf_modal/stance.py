@@ -3,8 +3,9 @@ segmenter node and over whole arrays by the offline tools, with identical result
 
 State machine per sample, on the force above the tracked baseline (f - b):
 
-* flight: b is the mean of the current flight's samples (after a guard of ``guard_s`` past
-  liftoff, blended with the previous baseline weighted as BASELINE_PRIOR_SAMPLES), so a drifting plate offset is followed from step to step. ``f - b`` rising above
+* flight: b is an exponential moving average (time constant ``baseline_tau_s``) of the flight
+  samples (those at least ``guard_s`` from either edge), so a drifting or stepping plate offset
+  is followed from step to step. ``f - b`` rising above
   ``touchdown`` opens a contact; touchdown is refined back to the baseline crossing: the last
   sample at or below ``edge_N`` above the baseline (edge_N, default 10 N, is about one standard
   deviation of a plate's flight noise, the level at which a crossing can be told from noise),
@@ -44,7 +45,6 @@ FLAG_NAMES = {PARTIAL_START: 'partial_start', PARTIAL_END: 'partial_end',
               GAP_REPAIRED: 'gap_repaired', SATURATED: 'saturated', DRIFT: 'drift',
               NAN_DROPPED: 'nan_dropped'}
 PARTIAL = PARTIAL_START | PARTIAL_END
-BASELINE_PRIOR_SAMPLES = 10     # weight (in samples) of the previous baseline in a new flight
 
 
 def flag_names(flags: int) -> list[str]:
@@ -66,6 +66,7 @@ class SegmenterConfig:
     min_flight_s: float = 0.03
     liftoff_confirm_s: float = 0.01   # the force must stay below liftoff this long after edge
     guard_s: float = 0.015            # flight samples this close to an edge do not update b
+    baseline_tau_s: float = 0.04      # time constant of the baseline's moving average
     pretrigger_s: float = 0.1         # history kept to refine touchdown back to the baseline
     max_gap_samples: int = 5
     saturation_N: float = math.inf
@@ -77,7 +78,6 @@ class SegmenterConfig:
         rules = [
             ('touchdown', self.touchdown > 0, 'must be > 0'),
             ('liftoff', 0 < self.liftoff < self.touchdown, 'must be > 0 and < touchdown'),
-            ('edge_N', 0 <= self.edge_N < self.liftoff, 'must be >= 0 and < liftoff'),
             ('threshold_unit', self.threshold_unit in ('N', 'BW'), "must be 'N' or 'BW'"),
             ('body_weight_N', self.threshold_unit != 'BW' or self.body_weight_N > 0,
              "must be > 0 when threshold_unit is 'BW'"),
@@ -87,6 +87,7 @@ class SegmenterConfig:
             ('liftoff_confirm_s', 0 <= self.liftoff_confirm_s < self.min_flight_s,
              'must be >= 0 and < min_flight_s'),
             ('guard_s', self.guard_s >= self.liftoff_confirm_s, 'must be >= liftoff_confirm_s'),
+            ('baseline_tau_s', self.baseline_tau_s > 0, 'must be > 0'),
             ('pretrigger_s', self.pretrigger_s > 0, 'must be > 0'),
             ('max_gap_samples', self.max_gap_samples >= 0, 'must be >= 0'),
             ('saturation_N', self.saturation_N > 0, 'must be > 0'),
@@ -95,6 +96,8 @@ class SegmenterConfig:
         for name, ok, rule in rules:
             if not ok:
                 raise ConfigError(f'{name} {rule}, got {getattr(self, name)!r}')
+        if not 0 <= self.edge_N < self.thresholds_N()[1]:
+            raise ConfigError(f'edge_N must be >= 0 and < liftoff (in N), got {self.edge_N!r}')
         if not math.isfinite(self.initial_baseline_N):
             raise ConfigError(f'initial_baseline_N must be finite, got {self.initial_baseline_N}')
         return self
@@ -158,15 +161,14 @@ class StanceSegmenter:
         self._history: deque = deque()
         self._contact: _Contact | None = None
         self._baseline = self.config.initial_baseline_N
-        self._flight_sum = 0.0
-        self._flight_n = 0
-        self._prior = self._baseline
         self._pending: deque = deque()
         self._last_stamp = -math.inf
         self._last_liftoff = -math.inf
         self._last_offset: float | None = None
         self._first = True
+        self._need_flight = False      # after an aborted contact: re-arm only in a flight
         self._dts: deque = deque(maxlen=50)
+        self._period_cache: float | None = None
         self._index = 0
 
     @property
@@ -179,9 +181,13 @@ class StanceSegmenter:
         return self._contact is not None
 
     def _period(self) -> float:
+        """Nominal sample period (s): from rate_hz, else the median of recent intervals
+        (re-estimated every 64 samples)."""
         if self.rate_hz > 0:
             return 1.0 / self.rate_hz
-        return float(np.median(self._dts)) if self._dts else 0.0
+        if self._period_cache is None or self.counters['samples'] % 64 == 0:
+            self._period_cache = float(np.median(self._dts)) if self._dts else 0.0
+        return self._period_cache
 
     def feed(self, stamps_s, fz_N) -> list[Stance]:
         """Process samples in stamp order; return the stances completed by them."""
@@ -237,8 +243,11 @@ class StanceSegmenter:
         h.append((stamp, f))
         while h[0][0] < stamp - cfg.pretrigger_s:
             h.popleft()
-        if f - self._baseline > self._td and (first or
-                                               stamp - self._last_liftoff >= cfg.min_flight_s):
+        above = f - self._baseline
+        if self._need_flight:
+            self._need_flight = above >= self._lo
+            return
+        if above > self._td and (first or stamp - self._last_liftoff >= cfg.min_flight_s):
             self._open_contact(first)
             return
         # Samples enter the baseline once guard_s old, so the start of a rise never does.
@@ -247,10 +256,8 @@ class StanceSegmenter:
         while p and p[0][0] <= stamp - cfg.guard_s:
             s, v = p.popleft()
             if s >= self._last_liftoff + cfg.guard_s:
-                self._flight_sum += v
-                self._flight_n += 1
-                self._baseline = ((self._prior * BASELINE_PRIOR_SAMPLES + self._flight_sum)
-                                  / (BASELINE_PRIOR_SAMPLES + self._flight_n))
+                alpha = 1.0 - math.exp(-self._period() / cfg.baseline_tau_s)
+                self._baseline += alpha * (v - self._baseline)
 
     def _open_contact(self, partial):
         cfg = self.config
@@ -278,8 +285,7 @@ class StanceSegmenter:
             missing = int(round(dt / period)) - 1
             if missing > cfg.max_gap_samples:
                 self.counters['rejected_gap_in_contact'] += 1
-                self._contact = None
-                self._end_flight(stamp)
+                self._abort(stamp)
                 return None
             t0, f0 = c.t[-1], c.f[-1]
             for k in range(1, missing + 1):
@@ -293,8 +299,7 @@ class StanceSegmenter:
         above = f - c.offset
         if stamp - c.t[0] > cfg.max_contact_s:
             self.counters['rejected_long_contact'] += 1
-            self._contact = None
-            self._end_flight(stamp)
+            self._abort(stamp)
             return None
         if above < self._lo:
             c.below = True
@@ -314,11 +319,14 @@ class StanceSegmenter:
             return self._emit(c, c.flags)
         return None
 
+    def _abort(self, stamp):
+        """Drop the open contact; the next touchdown waits for a flight phase."""
+        self._contact = None
+        self._need_flight = True
+        self._end_flight(stamp)
+
     def _end_flight(self, stamp):
         self._last_liftoff = stamp
-        self._flight_sum = 0.0
-        self._flight_n = 0
-        self._prior = self._baseline
         self._history.clear()
         self._pending.clear()
 

@@ -1,0 +1,181 @@
+"""Stance segmentation: exact events on hand-made signals, bad samples, and the real file."""
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from grf_modal.errors import ConfigError
+from grf_modal.stance import DRIFT
+from grf_modal.stance import GAP_REPAIRED
+from grf_modal.stance import PARTIAL_END
+from grf_modal.stance import PARTIAL_START
+from grf_modal.stance import segment
+from grf_modal.stance import SegmenterConfig
+from grf_modal.stance import StanceSegmenter
+
+RATE = 1000.0
+LABELS = Path(__file__).parent / 'data' / 'dryft_labels.csv'
+
+
+def steps(n=4, contact=0.2, flight=0.12, peak=1500.0, offset=0.0, drift_per_s=0.0):
+    """Half-sine stances separated by flights, starting and ending in flight; returns
+    (t, f, touchdown indices, liftoff indices) where the edges are the last/first zero samples."""
+    period = contact + flight
+    t = np.arange(0.0, n * period + flight, 1.0 / RATE)
+    f = np.zeros_like(t)
+    tds, los = [], []
+    for k in range(n):
+        t0 = flight + k * period
+        inside = (t > t0) & (t < t0 + contact)
+        f[inside] = peak * np.sin(np.pi * (t[inside] - t0) / contact)
+        idx = np.flatnonzero(inside)
+        tds.append(idx[0] - 1)
+        los.append(idx[-1] + 1)
+    return t, f + offset + drift_per_s * t, tds, los
+
+
+def test_finds_every_stance_of_a_clean_signal_with_exact_edges():
+    t, f, tds, los = steps()
+    stances = segment(t, f)
+    assert [s.complete for s in stances] == [True] * 4
+    # a half sine crosses 10 N (edge_N) within the first ms: edges within 1 sample
+    for s, td, lo in zip(stances, tds, los):
+        assert abs(s.touchdown_s - t[td]) <= 1.0 / RATE + 1e-12
+        assert abs(s.liftoff_s - t[lo]) <= 1.0 / RATE + 1e-12
+
+
+def test_online_in_any_chunking_equals_offline():
+    t, f, _, _ = steps(n=6)
+    f = f + np.random.default_rng(3).normal(0, 10, f.size)
+    offline = segment(t, f)
+    seg = StanceSegmenter()
+    online = []
+    rng = np.random.default_rng(4)
+    i = 0
+    while i < t.size:
+        n = int(rng.integers(1, 200))
+        online += seg.feed(t[i:i + n], f[i:i + n])
+        i += n
+    online += seg.flush()
+    assert len(online) == len(offline)
+    for a, b in zip(online, offline):
+        np.testing.assert_array_equal(a.t, b.t)
+        np.testing.assert_array_equal(a.fz, b.fz)
+        assert a.flags == b.flags
+
+
+def test_offset_is_tracked_during_flight_and_removed():
+    """A constant 40 N offset is learnt in the first flight and subtracted."""
+    t, f, _, _ = steps(offset=40.0)
+    stances = segment(t, f, config=SegmenterConfig(initial_baseline_N=0.0))
+    full = [s for s in stances if s.complete]
+    assert len(full) == 4
+    assert full[-1].offset_N == pytest.approx(40.0, abs=1.0)
+    assert full[-1].fz.max() == pytest.approx(1500.0, abs=2.0)
+
+
+def test_slow_drift_is_followed():
+    """20 N/s of drift (about 30 N over the recording) changes no stance count or edge."""
+    t, f, tds, _ = steps(n=5, drift_per_s=20.0)
+    full = [s for s in segment(t, f) if s.complete]
+    assert len(full) == 5
+    for s, td in zip(full, tds):
+        assert abs(s.touchdown_s - t[td]) <= 2.0 / RATE
+        assert s.offset_N == pytest.approx(20.0 * s.touchdown_s, abs=3.0)
+
+
+def test_step_offset_between_trials_is_learnt_and_flagged_as_drift():
+    """A 45 N step (below the touchdown threshold) at the start of a flight is learnt within
+    that flight (about 2 baseline time constants) and flagged."""
+    t, f, _, _ = steps(n=4)
+    f[t > 0.67] += 45.0
+    stances = [s for s in segment(t, f, config=SegmenterConfig(drift_warn_N=30.0))
+               if s.complete]
+    assert len(stances) == 4
+    assert [bool(s.flags & DRIFT) for s in stances] == [False, False, True, False]
+    assert stances[3].offset_N == pytest.approx(45.0, abs=1.0)
+
+
+def test_partial_stances_at_both_ends_are_flagged():
+    t, f, _, _ = steps(n=3)
+    cut = slice(int(0.2 * RATE), int(0.9 * RATE))  # starts mid-stance, ends mid-stance
+    stances = segment(t[cut], f[cut])
+    assert stances[0].flags & PARTIAL_START
+    assert stances[-1].flags & PARTIAL_END
+    assert [s.complete for s in stances[1:-1]] == [True] * (len(stances) - 2)
+
+
+def test_short_taps_and_long_contacts_are_rejected_and_counted():
+    t = np.arange(0, 3.0, 1 / RATE)
+    f = np.zeros_like(t)
+    f[(t > 0.2) & (t < 0.23)] = 500.0            # 30 ms tap
+    f[(t > 0.6) & (t < 2.0)] = 700.0             # 1.4 s standing
+    seg = StanceSegmenter()
+    assert seg.feed(t, f) == []
+    assert seg.counters['rejected_short_contact'] == 1
+    assert seg.counters['rejected_long_contact'] == 1
+
+
+def test_nan_duplicate_and_out_of_order_samples_are_dropped_and_counted():
+    t, f, _, _ = steps(n=2)
+    t2, f2 = list(t), list(f)
+    f2[150] = np.nan                             # inside the first stance
+    t2.insert(400, t2[399])                      # duplicate stamp
+    f2.insert(400, 100.0)
+    t2.insert(600, 0.01)                         # stamp jump backwards
+    f2.insert(600, 900.0)
+    seg = StanceSegmenter()
+    out = seg.feed(t2, f2) + seg.flush()
+    assert len([s for s in out if s.complete]) == 2
+    assert seg.counters['rejected_non_finite'] == 1
+    assert seg.counters['rejected_duplicate_stamp'] == 1
+    assert seg.counters['rejected_out_of_order'] == 1
+
+
+def test_short_gap_in_a_stance_is_repaired_and_flagged_long_gap_aborts():
+    t, f, _, _ = steps(n=2)
+    keep = np.ones(t.size, bool)
+    keep[200:203] = False                        # 3 samples lost in stance 1
+    keep[540:560] = False                        # 20 samples lost in stance 2
+    seg = StanceSegmenter(rate_hz=RATE)
+    out = seg.feed(t[keep], f[keep]) + seg.flush()
+    full = [s for s in out if s.complete]
+    assert len(full) == 1 and full[0].flags & GAP_REPAIRED
+    assert full[0].t.size == 201
+    assert seg.counters['rejected_gap_in_contact'] == 1
+
+
+def test_body_weight_thresholds():
+    cfg = SegmenterConfig(touchdown=0.1, liftoff=0.05, threshold_unit='BW', body_weight_N=600)
+    assert cfg.thresholds_N() == pytest.approx((60.0, 30.0))
+    t, f, _, _ = steps()
+    assert len([s for s in segment(t, f, config=cfg) if s.complete]) == 4
+
+
+@pytest.mark.parametrize('change, message', [
+    ({'touchdown': -1.0}, 'touchdown must be > 0'),
+    ({'liftoff': 80.0}, 'liftoff must be > 0 and < touchdown'),
+    ({'threshold_unit': 'kg'}, "threshold_unit must be 'N' or 'BW'"),
+    ({'threshold_unit': 'BW'}, 'body_weight_N must be > 0'),
+    ({'min_contact_s': 0.0}, 'min_contact_s must be > 0'),
+])
+def test_invalid_config_names_the_parameter(change, message):
+    with pytest.raises(ConfigError, match=message):
+        SegmenterConfig(**change).validate()
+
+
+def test_real_treadmill_stances_match_hand_labels(treadmill):
+    """Labels (test/data/label_stances.py: robust baselines from both neighbouring flights)
+    against the online segmenter: same stances, partial ones flagged, edges within 2 samples
+    for >= 95 % of them; the rest are toe-off shelves/precursors whose edge depends on the
+    baseline estimate (within 20 samples)."""
+    labels = np.loadtxt(LABELS, delimiter=',', skiprows=1).astype(int)
+    stances = segment(treadmill.t, treadmill.fz)
+    assert len(stances) == len(labels)
+    assert [s.complete for s in stances] == list(labels[:, 2] == 0)
+    full = labels[:, 2] == 0
+    idx = np.array([[round(s.touchdown_s * RATE), round(s.liftoff_s * RATE)]
+                    for s in stances])
+    err = np.abs(idx[full] - labels[full, :2])
+    assert np.mean(err <= 2) >= 0.95
+    assert err.max() <= 20
