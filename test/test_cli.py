@@ -1,0 +1,67 @@
+"""The offline grf-modal command: outputs and one-line errors with exit code 2."""
+import json
+import subprocess
+import sys
+
+import pytest
+
+from grf_modal.modal_model import PARAM_NAMES
+
+
+def run(*args):
+    return subprocess.run([sys.executable, '-m', 'grf_modal.cli', *map(str, args)],
+                          capture_output=True, text=True, timeout=300)
+
+
+def test_fit_json_has_every_stance_with_the_parameter_keys(tmp_path):
+    sim = tmp_path / 'lpm3.csv'
+    assert run('simulate', 'lpm3_soft', '--out', sim, '--rate', 1000).returncode == 0
+    out = run('fit', sim, '--json')
+    assert out.returncode == 0, out.stderr
+    doc = json.loads(out.stdout)
+    assert len(doc['stances']) == 1
+    row = doc['stances'][0]
+    for key in ('index', 'touchdown_s', 'liftoff_s', *PARAM_NAMES, 'nrmse_pct', 'fit_ms'):
+        assert key in row
+    assert row['nrmse_pct'] < 1.5
+
+
+def test_fit_prints_a_row_per_stance_of_the_bundled_data(treadmill):
+    out = run('fit', treadmill.source)
+    assert out.returncode == 0
+    lines = out.stdout.strip().splitlines()
+    assert lines[0].split()[:3] == ['index', 'touchdown_s', 'liftoff_s']
+    assert len(lines) - 1 == 96                  # 94 full + 2 partial (flagged, not fitted)
+    assert sum(' partial' in line for line in lines) == 2
+
+
+def test_modal_json_lists_eq87_eigenvalues():
+    doc = json.loads(run('modal', 'azm5_soft', '--json').stdout)
+    assert doc['eigenvalues'][0] == pytest.approx([-3.5, 10.95], abs=5e-3)
+    assert [m['kind'] for m in doc['modes']][:3] == ['underdamped'] * 3
+
+
+@pytest.mark.parametrize('args, message', [
+    (('fit', '/no/such/file.csv'), 'no such file'),
+    (('modal', 'nope'), "unknown model 'nope'"),
+    (('modal', 'nigg_liu_soft'), 'nonlinear'),
+    (('simulate', 'clark', '--out', 'x.csv', '--rate', '0'), '--rate must be > 0'),
+])
+def test_bad_input_is_one_line_and_exit_code_2(args, message):
+    out = run(*args)
+    assert out.returncode == 2
+    assert message in out.stderr
+    assert len(out.stderr.strip().splitlines()) == 1
+
+
+def test_missing_column_non_csv_and_no_stance(tmp_path):
+    bad = tmp_path / 'bad.csv'
+    bad.write_text('time_s,force\n0,1\n')
+    assert 'missing column fz_N' in run('fit', bad).stderr
+    binary = tmp_path / 'bin.csv'
+    binary.write_bytes(b'\xff\xfe\x00\x01' * 100)
+    assert run('fit', binary).returncode == 2
+    flat = tmp_path / 'flat.csv'
+    flat.write_text('time_s,fz_N\n' + ''.join(f'{i / 1000},0.0\n' for i in range(500)))
+    out = run('fit', flat)
+    assert out.returncode == 2 and 'no complete stance' in out.stderr

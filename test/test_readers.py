@@ -1,0 +1,65 @@
+"""Readers: project CSV and OpenSim .mot, refusing what they cannot interpret."""
+import numpy as np
+import pytest
+
+from grf_modal.errors import DataError
+from grf_modal.io.recording import read_recording
+
+
+def test_csv_reads_time_and_vertical_force(treadmill):
+    assert treadmill.t.size == 29706
+    assert treadmill.rate_hz == pytest.approx(1000.0)
+    assert treadmill.fz[0] == pytest.approx(123.12)
+    assert treadmill.fx is not None
+
+
+def test_csv_kn_column_is_converted(tmp_path):
+    p = tmp_path / 'kn.csv'
+    p.write_text('time_s,fz_kN\n0.0,1.5\n0.001,1.6\n')
+    assert read_recording(p).fz == pytest.approx([1500.0, 1600.0])
+
+
+def test_csv_bad_row_names_the_line(tmp_path):
+    p = tmp_path / 'bad.csv'
+    p.write_text('time_s,fz_N\n0.0,1\n0.001,abc\n')
+    with pytest.raises(DataError, match=r'bad.csv:3: bad row'):
+        read_recording(p)
+
+
+def test_csv_time_must_increase(tmp_path):
+    p = tmp_path / 'back.csv'
+    p.write_text('time_s,fz_N\n0.0,1\n0.002,1\n0.001,1\n')
+    with pytest.raises(DataError, match='time_s does not increase'):
+        read_recording(p)
+
+
+def mot_text(columns, rows):
+    head = 'grf.mot\nversion=1\nnRows={}\nnColumns={}\ninDegrees=yes\nendheader\n'.format(
+        len(rows), len(columns))
+    return head + '\t'.join(columns) + '\n' + ''.join(
+        '\t'.join(f'{v:.6f}' for v in r) + '\n' for r in rows)
+
+
+def test_mot_sums_the_vertical_force_of_every_plate(tmp_path):
+    cols = ['time', 'r_ground_force_vx', 'r_ground_force_vy', 'l_ground_force_vy']
+    rows = [[i / 1000, 1.0, 100.0 + i, 50.0] for i in range(10)]
+    p = tmp_path / 'grf.mot'
+    p.write_text(mot_text(cols, rows))
+    rec = read_recording(p)
+    np.testing.assert_allclose(rec.fz, [150.0 + i for i in range(10)])
+    rec_r = read_recording(p, column='r_ground_force_vy')
+    np.testing.assert_allclose(rec_r.fz, [100.0 + i for i in range(10)])
+
+
+def test_mot_without_a_vertical_column_says_which_option(tmp_path):
+    p = tmp_path / 'x.mot'
+    p.write_text(mot_text(['time', 'fz'], [[0.0, 1.0]]))
+    with pytest.raises(DataError, match='pass --column'):
+        read_recording(p)
+
+
+def test_unknown_suffix_is_refused(tmp_path):
+    p = tmp_path / 'x.xlsx'
+    p.write_text('')
+    with pytest.raises(DataError, match="unknown format '.xlsx'"):
+        read_recording(p)
