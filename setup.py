@@ -23,6 +23,7 @@ setup(
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
         (f'share/{PACKAGE}', ['package.xml']),
         (f'share/{PACKAGE}/config', glob('config/*.yaml')),
+        (f'share/{PACKAGE}/data/dryft_treadmill', glob('data/dryft_treadmill/*')),
     ],
     python_requires='>=3.10',
     install_requires=['numpy', 'scipy', 'matplotlib', 'pyyaml', 'rosbags>=0.10', 'mcap',

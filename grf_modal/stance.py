@@ -156,6 +156,11 @@ class StanceSegmenter:
         self.counters: Counter = Counter()
         self.reset()
 
+    def reconfigure(self, config: SegmenterConfig) -> None:
+        """New settings for the next samples; the stream state is kept."""
+        self.config = config.validate()
+        self._td, self._lo = config.thresholds_N()
+
     def reset(self) -> None:
         """Forget the stream (keeps counters): the next samples start a new stream."""
         self._history: deque = deque()
@@ -198,6 +203,10 @@ class StanceSegmenter:
             if stance is not None:
                 out.append(stance)
         return out
+
+    def push(self, stamp_s: float, fz_N: float) -> Stance | None:
+        """Process one sample; the stance it completes, if any (the streaming hot path)."""
+        return self._step(stamp_s, fz_N)
 
     def flush(self) -> list[Stance]:
         """End of stream: return an open contact flagged PARTIAL_END (never fitted as whole)."""

@@ -11,6 +11,26 @@ from numpy.typing import NDArray
 from grf_modal.errors import DataError
 
 
+DEFAULT_NAME = 'dryft_treadmill/dryft_treadmill_run_1000Hz.csv'
+
+
+def default_recording_path() -> Path:
+    """The bundled real treadmill recording: the source tree's data/ (pip -e, CI) or the
+    package's share/grf_modal/data (colcon install)."""
+    here = Path(__file__).resolve()
+    candidates = [here.parents[2] / 'data' / DEFAULT_NAME]
+    try:
+        from ament_index_python.packages import get_package_share_directory
+        candidates.append(Path(get_package_share_directory('grf_modal')) / 'data' / DEFAULT_NAME)
+    except Exception:    # ament_index absent or the package not in its index
+        pass
+    for c in candidates:
+        if c.exists():
+            return c
+    raise DataError(f'bundled recording {DEFAULT_NAME} not found (looked in '
+                    f'{", ".join(map(str, candidates))})')
+
+
 @dataclass(frozen=True)
 class Recording:
     """A vertical GRF recording; t strictly increasing (s), fz in N, positive = loading."""

@@ -1,0 +1,13 @@
+# Parameters of the bag_player node (ros2 run grf_modal bag_player --ros-args --params-file config/bag_player.yaml)
+bag_player:
+  ros__parameters:
+    bag: ''  # bag directory (rosbag2, metadata.yaml + .mcap files) or a single .mcap file
+    rate: 1.0  # replay speed factor (1 = original timing; 0 = as fast as possible)
+    loop: false  # replay again at the end
+    topics: ['']  # topics to replay; [''] = all
+    start_offset_s: 0.0  # skip this much of the bag from its start (s)
+    clock: false  # publish /clock from the bag time (for use_sim_time nodes)
+    wait_for_subscribers: 0  # wait until the first topic has this many subscriptions
+    wait_timeout_s: 15.0  # give up waiting for subscribers after this long (s)
+    qos_depth: 1000  # history depth of each reliable publisher
+    exit_at_end: true  # exit when the bag has been replayed (ignored with loop)

@@ -1,0 +1,13 @@
+# Parameters of the player node (ros2 run grf_modal player --ros-args --params-file config/player.yaml)
+player:
+  ros__parameters:
+    file: ''  # recording to play (.csv, .mot, .sto, .c3d, bag); '' = bundled treadmill data
+    rate: 1.0  # playback speed factor (1 = real time at the file rate; 0 = as fast as possible)
+    loop: false  # start again at the end (stamps keep increasing by the recording length)
+    start_delay_s: 0.0  # seconds to wait before the first sample (s)
+    start_offset_s: 0.0  # added to the data time for header.stamp (s)
+    wait_for_subscribers: 0  # wait until this many subscriptions have matched (0 = no wait)
+    wait_timeout_s: 15.0  # give up waiting for subscribers after this long (s)
+    frame_id: 'force_plate'  # header.frame_id of every sample
+    qos_depth: 1000  # history depth of the reliable publisher
+    exit_at_end: true  # exit when the recording has been played (ignored with loop)

@@ -1,0 +1,22 @@
+# Parameters of the segmenter node (ros2 run grf_modal segmenter --ros-args --params-file config/segmenter.yaml)
+segmenter:
+  ros__parameters:
+    touchdown: 60.0  # rise above the baseline that opens a contact (N, or BW)
+    liftoff: 30.0  # fall below this above the baseline ends a contact (N, or BW; < touchdown)
+    edge_N: 10.0  # edges are refined to this level above the baseline (N)
+    threshold_unit: 'N'  # 'N' or 'BW' (thresholds in multiples of body_weight_N)
+    body_weight_N: 0.0  # body weight for BW thresholds (N)
+    min_contact_s: 0.08  # shorter contacts are rejected as taps (s)
+    max_contact_s: 1.0  # longer contacts are rejected (standing, walking) (s)
+    min_flight_s: 0.03  # a touchdown needs this much flight since the last liftoff (s)
+    liftoff_confirm_s: 0.01  # the force must stay below liftoff this long after the edge (s)
+    guard_s: 0.015  # flight samples this close to an edge do not update the baseline (s)
+    baseline_tau_s: 0.04  # time constant of the flight baseline average (s)
+    pretrigger_s: 0.1  # history kept to refine a touchdown back to the baseline (s)
+    max_gap_samples: 5  # longest gap inside a contact that is interpolated (samples)
+    saturation_N: 1000000000000.0  # samples at or above this are flagged saturated (N)
+    drift_warn_N: 50.0  # baseline change between stances that flags drift (N)
+    initial_baseline_N: 0.0  # baseline before the first flight (N)
+    rate_hz: 0.0  # nominal sample rate (Hz); 0 = estimated from the stamps
+    qos_depth: 1000  # history depth of the wrench subscription (>= 1000 for 2.5 kHz)
+    publish_partial: true  # publish stances cut by the start or end of the stream (flagged)

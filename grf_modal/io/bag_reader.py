@@ -1,0 +1,63 @@
+"""Reading bags (ours or rosbag2's, split or not) with rosbags: raw messages in log-time order,
+and force_plate/wrench as a Recording."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import get_typestore
+from rosbags.typesys import Stores
+
+from grf_modal.errors import BagError
+from grf_modal.errors import DataError
+from grf_modal.io.recording import Recording
+
+WRENCH_TOPIC = 'force_plate/wrench'
+
+
+def _bag_dir(path: Path) -> Path:
+    return path if path.is_dir() else path.parent
+
+
+def open_reader(path) -> AnyReader:
+    """An opened AnyReader over a bag directory; BagError with the reason otherwise."""
+    path = _bag_dir(Path(path))
+    try:
+        reader = AnyReader([path], default_typestore=get_typestore(Stores.ROS2_JAZZY))
+        reader.open()
+    except Exception as exc:   # rosbags raises several error types for broken bags
+        raise BagError(f'{path}: cannot open bag ({exc}); if a recorder died writing it, '
+                       'run grf-modal bag-repair on it') from None
+    return reader
+
+
+def iter_raw(path, topics=None):
+    """Yield (topic, msgtype, log_time_ns, cdr bytes) in log-time order."""
+    reader = open_reader(path)
+    try:
+        conns = [c for c in reader.connections if topics is None or c.topic in topics]
+        for conn, stamp, data in reader.messages(connections=conns):
+            yield conn.topic, conn.msgtype, stamp, data
+    finally:
+        reader.close()
+
+
+def read_wrench_bag(path, *, topic: str = WRENCH_TOPIC) -> Recording:
+    """force_plate/wrench (or topic) of a bag as a Recording: header stamps (s), force.z (N)."""
+    reader = open_reader(path)
+    try:
+        wanted = [c for c in reader.connections if c.topic.lstrip('/') == topic.lstrip('/')]
+        if not wanted:
+            names = sorted({c.topic for c in reader.connections})
+            raise DataError(f'{path}: no topic {topic!r} (topics: {", ".join(names)})')
+        t, fz = [], []
+        for conn, _, data in reader.messages(connections=wanted):
+            msg = reader.deserialize(data, conn.msgtype)
+            t.append(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
+            fz.append(msg.wrench.force.z)
+    finally:
+        reader.close()
+    t, fz = np.asarray(t), np.asarray(fz)
+    order = np.argsort(t, kind='stable')
+    return Recording(t=t[order], fz=fz[order], source=str(path))

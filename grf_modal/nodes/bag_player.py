@@ -1,0 +1,139 @@
+"""bag_player: replay an MCAP bag (ours, or rosbag2's, split files included) into the graph with
+its original timing, a rate factor, loop, topic selection, a start offset and optional /clock.
+
+Messages are published as the serialized bytes stored in the bag (no decode/encode), on
+publishers of the recorded types; topics whose type is not installed are skipped and counted.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+import sys
+import time
+
+from rosgraph_msgs.msg import Clock
+
+from grf_modal.errors import BagError
+from grf_modal.errors import ConfigError
+from grf_modal.io.bag_reader import iter_raw
+from grf_modal.nodes.common import declare_config
+from grf_modal.nodes.common import GrfNode
+from grf_modal.nodes.common import message_class
+from grf_modal.nodes.common import Pacer
+from grf_modal.nodes.common import run
+from grf_modal.nodes.common import stream_qos
+from grf_modal.stamps import split_ns
+
+TICK_S = 0.002
+
+
+@dataclass(frozen=True)
+class BagPlayerConfig:
+    bag: str = ''
+    rate: float = 1.0
+    loop: bool = False
+    topics: tuple = ('',)
+    start_offset_s: float = 0.0
+    clock: bool = False
+    wait_for_subscribers: int = 0
+    wait_timeout_s: float = 15.0
+    qos_depth: int = 1000
+    exit_at_end: bool = True
+
+    def validate(self) -> BagPlayerConfig:
+        if not self.bag:
+            raise ConfigError('bag must name a bag directory or .mcap file')
+        if not self.rate >= 0:
+            raise ConfigError(f'rate must be >= 0 (0 = as fast as possible), got {self.rate}')
+        if self.start_offset_s < 0:
+            raise ConfigError(f'start_offset_s must be >= 0, got {self.start_offset_s}')
+        if self.wait_for_subscribers < 0:
+            raise ConfigError(f'wait_for_subscribers must be >= 0, got '
+                              f'{self.wait_for_subscribers}')
+        return self
+
+
+DESCRIPTIONS = {
+    'bag': 'bag directory (rosbag2, metadata.yaml + .mcap files) or a single .mcap file',
+    'rate': 'replay speed factor (1 = original timing; 0 = as fast as possible)',
+    'loop': 'replay again at the end',
+    'topics': "topics to replay; [''] = all",
+    'start_offset_s': 'skip this much of the bag from its start (s)',
+    'clock': 'publish /clock from the bag time (for use_sim_time nodes)',
+    'wait_for_subscribers': 'wait until the first topic has this many subscriptions',
+    'wait_timeout_s': 'give up waiting for subscribers after this long (s)',
+    'qos_depth': 'history depth of each reliable publisher',
+    'exit_at_end': 'exit when the bag has been replayed (ignored with loop)',
+}
+
+
+class BagPlayer(GrfNode):
+    NAME = 'bag_player'
+
+    def __init__(self):
+        super().__init__('bag_player')
+        self.config = cfg = declare_config(self, BagPlayerConfig, DESCRIPTIONS)
+        wanted = {t for t in cfg.topics if t} or None
+        try:
+            records = list(iter_raw(cfg.bag, wanted))
+        except BagError as exc:
+            raise ConfigError(f'bag: {exc}') from None
+        self.pubs = {}
+        for topic, msgtype, _, _ in records:
+            if topic in self.pubs:
+                continue
+            try:
+                self.pubs[topic] = self.create_publisher(message_class(msgtype), topic,
+                                                         stream_qos(cfg.qos_depth))
+            except ValueError as exc:
+                self.pubs[topic] = None
+                self.diagnostics.reject('unknown_type', f'{topic}: {exc}')
+        if not records:
+            self.get_logger().warning(f'{cfg.bag}: no messages to replay')
+        t0 = records[0][2] if records else 0
+        self.records = [r for r in records if r[2] - t0 >= cfg.start_offset_s * 1e9
+                        and self.pubs.get(r[0]) is not None]
+        self.clock_pub = self.create_publisher(Clock, '/clock', 10) if cfg.clock else None
+        self.get_logger().info(f'replaying {len(self.records)} messages of {cfg.bag} on '
+                               f'{sorted(t for t, p in self.pubs.items() if p)}')
+        self._wait_subscribers()
+        self.pacer = Pacer([r[2] * 1e-9 for r in self.records] or [0.0], cfg.rate)
+        self.timer = self.create_timer(TICK_S, self._tick)
+        self._started = time.monotonic()
+
+    def _wait_subscribers(self):
+        n = self.config.wait_for_subscribers
+        pubs = [p for p in self.pubs.values() if p is not None]
+        if n <= 0 or not pubs:
+            return
+        deadline = time.monotonic() + self.config.wait_timeout_s
+        while min(p.get_subscription_count() for p in pubs) < n and time.monotonic() < deadline:
+            time.sleep(0.01)
+
+    def _tick(self):
+        for i in self.pacer.due():
+            if i >= len(self.records):
+                break
+            topic, _, stamp, data = self.records[i]
+            self.pubs[topic].publish(data)
+            self.diagnostics.count(f'messages_out[{topic}]')
+            if self.clock_pub is not None:
+                msg = Clock()
+                msg.clock.sec, msg.clock.nanosec = split_ns(stamp)
+                self.clock_pub.publish(msg)
+        if self.pacer.done:
+            if self.config.loop:
+                self.pacer.restart()
+            elif not self.finished.done():
+                self.get_logger().info(f'finished: {len(self.records)} messages in '
+                                       f'{time.monotonic() - self._started:.2f} s')
+                self.diagnostics.publish()
+                if self.config.exit_at_end:
+                    self.finished.set_result(True)
+
+
+def main(args=None):
+    sys.exit(run(BagPlayer, args))
+
+
+if __name__ == '__main__':
+    main()

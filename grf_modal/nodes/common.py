@@ -1,0 +1,261 @@
+"""Shared adapter pieces of the nodes: parameters from a config dataclass, diagnostics, pacing,
+message conversion and the main() of every node. No science here."""
+from __future__ import annotations
+
+from dataclasses import fields
+from dataclasses import replace
+import importlib
+import signal
+import sys
+import threading
+import time
+
+from diagnostic_msgs.msg import DiagnosticArray
+from diagnostic_msgs.msg import DiagnosticStatus
+from diagnostic_msgs.msg import KeyValue
+from geometry_msgs.msg import WrenchStamped
+import numpy as np
+from rcl_interfaces.msg import ParameterDescriptor
+from rcl_interfaces.msg import SetParametersResult
+import rclpy
+from rclpy.node import Node
+from rclpy.task import Future
+from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import HistoryPolicy
+from rclpy.qos import QoSProfile
+from rclpy.qos import ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import MultiArrayDimension
+
+from grf_modal.errors import ConfigError
+from grf_modal.stamps import seconds
+from grf_modal.stamps import split_ns
+
+EXIT_CONFIG = 2
+
+
+def stream_qos(depth: int) -> QoSProfile:
+    """Reliable, keep-last depth: losses come from history depth, so keep it >= 1000."""
+    return QoSProfile(depth=depth, history=HistoryPolicy.KEEP_LAST,
+                      reliability=ReliabilityPolicy.RELIABLE)
+
+
+def declare_config(node, cls, descriptions: dict[str, str]):
+    """Declare every field of config dataclass cls as a parameter (descriptor with the field's
+    description), build and validate the config; run-time sets are validated the same way and
+    refused (old value kept) with the rule in the reason."""
+    defaults = cls()
+    for f in fields(cls):
+        # dynamic typing so that `-p rate:=2` (an integer) is accepted for a double;
+        # types are checked by _check_types with a message naming the parameter
+        node.declare_parameter(f.name, getattr(defaults, f.name),
+                               ParameterDescriptor(description=descriptions.get(f.name, ''),
+                                                   dynamic_typing=True))
+
+    def current():
+        return cls(**{f.name: _coerce(cls, f.name, node.get_parameter(f.name).value)
+                      for f in fields(cls)})
+
+    cfg = _validated(cls, current)
+
+    def on_set(params):
+        try:
+            names = {f.name for f in fields(cls)}
+            changes = {p.name: _coerce(cls, p.name, p.value) for p in params if p.name in names}
+            new = replace(node.config, **changes)
+            _check_types(cls, new)
+            new.validate()
+        except (ConfigError, TypeError) as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        node.config = new
+        node.on_config(new)
+        return SetParametersResult(successful=True)
+
+    node.add_on_set_parameters_callback(on_set)
+    return cfg
+
+
+def _coerce(cls, name, value):
+    """An integer given for a double parameter becomes a float."""
+    default = getattr(cls(), name)
+    if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    return value
+
+
+def _check_types(cls, cfg):
+    defaults = cls()
+    for f in fields(cls):
+        want, got = type(getattr(defaults, f.name)), getattr(cfg, f.name)
+        if want in (list, tuple) and isinstance(got, (list, tuple)):
+            continue
+        if not isinstance(got, want):
+            raise ConfigError(f'{f.name} must be a {want.__name__}, got {got!r}')
+
+
+def _validated(cls, current):
+    cfg = current()
+    _check_types(cls, cfg)
+    return cfg.validate()
+
+
+class GrfNode(Node):
+    """Base of every grf_modal node: a config, diagnostics, and a Future that completes when
+    the node's job is done (players at the end of their data)."""
+
+    NAME = 'grf_modal'
+
+    def __init__(self, name: str):
+        super().__init__(name)
+        self.finished = Future()
+        self.diagnostics = Diagnostics(self)
+
+    def on_config(self, config) -> None:
+        """Called after a run-time parameter change was accepted."""
+
+    def diagnostic_values(self) -> dict:
+        """Counters of the node's core objects, merged into each /diagnostics message."""
+        return {}
+
+    def close(self) -> None:
+        """Release resources before destroy_node (final diagnostics)."""
+        self.diagnostics.publish()
+
+
+class Diagnostics:
+    """Counters published on /diagnostics (DiagnosticArray) every period_s."""
+
+    def __init__(self, node, period_s: float = 1.0):
+        self.node = node
+        self.counters: dict[str, float] = {}
+        self._pub = node.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self._timer = node.create_timer(period_s, self.publish)
+        self._logged: set[str] = set()
+
+    def count(self, key: str, n: float = 1) -> None:
+        self.counters[key] = self.counters.get(key, 0) + n
+
+    def reject(self, reason: str, detail: str = '') -> None:
+        """Count a rejection; log the first of each reason, and every 1000th."""
+        key = f'rejected_{reason}'
+        self.count(key)
+        n = self.counters[key]
+        if n == 1 or n % 1000 == 0:
+            self.node.get_logger().warning(f'rejected ({reason}) x{int(n)}: {detail}')
+
+    def publish(self) -> None:
+        values = dict(self.counters)
+        values.update(self.node.diagnostic_values())
+        status = DiagnosticStatus(
+            level=DiagnosticStatus.WARN if any(k.startswith('rejected') and v
+                                               for k, v in values.items())
+            else DiagnosticStatus.OK,
+            name=f'grf_modal: {self.node.get_fully_qualified_name()}',
+            message='running', hardware_id='force_plate',
+            values=[KeyValue(key=k, value=f'{v:g}' if isinstance(v, (int, float)) else str(v))
+                    for k, v in sorted(values.items())])
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = self.node.get_clock().now().to_msg()
+        self._pub.publish(msg)
+
+
+class Pacer:
+    """Release items at their times (s from the first) scaled by 1/rate on the monotonic clock;
+    rate 0 releases everything at once. Polled from a ~500 Hz timer: publish all that is due."""
+
+    def __init__(self, times_s, rate: float, start_delay_s: float = 0.0):
+        self.times = np.asarray(times_s, dtype=float) - float(times_s[0]) if len(times_s) else \
+            np.zeros(0)
+        self.rate = rate
+        self.next = 0
+        self._t0 = time.monotonic() + start_delay_s
+
+    def restart(self) -> None:
+        self.next = 0
+        self._t0 = time.monotonic()
+
+    def due(self) -> range:
+        """Indices due now (advances)."""
+        now = time.monotonic() - self._t0
+        if now < 0:
+            return range(self.next, self.next)
+        if self.rate <= 0:
+            end = self.times.size
+        else:
+            end = int(np.searchsorted(self.times, now * self.rate, side='right'))
+        out = range(self.next, end)
+        self.next = end
+        return out
+
+    @property
+    def done(self) -> bool:
+        return self.next >= self.times.size
+
+
+def wrench(stamp_ns: int, fz: float, frame_id: str, fx: float = 0.0, fy: float = 0.0):
+    msg = WrenchStamped()
+    msg.header.stamp.sec, msg.header.stamp.nanosec = split_ns(stamp_ns)
+    msg.header.frame_id = frame_id
+    msg.wrench.force.x, msg.wrench.force.y, msg.wrench.force.z = fx, fy, fz
+    return msg
+
+
+def stamp_s(msg) -> float:
+    """Header stamp of msg in float seconds (grf_modal.stamps.seconds)."""
+    return seconds(msg.header.stamp.sec, msg.header.stamp.nanosec)
+
+
+def array_msg(dims_data) -> Float64MultiArray:
+    dims, data = dims_data
+    msg = Float64MultiArray()
+    msg.layout.dim = [MultiArrayDimension(label=label, size=size, stride=offset)
+                      for label, size, offset in dims]
+    msg.data = data
+    return msg
+
+
+def array_dims(msg):
+    return [(d.label, d.size, d.stride) for d in msg.layout.dim]
+
+
+def message_class(msgtype: str):
+    """The Python class of 'pkg/msg/Type'; ValueError if it is not installed."""
+    try:
+        pkg, kind, name = msgtype.split('/')
+        return getattr(importlib.import_module(f'{pkg}.{kind}'), name)
+    except (ValueError, ImportError, AttributeError):
+        raise ValueError(f'message type {msgtype!r} is not installed') from None
+
+
+def run(node_cls, args=None) -> int:
+    """main() of every node: build it, spin it in a background thread, and wait in the main
+    thread (where Python signal handlers run) for SIGINT/SIGTERM or node.finished. close() then
+    runs while the context is still valid (final stances, diagnostics, the bag summary), and
+    only then is rclpy shut down. A ConfigError at start-up ends with exit code 2."""
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = threading.Event()
+    for sig in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(sig, lambda *_: stop.set())
+    node = None
+    try:
+        node = node_cls()
+    except ConfigError as exc:
+        print(f'{node_cls.NAME}: invalid parameter: {exc}', file=sys.stderr)
+        rclpy.try_shutdown()
+        return EXIT_CONFIG
+    executor = SingleThreadedExecutor()
+    executor.add_node(node)
+    spinner = threading.Thread(target=executor.spin, daemon=True)
+    spinner.start()
+    node.finished.add_done_callback(lambda _: stop.set())
+    try:
+        while not stop.wait(0.1):
+            pass
+    finally:
+        executor.shutdown(timeout_sec=2.0)
+        spinner.join(timeout=2.0)
+        node.close()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0

@@ -1,0 +1,134 @@
+"""player: publish a force-plate recording as force_plate/wrench (WrenchStamped), in real time.
+
+header.stamp = the data's own time + start_offset_s; force in N, z up, frame force_plate.
+Samples are released by the clock from a 500 Hz timer (every sample due is published in the
+tick), which holds 2.5 kHz where one message per timer tick cannot.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+import sys
+import time
+
+from geometry_msgs.msg import WrenchStamped
+
+from grf_modal.errors import ConfigError
+from grf_modal.errors import GrfModalError
+from grf_modal.io.recording import default_recording_path
+from grf_modal.io.recording import read_recording
+from grf_modal.nodes.common import GrfNode
+from grf_modal.nodes.common import Pacer
+from grf_modal.nodes.common import run
+from grf_modal.nodes.common import stream_qos
+from grf_modal.nodes.common import wrench
+from grf_modal.stamps import to_ns
+
+TICK_S = 0.002
+
+
+@dataclass(frozen=True)
+class PlayerConfig:
+    file: str = ''
+    rate: float = 1.0
+    loop: bool = False
+    start_delay_s: float = 0.0
+    start_offset_s: float = 0.0
+    wait_for_subscribers: int = 0
+    wait_timeout_s: float = 15.0
+    frame_id: str = 'force_plate'
+    qos_depth: int = 1000
+    exit_at_end: bool = True
+
+    def validate(self) -> PlayerConfig:
+        if not self.rate >= 0:
+            raise ConfigError(f'rate must be >= 0 (0 = as fast as possible), got {self.rate}')
+        if self.start_delay_s < 0:
+            raise ConfigError(f'start_delay_s must be >= 0, got {self.start_delay_s}')
+        if self.start_offset_s < 0:
+            raise ConfigError(f'start_offset_s must be >= 0, got {self.start_offset_s}')
+        if self.wait_for_subscribers < 0:
+            raise ConfigError(f'wait_for_subscribers must be >= 0, got '
+                              f'{self.wait_for_subscribers}')
+        if self.qos_depth < 1:
+            raise ConfigError(f'qos_depth must be >= 1, got {self.qos_depth}')
+        return self
+
+
+DESCRIPTIONS = {
+    'file': "recording to play (.csv, .mot, .sto, .c3d, bag); '' = bundled treadmill data",
+    'rate': 'playback speed factor (1 = real time at the file rate; 0 = as fast as possible)',
+    'loop': 'start again at the end (stamps keep increasing by the recording length)',
+    'start_delay_s': 'seconds to wait before the first sample (s)',
+    'start_offset_s': 'added to the data time for header.stamp (s)',
+    'wait_for_subscribers': 'wait until this many subscriptions have matched (0 = no wait)',
+    'wait_timeout_s': 'give up waiting for subscribers after this long (s)',
+    'frame_id': 'header.frame_id of every sample',
+    'qos_depth': 'history depth of the reliable publisher',
+    'exit_at_end': 'exit when the recording has been played (ignored with loop)',
+}
+
+
+class Player(GrfNode):
+    NAME = 'player'
+
+    def __init__(self):
+        super().__init__('player')
+        self.config = cfg = self._declare()
+        try:
+            path = cfg.file or str(default_recording_path())
+            self.rec = read_recording(path)
+        except GrfModalError as exc:
+            raise ConfigError(f'file: {exc}') from None
+        self.pub = self.create_publisher(WrenchStamped, 'force_plate/wrench',
+                                         stream_qos(cfg.qos_depth))
+        self.get_logger().info(
+            f'playing {path}: {self.rec.t.size} samples at {self.rec.rate_hz:.1f} Hz, '
+            f'rate x{cfg.rate:g}, loop={cfg.loop}')
+        self._wait_subscribers()
+        self.pacer = Pacer(self.rec.t, cfg.rate, cfg.start_delay_s)
+        self._lap = 0
+        self._lap_s = self.rec.duration_s + 1.0 / self.rec.rate_hz
+        self._started = time.monotonic()
+        self.timer = self.create_timer(TICK_S, self._tick)
+
+    def _declare(self):
+        from grf_modal.nodes.common import declare_config
+        return declare_config(self, PlayerConfig, DESCRIPTIONS)
+
+    def _wait_subscribers(self):
+        n = self.config.wait_for_subscribers
+        if n <= 0:
+            return
+        deadline = time.monotonic() + self.config.wait_timeout_s
+        while self.pub.get_subscription_count() < n and time.monotonic() < deadline:
+            time.sleep(0.01)
+        got = self.pub.get_subscription_count()
+        if got < n:
+            self.get_logger().warning(f'only {got} of {n} subscribers after '
+                                      f'{self.config.wait_timeout_s} s; playing anyway')
+
+    def _tick(self):
+        rec, cfg = self.rec, self.config
+        offset = cfg.start_offset_s + self._lap * self._lap_s
+        for i in self.pacer.due():
+            self.pub.publish(wrench(to_ns(rec.t[i] + offset), float(rec.fz[i]), cfg.frame_id))
+            self.diagnostics.count('samples_out')
+        if self.pacer.done:
+            if cfg.loop:
+                self._lap += 1
+                self.pacer.restart()
+            elif not self.finished.done():
+                elapsed = time.monotonic() - self._started
+                self.get_logger().info(f'finished: {rec.t.size} samples in {elapsed:.2f} s')
+                self.diagnostics.counters['achieved_rate_hz'] = rec.t.size / max(elapsed, 1e-9)
+                self.diagnostics.publish()
+                if cfg.exit_at_end:
+                    self.finished.set_result(True)
+
+
+def main(args=None):
+    sys.exit(run(Player, args))
+
+
+if __name__ == '__main__':
+    main()

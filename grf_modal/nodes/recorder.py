@@ -1,0 +1,108 @@
+"""recorder: write topics to a rosbag2 directory in MCAP storage (zstd chunks).
+
+Subscriptions are raw (the CDR bytes go to the file untouched), each topic's type is taken from
+the graph when it appears, chunks are closed and the file flushed every flush_period_s (a SIGKILL
+loses at most that), and SIGINT/SIGTERM close the bag cleanly (summary + metadata.yaml).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from datetime import datetime
+import sys
+
+from grf_modal.errors import BagError
+from grf_modal.errors import ConfigError
+from grf_modal.io.bag_writer import BagWriter
+from grf_modal.nodes.common import declare_config
+from grf_modal.nodes.common import GrfNode
+from grf_modal.nodes.common import message_class
+from grf_modal.nodes.common import run
+from grf_modal.nodes.common import stream_qos
+
+DEFAULT_TOPICS = ['force_plate/wrench', 'stance/window', 'stance/modes', 'model/wrench',
+                  'lpm/wrench', 'lpm/comparison']
+
+
+@dataclass(frozen=True)
+class RecorderConfig:
+    output: str = ''
+    topics: tuple = tuple(DEFAULT_TOPICS)
+    flush_period_s: float = 0.5
+    qos_depth: int = 1000
+    discovery_period_s: float = 0.2
+
+    def validate(self) -> RecorderConfig:
+        if not 0 < self.flush_period_s <= 1.0:
+            raise ConfigError(f'flush_period_s must be in (0, 1] s, got {self.flush_period_s}')
+        if not self.topics:
+            raise ConfigError('topics must name at least one topic')
+        if self.qos_depth < 1:
+            raise ConfigError(f'qos_depth must be >= 1, got {self.qos_depth}')
+        if self.discovery_period_s <= 0:
+            raise ConfigError(f'discovery_period_s must be > 0, got {self.discovery_period_s}')
+        return self
+
+
+DESCRIPTIONS = {
+    'output': "bag directory to create; '' = grf_modal_<date>_<time> in the working directory",
+    'topics': 'topics to record (relative names resolve in the node namespace)',
+    'flush_period_s': 'close the chunk and flush the file this often (s): the loss bound on kill',
+    'qos_depth': 'history depth of each subscription (>= 1000 for 2.5 kHz)',
+    'discovery_period_s': 'how often to look for the recorded topics in the graph (s)',
+}
+
+
+class Recorder(GrfNode):
+    NAME = 'recorder'
+
+    def __init__(self):
+        super().__init__('recorder')
+        self.config = cfg = declare_config(self, RecorderConfig, DESCRIPTIONS)
+        out = cfg.output or datetime.now().strftime('grf_modal_%Y%m%d_%H%M%S')
+        try:
+            self.bag = BagWriter(out, flush_period_s=cfg.flush_period_s)
+        except (BagError, OSError) as exc:
+            raise ConfigError(f'output: {exc}') from None
+        self.wanted = {self.resolve_topic_name(t): t for t in cfg.topics}
+        self.subs = {}
+        self.timer = self.create_timer(cfg.discovery_period_s, self._discover)
+        self.flusher = self.create_timer(cfg.flush_period_s, self.bag.flush)
+        self.get_logger().info(f'recording {sorted(self.wanted)} to {out}')
+        self._discover()
+
+    def _discover(self):
+        for name, types in self.get_topic_names_and_types():
+            if name not in self.wanted or name in self.subs:
+                continue
+            msgtype = types[0]
+            try:
+                cls = message_class(msgtype)
+                self.bag.add_topic(name, msgtype)
+            except (ValueError, BagError) as exc:
+                self.diagnostics.reject('unknown_type', f'{name}: {exc}')
+                self.subs[name] = None
+                continue
+            self.subs[name] = self.create_subscription(
+                cls, name, lambda data, topic=name: self._on_message(topic, data),
+                stream_qos(self.config.qos_depth), raw=True)
+            self.get_logger().info(f'recording {name} ({msgtype})')
+
+    def _on_message(self, topic, data: bytes):
+        self.bag.write(topic, data, self.get_clock().now().nanoseconds)
+
+    def diagnostic_values(self):
+        return {f'messages[{k}]': v for k, v in self.bag.counts().items()}
+
+    def close(self):
+        self.bag.close()
+        counts = ', '.join(f'{k}: {v}' for k, v in self.bag.counts().items())
+        self.get_logger().info(f'closed {self.bag.path} ({counts})')
+        super().close()
+
+
+def main(args=None):
+    sys.exit(run(Recorder, args))
+
+
+if __name__ == '__main__':
+    main()

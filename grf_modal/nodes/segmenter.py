@@ -1,0 +1,116 @@
+"""segmenter: online stance detection on force_plate/wrench; one stance/window per stance.
+
+The callback only feeds the core StanceSegmenter (a few microseconds per sample); a completed
+stance is encoded with grf_modal.io.codec and published at once. Rejected samples (NaN, stamps
+that do not increase, gaps) and contacts (short, long) are counted in /diagnostics.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from dataclasses import fields
+import sys
+
+from geometry_msgs.msg import WrenchStamped
+from std_msgs.msg import Float64MultiArray
+
+from grf_modal.errors import ConfigError
+from grf_modal.io.codec import encode
+from grf_modal.io.codec import window_fields
+from grf_modal.nodes.common import array_msg
+from grf_modal.nodes.common import declare_config
+from grf_modal.nodes.common import GrfNode
+from grf_modal.nodes.common import run
+from grf_modal.nodes.common import stamp_s
+from grf_modal.nodes.common import stream_qos
+from grf_modal.stance import flag_names
+from grf_modal.stance import SegmenterConfig
+from grf_modal.stance import StanceSegmenter
+
+
+@dataclass(frozen=True)
+class SegmenterNodeConfig(SegmenterConfig):
+    saturation_N: float = 1e12          # a finite default: ROS parameters have no inf
+    rate_hz: float = 0.0
+    qos_depth: int = 1000
+    publish_partial: bool = True
+
+    def validate(self) -> SegmenterNodeConfig:
+        super().validate()
+        if self.rate_hz < 0:
+            raise ConfigError(f'rate_hz must be >= 0 (0 = estimate), got {self.rate_hz}')
+        if self.qos_depth < 1:
+            raise ConfigError(f'qos_depth must be >= 1, got {self.qos_depth}')
+        return self
+
+    def core(self) -> SegmenterConfig:
+        names = {f.name for f in fields(SegmenterConfig)}
+        return SegmenterConfig(**{n: getattr(self, n) for n in names})
+
+
+DESCRIPTIONS = {
+    'touchdown': 'rise above the baseline that opens a contact (N, or BW)',
+    'liftoff': 'fall below this above the baseline ends a contact (N, or BW; < touchdown)',
+    'edge_N': 'edges are refined to this level above the baseline (N)',
+    'threshold_unit': "'N' or 'BW' (thresholds in multiples of body_weight_N)",
+    'body_weight_N': 'body weight for BW thresholds (N)',
+    'min_contact_s': 'shorter contacts are rejected as taps (s)',
+    'max_contact_s': 'longer contacts are rejected (standing, walking) (s)',
+    'min_flight_s': 'a touchdown needs this much flight since the last liftoff (s)',
+    'liftoff_confirm_s': 'the force must stay below liftoff this long after the edge (s)',
+    'guard_s': 'flight samples this close to an edge do not update the baseline (s)',
+    'baseline_tau_s': 'time constant of the flight baseline average (s)',
+    'pretrigger_s': 'history kept to refine a touchdown back to the baseline (s)',
+    'max_gap_samples': 'longest gap inside a contact that is interpolated (samples)',
+    'saturation_N': 'samples at or above this are flagged saturated (N)',
+    'drift_warn_N': 'baseline change between stances that flags drift (N)',
+    'initial_baseline_N': 'baseline before the first flight (N)',
+    'rate_hz': 'nominal sample rate (Hz); 0 = estimated from the stamps',
+    'qos_depth': 'history depth of the wrench subscription (>= 1000 for 2.5 kHz)',
+    'publish_partial': 'publish stances cut by the start or end of the stream (flagged)',
+}
+
+
+class Segmenter(GrfNode):
+    NAME = 'segmenter'
+
+    def __init__(self):
+        super().__init__('segmenter')
+        self.config = declare_config(self, SegmenterNodeConfig, DESCRIPTIONS)
+        self.seg = StanceSegmenter(self.config.core(), rate_hz=self.config.rate_hz)
+        self.pub = self.create_publisher(Float64MultiArray, 'stance/window', 100)
+        self.sub = self.create_subscription(WrenchStamped, 'force_plate/wrench', self._on_wrench,
+                                            stream_qos(self.config.qos_depth))
+        self.get_logger().info(f'segmenting force_plate/wrench: {self.config.core()}')
+
+    def on_config(self, config):
+        self.seg.reconfigure(config.core())
+
+    def _on_wrench(self, msg):
+        stance = self.seg.push(stamp_s(msg), msg.wrench.force.z)
+        if stance is not None:
+            self._publish(stance)
+
+    def _publish(self, stance):
+        if not stance.complete and not self.config.publish_partial:
+            return
+        self.pub.publish(array_msg(encode(window_fields(stance))))
+        flags = ','.join(flag_names(stance.flags)) or 'none'
+        self.get_logger().info(
+            f'stance {stance.index}: {stance.touchdown_s:.3f}-{stance.liftoff_s:.3f} s, '
+            f'{stance.t.size} samples, offset {stance.offset_N:.1f} N, flags {flags}')
+
+    def diagnostic_values(self):
+        return {**self.seg.counters, 'baseline_N': self.seg.baseline_N}
+
+    def close(self):
+        for stance in self.seg.flush():
+            self._publish(stance)
+        super().close()
+
+
+def main(args=None):
+    sys.exit(run(Segmenter, args))
+
+
+if __name__ == '__main__':
+    main()

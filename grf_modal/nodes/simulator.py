@@ -1,0 +1,192 @@
+"""simulator: LPM GRFs for comparison (mode 'compare') or a synthetic runner (mode 'runner').
+
+compare: for each stance/window, the chosen LPM (catalogue parameters, or fitted to the stance
+when fit is true) aligned to the touchdown is published on lpm/wrench at the stance's stamps;
+when the stance's stance/modes has arrived too, lpm/comparison carries the NRMSE of the LPM and
+of the modal fit against the measured stance.
+runner: force_plate/wrench from the LPM's stance repeated at step_frequency_hz, with flights
+between, at sample_rate_hz (seeded noise optional), so the graph runs with no dataset.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+import sys
+
+from geometry_msgs.msg import WrenchStamped
+import numpy as np
+from std_msgs.msg import Float64MultiArray
+
+from grf_modal.errors import CodecError
+from grf_modal.errors import ConfigError
+from grf_modal.io.codec import COMPARISON_FIELDS
+from grf_modal.io.codec import decode
+from grf_modal.io.codec import decode_window
+from grf_modal.io.codec import encode
+from grf_modal.io.codec import MODES_FIELDS
+from grf_modal.lpm import fittable
+from grf_modal.lpm import get_model
+from grf_modal.lpm import MODELS
+from grf_modal.lpm.fitting import fit_lpm
+from grf_modal.lpm.fitting import model_grf
+from grf_modal.modal_model import nrmse_pct
+from grf_modal.nodes.common import array_dims
+from grf_modal.nodes.common import array_msg
+from grf_modal.nodes.common import declare_config
+from grf_modal.nodes.common import GrfNode
+from grf_modal.nodes.common import Pacer
+from grf_modal.nodes.common import run
+from grf_modal.nodes.common import stream_qos
+from grf_modal.nodes.common import wrench
+from grf_modal.stamps import to_ns
+from grf_modal.stance import PARTIAL
+from grf_modal.synthetic import runner_stream
+
+TICK_S = 0.002
+
+
+@dataclass(frozen=True)
+class SimulatorConfig:
+    mode: str = 'compare'
+    model: str = 'lpm3_soft'
+    fit: bool = False
+    body_mass_kg: float = 75.08
+    step_frequency_hz: float = 2.8
+    sample_rate_hz: float = 1000.0
+    n_steps: int = 20
+    noise_N: float = 0.0
+    seed: int = 0
+    rate: float = 1.0
+    frame_id: str = 'force_plate'
+    wait_for_subscribers: int = 0
+    qos_depth: int = 1000
+
+    def validate(self) -> SimulatorConfig:
+        if self.mode not in ('compare', 'runner'):
+            raise ConfigError(f"mode must be 'compare' or 'runner', got {self.mode!r}")
+        if self.model not in MODELS:
+            raise ConfigError(f"model must be one of {', '.join(sorted(MODELS))}, "
+                              f"got {self.model!r}")
+        for name in ('body_mass_kg', 'step_frequency_hz', 'sample_rate_hz'):
+            if not getattr(self, name) > 0:
+                raise ConfigError(f'{name} must be > 0, got {getattr(self, name)}')
+        if self.n_steps < 1:
+            raise ConfigError(f'n_steps must be >= 1, got {self.n_steps}')
+        if self.noise_N < 0:
+            raise ConfigError(f'noise_N must be >= 0, got {self.noise_N}')
+        if not self.rate >= 0:
+            raise ConfigError(f'rate must be >= 0, got {self.rate}')
+        return self
+
+
+DESCRIPTIONS = {
+    'mode': "'compare' (LPM beside each measured stance) or 'runner' (synthetic stream)",
+    'model': 'LPM of the catalogue (grf-modal models lists them)',
+    'fit': "compare mode: fit the model's free parameters to each stance",
+    'body_mass_kg': 'runner body mass for fitted models (kg)',
+    'step_frequency_hz': 'runner mode: steps per second (Hz)',
+    'sample_rate_hz': 'runner mode: force-plate sample rate (Hz)',
+    'n_steps': 'runner mode: number of stances to publish',
+    'noise_N': 'runner mode: white noise SD added to every sample (N)',
+    'seed': 'runner mode: noise seed',
+    'rate': 'runner mode: speed factor (1 = real time)',
+    'frame_id': 'header.frame_id of published wrenches',
+    'wait_for_subscribers': 'runner mode: wait for this many subscriptions first',
+    'qos_depth': 'history depth of the reliable wrench publishers',
+}
+
+
+class Simulator(GrfNode):
+    NAME = 'simulator'
+
+    def __init__(self):
+        super().__init__('simulator')
+        self.config = cfg = declare_config(self, SimulatorConfig, DESCRIPTIONS)
+        self.model = get_model(cfg.model)
+        if cfg.mode == 'runner':
+            self._start_runner()
+        else:
+            self.lpm_pub = self.create_publisher(WrenchStamped, 'lpm/wrench',
+                                                 stream_qos(cfg.qos_depth))
+            self.cmp_pub = self.create_publisher(Float64MultiArray, 'lpm/comparison', 100)
+            self.windows, self.modal = {}, {}
+            self.create_subscription(Float64MultiArray, 'stance/window', self._on_window, 100)
+            self.create_subscription(Float64MultiArray, 'stance/modes', self._on_modes, 100)
+        self.get_logger().info(f'{cfg.mode} mode with {cfg.model}')
+
+    def _start_runner(self):
+        cfg = self.config
+        try:
+            self.t, self.f, self.n_stances = runner_stream(
+                self.model, cfg.step_frequency_hz, cfg.sample_rate_hz, cfg.n_steps,
+                noise_N=cfg.noise_N, seed=cfg.seed)
+        except ValueError as exc:
+            raise ConfigError(f'step_frequency_hz: {exc}') from None
+        self.pub = self.create_publisher(WrenchStamped, 'force_plate/wrench',
+                                         stream_qos(cfg.qos_depth))
+        if cfg.wait_for_subscribers:
+            import time
+            deadline = time.monotonic() + 15.0
+            while (self.pub.get_subscription_count() < cfg.wait_for_subscribers
+                   and time.monotonic() < deadline):
+                time.sleep(0.01)
+        self.pacer = Pacer(self.t, cfg.rate)
+        self.diagnostics.counters['stances_simulated'] = self.n_stances
+        self.create_timer(TICK_S, self._tick)
+
+    def _tick(self):
+        for i in self.pacer.due():
+            self.pub.publish(wrench(to_ns(self.t[i]), float(self.f[i]), self.config.frame_id))
+            self.diagnostics.count('samples_out')
+        if self.pacer.done and not self.finished.done():
+            self.get_logger().info(f'runner finished: {self.n_stances} stances, '
+                                   f'{self.t.size} samples')
+            self.diagnostics.publish()
+            self.finished.set_result(True)
+
+    def _on_window(self, msg):
+        try:
+            w = decode_window(array_dims(msg), msg.data)
+        except CodecError as exc:
+            self.diagnostics.reject('malformed_window', str(exc))
+            return
+        if int(w['flags']) & PARTIAL:
+            return
+        t = w['t_s'] - w['t_s'][0]
+        if self.config.fit:
+            build, start = fittable(self.config.model, self.config.body_mass_kg)
+            res = fit_lpm(build, start, t, w['fz_N'])
+            lpm = model_grf(build, list(res.params.values()), list(res.params), t)
+        else:
+            tl, fl = self.model.stance(w['rate_hz'])
+            lpm = np.interp(t, tl, fl, right=0.0)
+        for ti, fi in zip(w['t_s'], lpm + w['offset_N']):
+            self.lpm_pub.publish(wrench(to_ns(ti), float(fi), self.config.frame_id))
+        index = int(w['index'])
+        self.windows[index] = (w['touchdown_s'], nrmse_pct(w['fz_N'], lpm))
+        self._compare(index)
+
+    def _on_modes(self, msg):
+        try:
+            m = decode(array_dims(msg), msg.data, MODES_FIELDS)
+        except CodecError as exc:
+            self.diagnostics.reject('malformed_modes', str(exc))
+            return
+        self.modal[int(m['index'])] = m['nrmse_pct']
+        self._compare(int(m['index']))
+
+    def _compare(self, index):
+        if index not in self.windows or index not in self.modal:
+            return
+        touchdown, lpm_nrmse = self.windows.pop(index)
+        fields = dict(zip(COMPARISON_FIELDS,
+                          (index, touchdown, lpm_nrmse, self.modal.pop(index))))
+        self.cmp_pub.publish(array_msg(encode(fields)))
+        self.diagnostics.count('comparisons')
+
+
+def main(args=None):
+    sys.exit(run(Simulator, args))
+
+
+if __name__ == '__main__':
+    main()
