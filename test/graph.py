@@ -1,0 +1,88 @@
+"""Helpers of the launch-free multi-process tests: isolated ROS environments and node processes."""
+from __future__ import annotations
+
+import itertools
+import os
+from pathlib import Path
+import signal
+import subprocess
+import sys
+import time
+
+_ids = itertools.count()
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def ros_env(tmp_path) -> dict:
+    """Environment of one test's graph: its own domain (1-100), localhost discovery, UDP only
+    (no /dev/shm segments left by killed processes), logs under tmp_path."""
+    env = dict(os.environ)
+    env.update({
+        'ROS_DOMAIN_ID': str(1 + (os.getpid() * 7 + next(_ids)) % 100),
+        'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST',
+        'ROS_LOG_DIR': str(tmp_path / 'ros_log'),
+        'FASTDDS_BUILTIN_TRANSPORTS': 'UDPv4',
+        'AMENT_PREFIX_PATH': sys.prefix,
+        'PYTHONUNBUFFERED': '1',
+    })
+    return env
+
+
+class Graph:
+    """Node processes of one test; stopped (SIGINT, then SIGKILL) at the end."""
+
+    def __init__(self, tmp_path):
+        self.tmp = tmp_path
+        self.env = ros_env(tmp_path)
+        self.procs: dict[str, subprocess.Popen] = {}
+
+    def start(self, node: str, *params: str, name: str | None = None, script=None):
+        """Start grf_modal.nodes.<node> (or a script) with -p params; returns the process."""
+        name = name or node
+        cmd = [sys.executable, str(script)] if script else [sys.executable, '-m',
+                                                            f'grf_modal.nodes.{node}']
+        if params:
+            cmd += ['--ros-args'] + [x for p in params for x in ('-p', p)]
+        log = (self.tmp / f'{name}.log').open('w')
+        proc = subprocess.Popen(cmd, env=self.env, stdout=log, stderr=subprocess.STDOUT,
+                                cwd=self.tmp)
+        self.procs[name] = proc
+        return proc
+
+    def log(self, name: str) -> str:
+        return (self.tmp / f'{name}.log').read_text()
+
+    def wait(self, name: str, timeout: float) -> int:
+        return self.procs[name].wait(timeout=timeout)
+
+    def stop(self, name: str, sig=signal.SIGINT, timeout: float = 15.0) -> int:
+        proc = self.procs[name]
+        if proc.poll() is None:
+            proc.send_signal(sig)
+        try:
+            return proc.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            proc.kill()
+            return proc.wait()
+
+    def wait_for_log(self, name: str, text: str, timeout: float = 15.0) -> None:
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if text in self.log(name):
+                return
+            if self.procs[name].poll() is not None:
+                break
+            time.sleep(0.05)
+        raise AssertionError(f'{name} did not log {text!r} in {timeout} s:\n{self.log(name)}')
+
+    def close(self):
+        for name in list(self.procs):
+            self.stop(name, timeout=5.0)
+
+
+def wait_graph(env, counts: dict[str, int]) -> None:
+    """Block until each topic has the given number of subscriptions (15 s deadline)."""
+    args = [f'{t}={n}' for t, n in counts.items()]
+    out = subprocess.run([sys.executable, str(ROOT / 'test' / 'wait_graph.py'), *args],
+                         env=env, capture_output=True, text=True, timeout=30)
+    assert out.returncode == 0, f'graph not matched: {out.stderr}'

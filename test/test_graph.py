@@ -1,0 +1,143 @@
+"""Launch-free multi-process tests: real node processes, real DDS, real MCAP files read back
+with an independent reader (mcap + mcap_ros2, not rosbags)."""
+from pathlib import Path
+import signal
+
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+import numpy as np
+import pytest
+
+from graph import Graph
+from graph import ROOT
+from graph import wait_graph
+from grf_modal.batch import analyse
+from grf_modal.io.codec import MODES_FIELDS
+from grf_modal.io.recording import Recording
+from grf_modal.modal_model import PARAM_NAMES
+from grf_modal.stamps import roundtrip
+
+PIPE_TOPICS = {'/force_plate/wrench': 2, '/stance/window': 2, '/stance/modes': 1,
+               '/model/wrench': 1}
+
+
+def read_bag(bag_dir: Path) -> dict[str, list]:
+    """topic -> decoded messages, with mcap's own reader and decoder."""
+    out: dict[str, list] = {}
+    for path in sorted(bag_dir.glob('*.mcap')):
+        with path.open('rb') as fh:
+            reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+            for _, channel, _, msg in reader.iter_decoded_messages():
+                out.setdefault(channel.topic, []).append(msg)
+    return out
+
+
+def modes_of(msgs):
+    """index -> 12 parameters of decoded stance/modes messages."""
+    out = {}
+    for m in msgs:
+        labels = [d.label for d in m.layout.dim]
+        assert tuple(labels) == MODES_FIELDS
+        field = {d.label: m.data[d.stride] for d in m.layout.dim}
+        out[int(field['index'])] = np.array([field[p] for p in PARAM_NAMES])
+    return out
+
+
+def run_pipeline(tmp_path, source: list[str], source_node: str, bag: Path, last_fit: str, *,
+                 record=('force_plate/wrench', 'stance/window', 'stance/modes',
+                         'model/wrench')):
+    g = Graph(tmp_path)
+    try:
+        g.start('recorder', f'output:={bag}', f'topics:={list(record)}'.replace("'", '"'))
+        g.start('decomposer')
+        g.start('segmenter')
+        counts = {t: n for t, n in PIPE_TOPICS.items() if t[1:] in record}
+        counts['/force_plate/wrench'] = 2 if 'force_plate/wrench' in record else 1
+        wait_graph(g.env, counts)
+        g.start(source_node, *source)
+        assert g.wait(source_node, timeout=120) == 0, g.log(source_node)
+        g.wait_for_log('decomposer', last_fit, timeout=20)
+        for name in ('segmenter', 'decomposer'):
+            assert g.stop(name) == 0, g.log(name)
+        # the recorder gets what is in flight before it stops
+        assert g.stop('recorder', sig=signal.SIGTERM) == 0, g.log('recorder')
+        return g
+    finally:
+        g.close()
+
+
+@pytest.fixture(scope='module')
+def live_bag(tmp_path_factory):
+    """The bundled real data played at 2x through player -> segmenter -> decomposer, recorded."""
+    tmp = tmp_path_factory.mktemp('live')
+    bag = tmp / 'bag'
+    g = run_pipeline(tmp, ['wait_for_subscribers:=2', 'rate:=2.0'], 'player', bag,
+                     'stance 94:')
+    return bag, g
+
+
+def test_every_stance_arrives_and_fits_equal_the_offline_core(live_bag, treadmill):
+    bag, _ = live_bag
+    msgs = read_bag(bag)
+    assert len(msgs['/force_plate/wrench']) == treadmill.t.size
+    # offline: the same samples, with the stamps as they travel (ns rounding)
+    rec = Recording(t=np.array([roundtrip(t) for t in treadmill.t]), fz=treadmill.fz)
+    offline = {r.stance.index: r.fit.params.as_array() for r in analyse(rec) if r.fit}
+    online = modes_of(msgs['/stance/modes'])
+    assert sorted(online) == sorted(offline)
+    assert len(online) == 94
+    for index, params in offline.items():
+        np.testing.assert_allclose(online[index], params, rtol=1e-9, atol=1e-9)
+    assert len(msgs['/stance/window']) == 96          # 94 + 2 partial, flagged
+
+
+def test_recorded_counts_equal_published_counts(live_bag):
+    bag, g = live_bag
+    import yaml
+    meta = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    by_topic = {t['topic_metadata']['name']: t['message_count']
+                for t in meta['topics_with_message_count']}
+    msgs = read_bag(bag)
+    assert by_topic == {k: len(v) for k, v in msgs.items()}
+    # what the nodes said they published
+    assert g.log('segmenter').count('] [segmenter]: stance ') == by_topic['/stance/window']
+    fitted = g.log('decomposer').count('NRMSE')
+    assert fitted == by_topic['/stance/modes']
+    windows = [m for m in msgs['/stance/window']]
+    n_model = sum(d.size for m in windows for d in m.layout.dim if d.label == 't_s'
+                  and not int(m.data[[x.label for x in m.layout.dim].index('flags')]) & 3)
+    assert by_topic['/model/wrench'] == n_model
+
+
+def test_replaying_the_bag_reproduces_stances_and_fits(live_bag, tmp_path):
+    bag, _ = live_bag
+    replay = tmp_path / 'replay'
+    run_pipeline(tmp_path, [f'bag:={bag}', 'topics:=["/force_plate/wrench"]',
+                            'wait_for_subscribers:=1', 'rate:=2.0'], 'bag_player', replay,
+                 'stance 94:', record=('stance/window', 'stance/modes'))
+    first = modes_of(read_bag(bag)['/stance/modes'])
+    again = modes_of(read_bag(replay)['/stance/modes'])
+    assert sorted(again) == sorted(first)
+    for index in first:
+        np.testing.assert_array_equal(again[index], first[index])
+
+
+def test_runner_mode_feeds_the_graph_and_a_user_script_prints_modes(tmp_path):
+    g = Graph(tmp_path)
+    try:
+        g.start('segmenter')
+        g.start('decomposer')
+        g.start('print_modes', script=ROOT / 'examples' / 'print_modes.py')
+        wait_graph(g.env, {'/force_plate/wrench': 1, '/stance/window': 1, '/stance/modes': 1})
+        g.start('simulator', 'mode:=runner', 'model:=lpm3_soft', 'n_steps:=8',
+                'step_frequency_hz:=2.0', 'noise_N:=5.0', 'rate:=2.0', 'wait_for_subscribers:=1')
+        assert g.wait('simulator', timeout=60) == 0, g.log('simulator')
+        g.wait_for_log('decomposer', 'stance 7:', timeout=15)
+        out = g.log('print_modes')
+        lines = [line for line in out.splitlines() if line.startswith('stance ')]
+        assert len(lines) == 8, out
+        assert all('G1=' in line and 'a3=' in line for line in lines)
+        nrmse = [float(line.split('nrmse=')[1].split('%')[0]) for line in lines]
+        assert max(nrmse) < 2.0
+    finally:
+        g.close()
