@@ -8,13 +8,13 @@ from mcap_ros2.decoder import DecoderFactory
 import numpy as np
 import pytest
 
-from graph import Graph
-from graph import ROOT
-from graph import wait_graph
 from grf_modal.batch import analyse
 from grf_modal.io.codec import MODES_FIELDS
 from grf_modal.io.recording import Recording
 from grf_modal.modal_model import PARAM_NAMES
+from grf_modal.procs import Graph
+from grf_modal.procs import ROOT
+from grf_modal.procs import wait_graph
 from grf_modal.stamps import roundtrip
 
 PIPE_TOPICS = {'/force_plate/wrench': 2, '/stance/window': 2, '/stance/modes': 1,

@@ -1,4 +1,5 @@
-"""Helpers of the launch-free multi-process tests: isolated ROS environments and node processes."""
+"""Launch-free process management: isolated ROS environments and node processes (used by the
+demo and the multi-process tests; no rclpy here)."""
 from __future__ import annotations
 
 import itertools
@@ -13,12 +14,12 @@ _ids = itertools.count()
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def ros_env(tmp_path) -> dict:
+def ros_env(tmp_path, domain_id: int | None = None) -> dict:
     """Environment of one test's graph: its own domain (1-100), localhost discovery, UDP only
     (no /dev/shm segments left by killed processes), logs under tmp_path."""
     env = dict(os.environ)
     env.update({
-        'ROS_DOMAIN_ID': str(1 + (os.getpid() * 7 + next(_ids)) % 100),
+        'ROS_DOMAIN_ID': str(domain_id or 1 + (os.getpid() * 7 + next(_ids)) % 100),
         'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST',
         'ROS_LOG_DIR': str(tmp_path / 'ros_log'),
         'FASTDDS_BUILTIN_TRANSPORTS': 'UDPv4',
@@ -31,9 +32,9 @@ def ros_env(tmp_path) -> dict:
 class Graph:
     """Node processes of one test; stopped (SIGINT, then SIGKILL) at the end."""
 
-    def __init__(self, tmp_path):
-        self.tmp = tmp_path
-        self.env = ros_env(tmp_path)
+    def __init__(self, tmp_path, domain_id: int | None = None):
+        self.tmp = Path(tmp_path)
+        self.env = ros_env(self.tmp, domain_id)
         self.procs: dict[str, subprocess.Popen] = {}
 
     def start(self, node: str, *params: str, name: str | None = None, script=None):
@@ -83,6 +84,6 @@ class Graph:
 def wait_graph(env, counts: dict[str, int]) -> None:
     """Block until each topic has the given number of subscriptions (15 s deadline)."""
     args = [f'{t}={n}' for t, n in counts.items()]
-    out = subprocess.run([sys.executable, str(ROOT / 'test' / 'wait_graph.py'), *args],
+    out = subprocess.run([sys.executable, '-m', 'grf_modal.graph_wait', *args],
                          env=env, capture_output=True, text=True, timeout=30)
     assert out.returncode == 0, f'graph not matched: {out.stderr}'

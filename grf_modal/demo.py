@@ -1,0 +1,84 @@
+"""The demo: the whole graph on the bundled real data, in separate processes.
+
+recorder + decomposer + segmenter + simulator (compare) + a stance/modes printer, then the
+player at real time (--rate); prints a per-stance table as fits arrive and leaves an MCAP bag.
+"""
+from __future__ import annotations
+
+import argparse
+from datetime import datetime
+from pathlib import Path
+import signal
+import sys
+import tempfile
+import time
+
+from grf_modal.procs import Graph
+from grf_modal.procs import ROOT
+from grf_modal.procs import wait_graph
+
+TOPICS = ['force_plate/wrench', 'stance/window', 'stance/modes', 'model/wrench', 'lpm/wrench',
+          'lpm/comparison']
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument('--file', default='', help='recording to play (default: bundled data)')
+    p.add_argument('--rate', type=float, default=1.0, help='playback speed factor')
+    p.add_argument('--out', default='', help='bag directory (default out/demo_<time>)')
+    p.add_argument('--domain-id', type=int, default=37)
+    args = p.parse_args(argv)
+    out = Path(args.out or ROOT / 'out' / datetime.now().strftime('demo_%Y%m%d_%H%M%S'))
+    out.parent.mkdir(parents=True, exist_ok=True)
+    logs = Path(tempfile.mkdtemp(prefix='grf_modal_demo_'))
+    g = Graph(logs, domain_id=args.domain_id)
+    try:
+        g.start('recorder', f'output:={out}', 'topics:=' + str(TOPICS).replace("'", '"'))
+        g.start('decomposer')
+        g.start('segmenter')
+        g.start('simulator', 'mode:=compare', 'model:=lpm3_soft')
+        g.start('print_modes', script=ROOT / 'examples' / 'print_modes.py')
+        wait_graph(g.env, {'/force_plate/wrench': 2, '/stance/window': 3, '/stance/modes': 3})
+        player = ['wait_for_subscribers:=2', f'rate:={args.rate}']
+        if args.file:
+            player.append(f'file:={args.file}')
+        print(f'playing {"bundled treadmill data" if not args.file else args.file} at '
+              f'x{args.rate:g}; recording to {out} (logs in {logs})', flush=True)
+        g.start('player', *player)
+        shown = 0
+        while g.procs['player'].poll() is None:
+            shown = _show(g, shown)
+            time.sleep(0.2)
+        deadline = time.monotonic() + 15
+        while time.monotonic() < deadline and not _all_fitted(g):
+            shown = _show(g, shown)
+            time.sleep(0.2)
+        time.sleep(0.5)
+        _show(g, shown)
+        for name in ('print_modes', 'simulator', 'segmenter', 'decomposer'):
+            g.stop(name)
+        g.stop('recorder', sig=signal.SIGTERM)
+        print(g.log('recorder').strip().splitlines()[-1].split(']: ')[-1])
+        print(f'bag: {out}  (open it in Foxglove or PlotJuggler, see README)')
+        return 0 if g.procs['player'].returncode == 0 else 1
+    finally:
+        g.close()
+
+
+def _show(g, shown: int) -> int:
+    lines = [x for x in g.log('print_modes').splitlines() if x.startswith('stance ')]
+    for line in lines[shown:]:
+        print(line, flush=True)
+    return len(lines)
+
+
+def _all_fitted(g) -> bool:
+    """Every full stance the segmenter published has been fitted and printed."""
+    full = [x for x in g.log('segmenter').splitlines()
+            if '[segmenter]: stance ' in x and 'partial' not in x]
+    printed = [x for x in g.log('print_modes').splitlines() if x.startswith('stance ')]
+    return len(printed) >= len(full)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,11 @@
+#!/usr/bin/env bash
+# Create .venv (python3 -m venv) and install grf_modal with ROS 2 Jazzy wheels and test tools.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+if [ ! -x .venv/bin/python ]; then
+  python3 -m venv .venv
+fi
+.venv/bin/python -m pip install -q --disable-pip-version-check -e '.[ros,test]' 2>&1 \
+  | grep -v "^WARNING: Location" || true
+.venv/bin/python -c 'import grf_modal, rclpy, rosbags, mcap' \
+  || { echo "setup failed: grf_modal or its ROS wheels do not import" >&2; exit 1; }
