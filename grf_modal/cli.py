@@ -4,6 +4,9 @@
   grf-modal modal MODEL [--json]
   grf-modal simulate MODEL --out FILE.csv [--rate HZ]
   grf-modal models
+  grf-modal bag-info BAG | bag-repair BAG
+  grf-modal report PATH [--out DIR] [--workers N]
+  grf-modal lpm-compare PATH --model NAME [--body-mass KG]
 
 Bad input ends with a one-line error and exit code 2.
 """
@@ -104,6 +107,54 @@ def cmd_models(_args) -> int:
     return 0
 
 
+def cmd_bag_info(args) -> int:
+    from collections import Counter
+    from grf_modal.io.bag_reader import iter_raw
+    counts, types, first, last = Counter(), {}, None, None
+    for topic, msgtype, stamp, _ in iter_raw(args.bag):
+        counts[topic] += 1
+        types[topic] = msgtype
+        first = stamp if first is None else first
+        last = stamp
+    print(f'{args.bag}: {sum(counts.values())} messages, '
+          f'{((last or 0) - (first or 0)) * 1e-9:.3f} s')
+    for topic in sorted(counts):
+        print(f'  {topic:28} {types[topic]:36} {counts[topic]:>8}')
+    return 0
+
+
+def cmd_bag_repair(args) -> int:
+    from grf_modal.io.bag_repair import repair_bag
+    rep = repair_bag(args.bag)
+    state = 'was truncated' if rep.truncated else 'was intact'
+    print(f'{args.bag}: {state}; rewrote {rep.files} file(s) with {rep.messages} messages')
+    for topic, n in sorted(rep.per_topic.items()):
+        print(f'  {topic:28} {n:>8}')
+    return 0
+
+
+def cmd_report(args) -> int:
+    from grf_modal.report import write_report
+    paths = write_report(args.path, args.out, workers=args.workers, stance=args.stance,
+                         method=args.method)
+    for p in paths:
+        print(p)
+    return 0
+
+
+def cmd_lpm_compare(args) -> int:
+    from grf_modal.report import lpm_compare
+    rows = lpm_compare(args.path, args.model, body_mass_kg=args.body_mass)
+    print(f'{"index":>5} {"touchdown_s":>11} {"lpm_nrmse_pct":>14} {"modal_nrmse_pct":>16}')
+    for r in rows:
+        print(f'{r["index"]:>5} {r["touchdown_s"]:>11.3f} {r["lpm_nrmse_pct"]:>14.2f} '
+              f'{r["modal_nrmse_pct"]:>16.2f}')
+    lpm = np.median([r['lpm_nrmse_pct'] for r in rows])
+    modal = np.median([r['modal_nrmse_pct'] for r in rows])
+    print(f'median NRMSE: {args.model} {lpm:.2f} %, modal model {modal:.2f} %')
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog='grf-modal', description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest='command', required=True)
@@ -124,6 +175,26 @@ def build_parser() -> argparse.ArgumentParser:
     sim.set_defaults(func=cmd_simulate)
     models = sub.add_parser('models', help='list the LPM catalogue')
     models.set_defaults(func=cmd_models)
+    info = sub.add_parser('bag-info', help='topics, types and counts of a bag')
+    info.add_argument('bag')
+    info.set_defaults(func=cmd_bag_info)
+    repair = sub.add_parser('bag-repair', help="rebuild a killed recorder's bag index")
+    repair.add_argument('bag')
+    repair.set_defaults(func=cmd_bag_repair)
+    report = sub.add_parser('report', help='per-stance tables, summary and figures')
+    report.add_argument('path')
+    report.add_argument('--out', default='report', help='output directory')
+    report.add_argument('--workers', type=int, default=0, help='processes (0 = all cores)')
+    report.add_argument('--stance', type=int, default=-1,
+                        help='stance index of the Fig. 27 panels (-1 = median NRMSE)')
+    report.add_argument('--method', choices=('joint', 'stagewise'), default='joint')
+    report.set_defaults(func=cmd_report)
+    cmp_ = sub.add_parser('lpm-compare', help="fit an LPM to each stance beside the modal model")
+    cmp_.add_argument('path')
+    cmp_.add_argument('--model', required=True)
+    cmp_.add_argument('--body-mass', type=float, default=0.0,
+                      help='runner mass (kg); 0 = mean force over whole steps / g')
+    cmp_.set_defaults(func=cmd_lpm_compare)
     return p
 
 

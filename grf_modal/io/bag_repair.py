@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from pathlib import Path
+import struct
 
 from mcap.exceptions import McapError
 from mcap.records import Channel
@@ -39,9 +40,8 @@ def _salvage(src: Path):
                     channels[record.id] = record
                 elif isinstance(record, Message):
                     messages.append(record)
-        except (McapError, EOFError, ValueError, OSError) as exc:
-            truncated = True
-            del exc
+        except (McapError, EOFError, ValueError, OSError, struct.error):
+            truncated = True            # a truncated or corrupt record: keep what came before
     return schemas, channels, messages, truncated
 
 

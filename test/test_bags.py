@@ -1,0 +1,120 @@
+"""Bags without ROS: our writer read back by mcap and rosbags, rosbag2's own bags, truncation,
+garbage and repair."""
+import shutil
+
+from mcap.reader import make_reader
+from mcap_ros2.decoder import DecoderFactory
+import pytest
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import get_typestore
+from rosbags.typesys import Stores
+import yaml
+
+from grf_modal.errors import BagError
+from grf_modal.io.bag_reader import iter_raw
+from grf_modal.io.bag_reader import read_wrench_bag
+from grf_modal.io.bag_repair import repair_bag
+from grf_modal.io.bag_writer import BagWriter
+from grf_modal.procs import ROOT
+
+STORE = get_typestore(Stores.ROS2_JAZZY)
+ROSBAG2 = ROOT / 'test' / 'data' / 'rosbag2'
+Wrench = STORE.types['geometry_msgs/msg/WrenchStamped']
+Header = STORE.types['std_msgs/msg/Header']
+Time = STORE.types['builtin_interfaces/msg/Time']
+Vec = STORE.types['geometry_msgs/msg/Vector3']
+WrenchT = STORE.types['geometry_msgs/msg/Wrench']
+
+
+def cdr_wrench(i: int) -> bytes:
+    msg = Wrench(header=Header(stamp=Time(sec=i // 1000, nanosec=(i % 1000) * 1_000_000),
+                               frame_id='force_plate'),
+                 wrench=WrenchT(force=Vec(x=0.0, y=0.0, z=float(i)),
+                                torque=Vec(x=0.0, y=0.0, z=0.0)))
+    return bytes(STORE.serialize_cdr(msg, 'geometry_msgs/msg/WrenchStamped'))
+
+
+def write(path, n, close=True):
+    w = BagWriter(path, flush_period_s=1e9)
+    w.add_topic('/force_plate/wrench', 'geometry_msgs/msg/WrenchStamped')
+    for i in range(n):
+        w.write('/force_plate/wrench', cdr_wrench(i), 1_000_000 * i + 1)
+    if close:
+        w.close()
+    return w
+
+
+def test_written_bag_is_read_by_mcap_and_by_rosbags(tmp_path):
+    write(tmp_path / 'b', 500)
+    with (tmp_path / 'b' / 'b_0.mcap').open('rb') as fh:
+        msgs = [m for _, _, _, m in make_reader(
+            fh, decoder_factories=[DecoderFactory()]).iter_decoded_messages()]
+    assert [m.wrench.force.z for m in msgs] == [float(i) for i in range(500)]
+    rec = read_wrench_bag(tmp_path / 'b')
+    assert rec.fz.tolist() == [float(i) for i in range(500)]
+    meta = yaml.safe_load((tmp_path / 'b' / 'metadata.yaml').read_text())
+    assert meta['rosbag2_bagfile_information']['message_count'] == 500
+
+
+def test_existing_output_is_refused(tmp_path):
+    (tmp_path / 'b').mkdir()
+    with pytest.raises(BagError, match='exists'):
+        BagWriter(tmp_path / 'b')
+
+
+def test_unflushed_killed_bag_is_repaired_up_to_the_last_flush(tmp_path):
+    """A writer that dies after flush() keeps everything flushed; repair rebuilds the index."""
+    w = write(tmp_path / 'k', 300, close=False)
+    w.flush()
+    for i in range(300, 350):                    # written but never flushed: lost
+        w.write('/force_plate/wrench', cdr_wrench(i), 1_000_000 * i + 1)
+    shutil.copy(tmp_path / 'k' / 'k_0.mcap', tmp_path / 'copy.mcap')   # the file as killed
+    (tmp_path / 'k2').mkdir()
+    shutil.move(tmp_path / 'copy.mcap', tmp_path / 'k2' / 'k2_0.mcap')
+    with pytest.raises(BagError, match='bag-repair'):
+        list(iter_raw(tmp_path / 'k2'))
+    report = repair_bag(tmp_path / 'k2')
+    assert report.truncated and report.messages == 300
+    with AnyReader([tmp_path / 'k2'], default_typestore=STORE) as reader:
+        assert reader.message_count == 300
+
+
+def test_truncated_mid_chunk_and_garbage_after_footer(tmp_path):
+    write(tmp_path / 't', 20000)                 # several 256 KiB chunks
+    path = tmp_path / 't' / 't_0.mcap'
+    data = path.read_bytes()
+    path.write_bytes(data[: len(data) // 2])
+    rep = repair_bag(tmp_path / 't')
+    assert rep.truncated and 5000 < rep.messages < 15000
+    write(tmp_path / 'g', 100)
+    gpath = tmp_path / 'g' / 'g_0.mcap'
+    gpath.write_bytes(gpath.read_bytes() + b'garbage after the footer')
+    assert repair_bag(tmp_path / 'g').messages == 100
+
+
+def test_bag_without_metadata_is_repaired(tmp_path):
+    write(tmp_path / 'm', 50)
+    (tmp_path / 'm' / 'metadata.yaml').unlink()
+    with pytest.raises(BagError):
+        list(iter_raw(tmp_path / 'm'))
+    assert repair_bag(tmp_path / 'm').messages == 50
+    assert len(list(iter_raw(tmp_path / 'm'))) == 50
+
+
+def test_rosbag2_split_bag_is_read_in_full():
+    """rosbag2's own 5-file split bag: 6074 std_msgs/String in 8 topics."""
+    msgs = list(iter_raw(ROSBAG2 / 'wbag'))
+    assert len(msgs) == 6074
+    assert len({m[0] for m in msgs}) == 8
+    assert [m[2] for m in msgs] == sorted(m[2] for m in msgs)
+
+
+def test_rosbag2_bag_with_foreign_types_lists_them():
+    msgs = list(iter_raw(ROSBAG2 / 'convert_b'))
+    assert {m[1] for m in msgs} == {'test_msgs/msg/Strings', 'test_msgs/msg/Empty'}
+    assert len(msgs) == 75
+
+
+def test_empty_bag(tmp_path):
+    write(tmp_path / 'e', 0)
+    assert list(iter_raw(tmp_path / 'e')) == []

@@ -1,0 +1,124 @@
+"""Faults of the graph and bad parameters, with real node processes."""
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+from rosbags.highlevel import AnyReader
+from rosbags.typesys import get_typestore
+from rosbags.typesys import Stores
+
+from grf_modal.io.bag_repair import repair_bag
+from grf_modal.procs import Graph
+from grf_modal.procs import ROOT
+from grf_modal.procs import ros_env
+from grf_modal.procs import wait_graph
+
+
+def run_node(tmp_path, node, *args):
+    return subprocess.run([sys.executable, '-m', f'grf_modal.nodes.{node}', '--ros-args',
+                           *args], env=ros_env(tmp_path), capture_output=True, text=True,
+                          timeout=60)
+
+
+@pytest.mark.parametrize('node, args, message', [
+    ('segmenter', ['--params-file', str(ROOT / 'test' / 'data' / 'bad_segmenter.yaml')],
+     'touchdown must be > 0'),
+    ('segmenter', ['-p', 'liftoff:=100.0'], 'liftoff must be > 0 and < touchdown'),
+    ('player', ['-p', 'rate:=-1.0'], 'rate must be >= 0'),
+    ('player', ['-p', 'file:=/no/such.csv'], 'file: /no/such.csv: no such file'),
+    ('decomposer', ['-p', 'method:=magic'], 'method must be one of joint, stagewise'),
+    ('simulator', ['-p', 'model:=nope'], 'model must be one of'),
+    ('simulator', ['-p', 'mode:=runner', '-p', 'step_frequency_hz:=5.0'], 'leaves no flight'),
+    ('recorder', ['-p', 'flush_period_s:=0.0'], 'flush_period_s must be in (0, 1]'),
+    ('bag_player', ['-p', 'bag:=/no/such/bag'], 'cannot open bag'),
+    ('segmenter', ['-p', 'touchdown:=abc'], 'touchdown must be a float'),
+])
+def test_invalid_parameter_at_start_exits_2_naming_it(tmp_path, node, args, message):
+    out = run_node(tmp_path, node, *args)
+    assert out.returncode == 2, out.stderr
+    assert message in out.stderr
+    assert 'Traceback' not in out.stderr
+
+
+def test_run_time_set_is_validated_and_the_old_value_kept(tmp_path):
+    g = Graph(tmp_path)
+    try:
+        g.start('segmenter')
+        g.wait_for_log('segmenter', 'segmenting')
+
+        def set_param(name, value):
+            return subprocess.run([sys.executable, '-m', 'grf_modal.param_set', '/segmenter',
+                                   name, value], env=g.env, capture_output=True, text=True,
+                                  timeout=30)
+        bad = set_param('touchdown', '-3.0')
+        assert bad.returncode == 1 and 'touchdown must be > 0' in bad.stdout
+        ok = set_param('touchdown', '80.0')
+        assert ok.returncode == 0, ok.stdout + ok.stderr
+        worse = set_param('liftoff', '90.0')          # > the touchdown just set
+        assert worse.returncode == 1 and 'liftoff must be > 0 and < touchdown' in worse.stdout
+    finally:
+        g.close()
+
+
+def test_recorder_killed_loses_at_most_a_second_and_repair_opens_it(tmp_path):
+    """SIGKILL once the segmenter has seen 12 stances (>= 3.9 s of 1 kHz data): after
+    bag-repair the bag opens in rosbags and holds every sample from the first up to at most
+    1 s before the kill, without a hole."""
+    g = Graph(tmp_path)
+    bag = tmp_path / 'killed'
+    try:
+        g.start('recorder', f'output:={bag}', 'topics:=["force_plate/wrench"]')
+        g.start('segmenter')
+        wait_graph(g.env, {'/force_plate/wrench': 2})
+        g.start('player', 'wait_for_subscribers:=2')
+        g.wait_for_log('segmenter', 'stance 12:', timeout=30)
+        g.procs['recorder'].send_signal(signal.SIGKILL)
+        g.procs['recorder'].wait(timeout=10)
+        last = [x for x in g.log('segmenter').splitlines() if '[segmenter]: stance ' in x][-1]
+        kill_data_s = float(last.split('-')[-1].split(' s,')[0])   # its liftoff (data time)
+        g.stop('player')
+    finally:
+        g.close()
+    report = repair_bag(bag)
+    store = get_typestore(Stores.ROS2_JAZZY)
+    with AnyReader([bag], default_typestore=store) as reader:
+        assert reader.message_count == report.messages
+        data_t = [m.header.stamp.sec + m.header.stamp.nanosec * 1e-9
+                  for m in (reader.deserialize(d, c.msgtype) for c, _, d in reader.messages())]
+    assert data_t[0] == 0.0
+    assert data_t[-1] >= kill_data_s - 1.0
+    assert len(data_t) == round(data_t[-1] * 1000) + 1          # no hole
+
+
+def test_recorder_stopped_with_sigterm_writes_a_complete_indexed_bag(tmp_path):
+    g = Graph(tmp_path)
+    bag = tmp_path / 'termed'
+    try:
+        g.start('recorder', f'output:={bag}', 'topics:=["force_plate/wrench"]')
+        wait_graph(g.env, {'/force_plate/wrench': 1})
+        g.start('simulator', 'mode:=runner', 'n_steps:=4', 'rate:=2.0', 'step_frequency_hz:=2.0',
+                'wait_for_subscribers:=1')
+        assert g.wait('simulator', timeout=60) == 0
+        time.sleep(0.5)        # let the last samples cross the wire before stopping
+        assert g.stop('recorder', sig=signal.SIGTERM) == 0
+    finally:
+        g.close()
+    with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
+        assert reader.message_count == 2400       # 0.2 s lead + 4 x 0.5 s + 0.2 s at 1 kHz
+    assert repair_bag(bag).truncated is False
+
+
+def test_bag_player_skips_foreign_types_and_replays_rosbag2_split_bags(tmp_path):
+    g = Graph(tmp_path)
+    try:
+        g.start('bag_player', f'bag:={ROOT / "test/data/rosbag2/convert_b"}', 'rate:=0.0')
+        assert g.wait('bag_player', timeout=30) == 0
+        assert 'not installed' in g.log('bag_player')
+        g.start('bag_player', f'bag:={ROOT / "test/data/rosbag2/wbag"}', 'rate:=0.0',
+                name='split')
+        assert g.wait('split', timeout=60) == 0
+        assert 'replaying 6074 messages' in g.log('split')
+    finally:
+        g.close()
