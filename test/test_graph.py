@@ -68,7 +68,8 @@ def run_pipeline(tmp_path, source: list[str], source_node: str, bag: Path, last_
 
 @pytest.fixture(scope='module')
 def live_bag(tmp_path_factory):
-    """The bundled real data played at 2x through player -> segmenter -> decomposer, recorded."""
+    """The bundled real data played at 2x (2 kHz) through player -> segmenter -> decomposer,
+    recorded; the bag keeps that timing (replay at rate 1 is 2 kHz again)."""
     tmp = tmp_path_factory.mktemp('live')
     bag = tmp / 'bag'
     g = run_pipeline(tmp, ['wait_for_subscribers:=2', 'rate:=2.0'], 'player', bag,
@@ -113,7 +114,7 @@ def test_replaying_the_bag_reproduces_stances_and_fits(live_bag, tmp_path):
     bag, _ = live_bag
     replay = tmp_path / 'replay'
     run_pipeline(tmp_path, [f'bag:={bag}', 'topics:=["/force_plate/wrench"]',
-                            'wait_for_subscribers:=1', 'rate:=2.0'], 'bag_player', replay,
+                            'wait_for_subscribers:=1', 'rate:=1.0'], 'bag_player', replay,
                  'stance 94:', record=('stance/window', 'stance/modes'))
     first = modes_of(read_bag(bag)['/stance/modes'])
     again = modes_of(read_bag(replay)['/stance/modes'])

@@ -19,8 +19,15 @@ from grf_modal.nodes.common import message_class
 from grf_modal.nodes.common import run
 from grf_modal.nodes.common import stream_qos
 
-DEFAULT_TOPICS = ['force_plate/wrench', 'stance/window', 'stance/modes', 'model/wrench',
-                  'lpm/wrench', 'lpm/comparison']
+# the project's topics are subscribed at once (no wait for discovery); others when they appear
+KNOWN_TYPES = {'force_plate/wrench': 'geometry_msgs/msg/WrenchStamped',
+               'model/wrench': 'geometry_msgs/msg/WrenchStamped',
+               'lpm/wrench': 'geometry_msgs/msg/WrenchStamped',
+               'stance/window': 'std_msgs/msg/Float64MultiArray',
+               'stance/modes': 'std_msgs/msg/Float64MultiArray',
+               'lpm/comparison': 'std_msgs/msg/Float64MultiArray',
+               '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray'}
+DEFAULT_TOPICS = list(KNOWN_TYPES)[:-1]
 
 
 @dataclass(frozen=True)
@@ -68,24 +75,28 @@ class Recorder(GrfNode):
         self.timer = self.create_timer(cfg.discovery_period_s, self._discover)
         self.flusher = self.create_timer(cfg.flush_period_s, self.bag.flush)
         self.get_logger().info(f'recording {sorted(self.wanted)} to {out}')
+        for name, given in self.wanted.items():
+            if given in KNOWN_TYPES:
+                self._subscribe(name, KNOWN_TYPES[given])
         self._discover()
 
     def _discover(self):
         for name, types in self.get_topic_names_and_types():
-            if name not in self.wanted or name in self.subs:
-                continue
-            msgtype = types[0]
-            try:
-                cls = message_class(msgtype)
-                self.bag.add_topic(name, msgtype)
-            except (ValueError, BagError) as exc:
-                self.diagnostics.reject('unknown_type', f'{name}: {exc}')
-                self.subs[name] = None
-                continue
-            self.subs[name] = self.create_subscription(
-                cls, name, lambda data, topic=name: self._on_message(topic, data),
-                stream_qos(self.config.qos_depth), raw=True)
-            self.get_logger().info(f'recording {name} ({msgtype})')
+            if name in self.wanted and name not in self.subs:
+                self._subscribe(name, types[0])
+
+    def _subscribe(self, name, msgtype):
+        try:
+            cls = message_class(msgtype)
+            self.bag.add_topic(name, msgtype)
+        except (ValueError, BagError) as exc:
+            self.diagnostics.reject('unknown_type', f'{name}: {exc}')
+            self.subs[name] = None
+            return
+        self.subs[name] = self.create_subscription(
+            cls, name, lambda data, topic=name: self._on_message(topic, data),
+            stream_qos(self.config.qos_depth), raw=True)
+        self.get_logger().info(f'recording {name} ({msgtype})')
 
     def _on_message(self, topic, data: bytes):
         self.bag.write(topic, data, self.get_clock().now().nanoseconds)
