@@ -86,31 +86,34 @@ def _n_nonlinear(kinds):
 
 
 def _design(t, kinds, theta):
-    """Design matrix (n, m) and its partial derivatives [(column, d column)] per theta entry."""
-    cols, dcols = [], []
+    """Design matrix (n, m) of the basis at theta, and per term the columns needed for the
+    derivatives: ('osc', s, c) or ('exp', e), with the term's first column index."""
+    cols, terms = [], []
     j = 0
     for kind in kinds:
         if kind == 'osc':
-            a, w = theta[j], theta[j + 1]
-            env = np.exp(a * t)
-            s, c = env * np.sin(w * t), env * np.cos(w * t)
-            ci = len(cols)
+            env = np.exp(theta[j] * t)
+            arg = theta[j + 1] * t
+            s, c = env * np.sin(arg), env * np.cos(arg)
+            terms.append(('osc', len(cols), s, c))
             cols += [s, c]
-            dcols.append(((ci, t * s), (ci + 1, t * c)))        # d/da
-            dcols.append(((ci, t * c), (ci + 1, -t * s)))       # d/dw
             j += 2
         else:
-            a = theta[j]
-            e = np.exp(a * t)
-            dcols.append(((len(cols), t * e),))
+            e = np.exp(theta[j] * t)
+            terms.append(('exp', len(cols), e, None))
             cols.append(e)
             j += 1
     cols.append(np.ones_like(t))
-    return np.column_stack(cols), dcols
+    return np.column_stack(cols), terms
 
 
 class _Projection:
-    """Residual and Kaufman Jacobian of the projected problem for one basis and data set."""
+    """Residual and Kaufman Jacobian of the projected problem for one basis and data set.
+
+    The linear coefficients solve the column-equilibrated normal equations (a 6 x 6 system,
+    far cheaper than a QR of the n x 6 design at every evaluation); a singular system falls
+    back to an SVD least-squares solve.
+    """
 
     def __init__(self, t, y, kinds):
         self.t, self.y, self.kinds = t, y, kinds
@@ -119,29 +122,41 @@ class _Projection:
     def _solve(self, theta):
         key = theta.tobytes()
         if key != self._key:
-            phi, dcols = _design(self.t, self.kinds, theta)
-            q, r = np.linalg.qr(phi)
+            phi, terms = _design(self.t, self.kinds, theta)
+            gram = phi.T @ phi
+            d = 1.0 / np.sqrt(np.maximum(np.diag(gram), 1e-300))
+            scaled = gram * np.outer(d, d)
             try:
-                coef = np.linalg.solve(r, q.T @ self.y)
+                coef = d * np.linalg.solve(scaled, d * (phi.T @ self.y))
             except np.linalg.LinAlgError:
+                scaled = None
                 coef = np.linalg.lstsq(phi, self.y, rcond=None)[0]
-            self._cache = (q, coef, dcols, self.y - phi @ coef)
+            self._cache = (phi, scaled, d, coef, terms, self.y - phi @ coef)
             self._key = key
         return self._cache
 
     def residual(self, theta):
-        return self._solve(theta)[3]
+        return self._solve(theta)[5]
 
     def jacobian(self, theta):
-        q, coef, dcols, _ = self._solve(theta)
-        v = np.zeros((self.t.size, len(dcols)))
-        for j, parts in enumerate(dcols):
-            for ci, dcol in parts:
-                v[:, j] += dcol * coef[ci]
-        return q @ (q.T @ v) - v
+        phi, scaled, d, coef, terms, _ = self._solve(theta)
+        t = self.t
+        v = []
+        for kind, ci, a, b in terms:
+            if kind == 'osc':
+                v.append(t * (coef[ci] * a + coef[ci + 1] * b))        # d/da
+                v.append(t * (coef[ci] * b - coef[ci + 1] * a))        # d/dw
+            else:
+                v.append(t * coef[ci] * a)
+        v = np.column_stack(v)
+        if scaled is None:
+            proj = phi @ np.linalg.lstsq(phi, v, rcond=None)[0]
+        else:
+            proj = phi @ (d[:, None] * np.linalg.solve(scaled, d[:, None] * (phi.T @ v)))
+        return proj - v
 
     def coefficients(self, theta):
-        return self._solve(theta)[1]
+        return self._solve(theta)[3]
 
 
 def _screen(t, y, kinds, grid):
@@ -193,7 +208,7 @@ def _optimize(t, y, kinds, theta0, lower, upper, max_nfev):
                         box.to_internal(np.clip(theta0, lower + margin, upper - margin)),
                         jac=lambda u: prob.jacobian(box.to_external(u)) * box.scale(u),
                         method='lm', x_scale='jac', max_nfev=max_nfev,
-                        ftol=1e-9, xtol=1e-9, gtol=1e-9)
+                        ftol=1e-7, xtol=1e-7, gtol=1e-7)
     theta = box.to_external(sol.x)
     return theta, prob.coefficients(theta), 2.0 * sol.cost, sol.nfev, sol.status > 0
 
