@@ -119,8 +119,12 @@ class GrfNode(Node):
         return {}
 
     def close(self) -> None:
-        """Release resources before destroy_node (final diagnostics)."""
+        """Release resources before destroy_node: final diagnostics, published and logged."""
         self.diagnostics.publish()
+        values = {**self.diagnostics.counters, **self.diagnostic_values()}
+        self.get_logger().info('counters: ' + ', '.join(
+            f'{k}={v:g}' if isinstance(v, (int, float)) else f'{k}={v}'
+            for k, v in sorted(values.items())))
 
 
 class Diagnostics:

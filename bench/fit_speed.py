@@ -1,0 +1,80 @@
+"""Per-stance fit time and NRMSE: joint and stagewise against a stagewise
+scipy.optimize.differential_evolution baseline (the thesis used a derivative-free pattern
+search), on the same real stances, in one run, on one core.
+
+    python bench/fit_speed.py [--stances N]
+"""
+import argparse
+import os
+import time
+
+import numpy as np
+from scipy.optimize import differential_evolution
+
+from grf_modal.fitting import active_region_start
+from grf_modal.fitting import fit_stance
+from grf_modal.io.recording import default_recording_path
+from grf_modal.io.recording import read_recording
+from grf_modal.modal_model import evaluate
+from grf_modal.modal_model import ModalParams
+from grf_modal.modal_model import nrmse_pct
+from grf_modal.stance import segment
+
+TWO_PI = 2 * np.pi
+
+
+def de_stagewise(t, f, seed=0):
+    """Thesis stagewise method with a global derivative-free optimiser on all 12 parameters."""
+    t = t - t[0]
+    i0 = active_region_start(t, f)
+    ta, fa = t[i0:], f[i0:]
+    peak = float(f.max())
+
+    def m1(p, tt):
+        return p[0] * np.exp(p[1] * tt) * np.sin(p[2] * tt + p[3]) + p[4]
+    b1 = [(0, 3 * peak), (-50, 0), (TWO_PI * 0.3, TWO_PI * 12), (-np.pi, np.pi), (-2 * peak, peak)]
+    r1 = differential_evolution(lambda p: np.sum((m1(p, ta) - fa) ** 2), b1, seed=seed,
+                                tol=1e-8, maxiter=300, polish=True)
+    resid = f - m1(r1.x, t)
+
+    def m23(p, tt):
+        return (p[0] * np.exp(p[1] * tt) * np.sin(p[2] * tt + p[3]) + p[4]
+                + p[5] * np.exp(p[6] * tt))
+    b2 = [(0, peak), (-400, 0), (TWO_PI * 3, TWO_PI * 120), (-np.pi, np.pi), (-peak, peak),
+          (-peak, peak), (-2000, -1)]
+    r2 = differential_evolution(lambda p: np.sum((m23(p, t) - resid) ** 2), b2, seed=seed,
+                                tol=1e-8, maxiter=300, polish=True)
+    params = ModalParams(*r1.x, *r2.x)
+    return nrmse_pct(f, evaluate(params, t))
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument('--stances', type=int, default=20, help='real stances to use')
+    args = ap.parse_args()
+    if hasattr(os, 'sched_setaffinity'):
+        os.sched_setaffinity(0, {0})                 # one core
+    rec = read_recording(default_recording_path())
+    stances = [s for s in segment(rec.t, rec.fz) if s.complete][: args.stances]
+    rows = {'joint': [], 'stagewise': [], 'DE stagewise (baseline)': []}
+    for s in stances:
+        for method in ('joint', 'stagewise'):
+            t0 = time.perf_counter()
+            res = fit_stance(s.t, s.fz, method=method)
+            rows[method].append((time.perf_counter() - t0, res.nrmse_pct))
+        t0 = time.perf_counter()
+        nrmse = de_stagewise(s.t, s.fz)
+        rows['DE stagewise (baseline)'].append((time.perf_counter() - t0, nrmse))
+    base = np.median([r[0] for r in rows['DE stagewise (baseline)']])
+    print(f'{len(stances)} real stances of {rec.source} (1 core)')
+    print(f'{"method":26} {"median ms":>10} {"p90 ms":>8} {"median NRMSE %":>15} '
+          f'{"speed-up vs baseline":>21}')
+    for name, r in rows.items():
+        t = np.array([x[0] for x in r]) * 1e3
+        e = np.array([x[1] for x in r])
+        print(f'{name:26} {np.median(t):>10.1f} {np.percentile(t, 90):>8.1f} '
+              f'{np.median(e):>15.3f} {base * 1e3 / np.median(t):>20.1f}x')
+
+
+if __name__ == '__main__':
+    main()

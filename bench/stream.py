@@ -1,0 +1,124 @@
+"""Streaming benchmarks across processes (real DDS):
+
+1. the highest sample rate the runner -> segmenter link sustains with zero loss, against a
+   plain rclpy subscriber with a trivial callback (the baseline) in the same run;
+2. latency from a stance's liftoff sample to its stance/modes message (p50/p99);
+3. recorder loss at 2.5 kHz.
+
+    python bench/stream.py [--rates 1000,2500,5000]
+"""
+import argparse
+from pathlib import Path
+import re
+import signal
+import sys
+import tempfile
+
+import numpy as np
+
+from grf_modal.procs import Graph
+from grf_modal.procs import ROOT
+from grf_modal.procs import wait_graph
+
+BENCH = ROOT / 'bench'
+
+
+def counter(log: str, key: str) -> float:
+    found = re.findall(rf'\b{re.escape(key)}=([0-9.e+-]+)', log)
+    return float(found[-1]) if found else float('nan')
+
+
+def runner(g, rate_hz, n_steps=10, name='simulator'):
+    g.start('simulator', 'mode:=runner', f'sample_rate_hz:={float(rate_hz)}',
+            f'n_steps:={n_steps}', 'step_frequency_hz:=2.5', 'wait_for_subscribers:=1',
+            'noise_N:=5.0', name=name)
+    assert g.wait(name, timeout=120) == 0, g.log(name)
+    return counter(g.log(name), 'samples_out')
+
+
+def loss(tmp, rate_hz, node):
+    """Fraction of samples the receiving process did not get, at rate_hz."""
+    g = Graph(tmp / f'{node}_{rate_hz}')
+    g.tmp.mkdir(parents=True, exist_ok=True)
+    try:
+        if node == 'trivial':
+            g.start('trivial', script=BENCH / 'trivial_sub.py')
+        else:
+            g.start('segmenter')
+        wait_graph(g.env, {'/force_plate/wrench': 1})
+        sent = runner(g, rate_hz)
+        g.stop(list(g.procs)[0])
+        got = counter(g.log(list(g.procs)[0]), 'samples')
+    finally:
+        g.close()
+    return 1.0 - got / sent
+
+
+def latency(tmp):
+    g = Graph(tmp / 'latency')
+    g.tmp.mkdir(parents=True, exist_ok=True)
+    try:
+        g.start('segmenter')
+        g.start('decomposer')
+        g.start('probe', script=BENCH / 'latency_probe.py')
+        wait_graph(g.env, {'/force_plate/wrench': 2, '/stance/window': 1, '/stance/modes': 1})
+        runner(g, 1000, n_steps=40)
+        g.wait_for_log('probe', 'latency_ms', timeout=10)
+        import time
+        time.sleep(1.0)
+        g.stop('probe')
+        vals = [float(x) for x in re.findall(r'latency_ms=([0-9.]+)', g.log('probe'))]
+        fits = [float(x) for x in re.findall(r'fit_ms=([0-9.]+)', g.log('probe'))]
+    finally:
+        g.close()
+    return np.array(vals), np.array(fits)
+
+
+def recorder_loss(tmp, rate_hz=2500):
+    g = Graph(tmp / 'recorder')
+    g.tmp.mkdir(parents=True, exist_ok=True)
+    bag = g.tmp / 'bag'
+    try:
+        g.start('recorder', f'output:={bag}', 'topics:=["force_plate/wrench"]')
+        wait_graph(g.env, {'/force_plate/wrench': 1})
+        sent = runner(g, rate_hz, n_steps=20)
+        import time
+        time.sleep(1.0)
+        g.stop('recorder', sig=signal.SIGTERM)
+        got = counter(g.log('recorder'), 'messages[/force_plate/wrench]')
+    finally:
+        g.close()
+    return sent, got
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument('--rates', default='1000,2500,4000,5000,6500')
+    args = ap.parse_args()
+    rates = [int(r) for r in args.rates.split(',')]
+    tmp = Path(tempfile.mkdtemp(prefix='grf_bench_'))
+    print('1. loss across processes (runner -> receiver), 10 stances per rate')
+    print(f'{"rate Hz":>8} {"trivial rclpy sub":>18} {"segmenter":>10}')
+    best = {'trivial': 0, 'segmenter': 0}
+    for r in rates:
+        lt, ls = loss(tmp, r, 'trivial'), loss(tmp, r, 'segmenter')
+        print(f'{r:>8} {100 * lt:>17.2f}% {100 * ls:>9.2f}%', flush=True)
+        for k, v in (('trivial', lt), ('segmenter', ls)):
+            if v <= 0:
+                best[k] = max(best[k], r)
+    ratio = best['segmenter'] / best['trivial'] if best['trivial'] else float('nan')
+    print(f'   highest zero-loss rate: segmenter {best["segmenter"]} Hz, trivial subscriber '
+          f'{best["trivial"]} Hz (ratio {ratio:.2f})')
+    lat, fits = latency(tmp)
+    print(f'2. liftoff sample -> stance/modes latency over {lat.size} stances: '
+          f'p50 {np.percentile(lat, 50):.1f} ms, p99 {np.percentile(lat, 99):.1f} ms '
+          f'(fit alone p50 {np.percentile(fits, 50):.1f} ms; includes the 10 ms liftoff '
+          'confirmation)')
+    sent, got = recorder_loss(tmp)
+    print(f'3. recorder at 2500 Hz: {int(got)} of {int(sent)} recorded, loss '
+          f'{100 * (1 - got / sent):.3f} %')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
