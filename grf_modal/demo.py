@@ -28,7 +28,7 @@ def main(argv=None) -> int:
     p.add_argument('--out', default='', help='bag directory (default out/demo_<time>)')
     p.add_argument('--domain-id', type=int, default=37)
     args = p.parse_args(argv)
-    out = Path(args.out or ROOT / 'out' / datetime.now().strftime('demo_%Y%m%d_%H%M%S'))
+    out = Path(args.out or ROOT / 'out' / datetime.now().strftime('demo_%Y%m%d_%H%M%S')).resolve()
     out.parent.mkdir(parents=True, exist_ok=True)
     logs = Path(tempfile.mkdtemp(prefix='grf_modal_demo_'))
     g = Graph(logs, domain_id=args.domain_id)

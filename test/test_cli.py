@@ -1,5 +1,6 @@
 """The offline grf-modal command: outputs and one-line errors with exit code 2."""
 import json
+import re
 import subprocess
 import sys
 
@@ -65,3 +66,33 @@ def test_missing_column_non_csv_and_no_stance(tmp_path):
     flat.write_text('time_s,fz_N\n' + ''.join(f'{i / 1000},0.0\n' for i in range(500)))
     out = run('fit', flat)
     assert out.returncode == 2 and 'no complete stance' in out.stderr
+
+
+def test_report_writes_tables_summary_and_figures_parallel_equals_serial(tmp_path):
+    from grf_modal.procs import ROOT
+    src = ROOT / 'test' / 'data' / 'treadmill_3s.csv'
+    for workers in (1, 2):
+        out = run('report', src, '--out', tmp_path / f'w{workers}', '--workers', workers)
+        assert out.returncode == 0, out.stderr
+        assert out.stderr == ''                   # no progress bar when not on a terminal
+    for name in ('stances.csv', 'stances.json', 'summary.json', 'fig27.png', 'overlay.png',
+                 'parameters.png'):
+        assert (tmp_path / 'w2' / name).stat().st_size > 0
+    one = json.loads((tmp_path / 'w1' / 'stances.json').read_text())['stances']
+    two = json.loads((tmp_path / 'w2' / 'stances.json').read_text())['stances']
+    def without_time(rows):
+        return [{k: v for k, v in r.items() if k != 'fit_ms'} for r in rows]
+    assert without_time(one) == without_time(two)
+    assert len([s for s in one if s['status'] == 'ok']) == 9
+    summary = json.loads((tmp_path / 'w1' / 'summary.json').read_text())['summary']
+    assert summary['nrmse_pct']['n'] == 9 and summary['G1']['sd'] > 0
+
+
+def test_lpm_compare_reports_both_nrmse(tmp_path):
+    from grf_modal.procs import ROOT
+    out = run('lpm-compare', ROOT / 'test' / 'data' / 'treadmill_3s.csv', '--model', 'lpm3_soft')
+    assert out.returncode == 0, out.stderr
+    last = out.stdout.strip().splitlines()[-1]
+    assert last.startswith('median NRMSE: lpm3_soft')
+    lpm, modal = [float(x) for x in re.findall(r'([0-9.]+) %', last)]
+    assert modal < lpm                           # the modal model fits running GRFs better

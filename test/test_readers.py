@@ -63,3 +63,19 @@ def test_unknown_suffix_is_refused(tmp_path):
     p.write_text('')
     with pytest.raises(DataError, match="unknown format '.xlsx'"):
         read_recording(p)
+
+
+def test_our_mcap_bag_reads_as_a_recording():
+    """bags/sample_treadmill_3s was recorded by the pipeline from test/data/treadmill_3s.csv."""
+    from grf_modal.procs import ROOT
+    from grf_modal.stamps import roundtrip
+    bag = read_recording(ROOT / 'bags' / 'sample_treadmill_3s')
+    csv = read_recording(ROOT / 'test' / 'data' / 'treadmill_3s.csv')
+    np.testing.assert_array_equal(bag.fz, csv.fz)
+    np.testing.assert_array_equal(bag.t, [roundtrip(t) for t in csv.t])
+
+
+def test_bag_without_the_wrench_topic_names_the_topics():
+    from grf_modal.procs import ROOT
+    with pytest.raises(DataError, match='no topic'):
+        read_recording(ROOT / 'test' / 'data' / 'rosbag2' / 'wbag')
