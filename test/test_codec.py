@@ -1,0 +1,87 @@
+"""Float64MultiArray layouts: round trips, and malformed messages refused (core and node)."""
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from grf_modal.errors import CodecError
+from grf_modal.fitting import fit_stance
+from grf_modal.io.codec import decode
+from grf_modal.io.codec import decode_window
+from grf_modal.io.codec import encode
+from grf_modal.io.codec import modes_fields
+from grf_modal.io.codec import MODES_FIELDS
+from grf_modal.io.codec import status_name
+from grf_modal.io.codec import window_fields
+from grf_modal.procs import Graph
+from grf_modal.procs import wait_graph
+from grf_modal.reference import thesis_stance
+from grf_modal.stance import Stance
+
+
+def test_window_round_trip_is_exact():
+    t = np.arange(10) / 1000 + 5.0
+    s = Stance(index=3, t=t, fz=np.linspace(0, 9, 10), offset_N=1.5, rate_hz=1000.0, flags=4)
+    dims, data = encode(window_fields(s))
+    assert [d[0] for d in dims][-2:] == ['t_s', 'fz_N']
+    w = decode_window(dims, data)
+    np.testing.assert_array_equal(w['t_s'], t)
+    assert w['index'] == 3 and w['flags'] == 4 and w['offset_N'] == 1.5
+
+
+def test_modes_round_trip_and_status():
+    t, f, _ = thesis_stance('derrick_2000')
+    fit = fit_stance(t, f)
+    dims, data = encode(modes_fields(0, 0.0, t[-1], 0, fit, None))
+    m = decode(dims, data, MODES_FIELDS)
+    assert m['G1'] == fit.params.G1 and status_name(m['status']) == 'ok'
+
+
+def test_wrong_labels_are_refused():
+    dims, data = encode({'index': 1, 'foo': 2})
+    with pytest.raises(CodecError, match='do not match'):
+        decode_window(dims, data)
+
+
+def test_wrong_array_length_is_refused():
+    s = Stance(index=0, t=np.arange(5.0), fz=np.arange(5.0), offset_N=0, rate_hz=1.0)
+    dims, data = encode(window_fields(s))
+    with pytest.raises(CodecError, match='outside the data'):
+        decode_window(dims, data[:-2])
+    dims[-1] = ('fz_N', 4, dims[-1][2])
+    with pytest.raises(CodecError, match='t_s has 5 values but fz_N 4'):
+        decode_window(dims, data)
+
+
+PUBLISH_BAD = '''
+import rclpy, time
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+rclpy.init()
+n = rclpy.create_node('bad_pub')
+p = n.create_publisher(Float64MultiArray, 'stance/window', 10)
+deadline = time.monotonic() + 15
+while p.get_subscription_count() < 1 and time.monotonic() < deadline:
+    time.sleep(0.05)
+m = Float64MultiArray(data=[1.0, 2.0])
+m.layout.dim = [MultiArrayDimension(label='wrong', size=2, stride=0)]
+for _ in range(3):
+    p.publish(m)
+time.sleep(0.5)
+'''
+
+
+def test_decomposer_counts_malformed_windows_and_keeps_running(tmp_path):
+    g = Graph(tmp_path)
+    try:
+        g.start('decomposer')
+        wait_graph(g.env, {'/stance/window': 1})
+        out = subprocess.run([sys.executable, '-c', PUBLISH_BAD], env=g.env, timeout=60,
+                             capture_output=True, text=True)
+        assert out.returncode == 0, out.stderr
+        g.wait_for_log('decomposer', 'rejected (malformed_window)')
+        assert g.procs['decomposer'].poll() is None            # still running
+        assert g.stop('decomposer') == 0
+        assert 'rejected_malformed_window=3' in g.log('decomposer')
+    finally:
+        g.close()
