@@ -167,7 +167,8 @@ def _screen(t, y, kinds, grid):
     for kind in kinds:
         if kind == 'osc':
             env = np.exp(grid[:, j, None] * t)
-            cols += [env * np.sin(grid[:, j + 1, None] * t), env * np.cos(grid[:, j + 1, None] * t)]
+            arg = grid[:, j + 1, None] * t
+            cols += [env * np.sin(arg), env * np.cos(arg)]
             j += 2
         else:
             cols.append(np.exp(grid[:, j, None] * t))

@@ -1,4 +1,5 @@
-"""The thesis' published numbers (resources/thesis_tables.json) and stances synthesized from them."""
+"""The thesis' published numbers (resources/thesis_tables.json) and stances synthesized from
+them."""
 from __future__ import annotations
 
 from functools import lru_cache
@@ -45,8 +46,9 @@ def thesis_stance(name: str) -> tuple[NDArray[np.float64], NDArray[np.float64], 
     f = evaluate(params, t)
     i_peak = int(np.argmax(f[: int(0.2 * rate)]))
     tail = f[i_peak:]
-    stop = (tail[1:-1] <= 0.0) | ((tail[1:-1] <= tail[:-2]) & (tail[1:-1] < tail[2:])
-                                 & (tail[1:-1] < 0.1 * tail[0]))
+    inner = tail[1:-1]
+    local_min = (inner <= tail[:-2]) & (inner < tail[2:]) & (inner < 0.1 * tail[0])
+    stop = (inner <= 0.0) | local_min
     end = i_peak + 1 + int(np.flatnonzero(stop)[0])
     first = int(np.flatnonzero(f[:end] > 0.0)[0])
     return t[first:end] - t[first], f[first:end], rate

@@ -80,6 +80,7 @@ def test_report_writes_tables_summary_and_figures_parallel_equals_serial(tmp_pat
         assert (tmp_path / 'w2' / name).stat().st_size > 0
     one = json.loads((tmp_path / 'w1' / 'stances.json').read_text())['stances']
     two = json.loads((tmp_path / 'w2' / 'stances.json').read_text())['stances']
+
     def without_time(rows):
         return [{k: v for k, v in r.items() if k != 'fit_ms'} for r in rows]
     assert without_time(one) == without_time(two)

@@ -122,3 +122,75 @@ def test_bag_player_skips_foreign_types_and_replays_rosbag2_split_bags(tmp_path)
         assert 'replaying 6074 messages' in g.log('split')
     finally:
         g.close()
+
+
+def faulty_csv(path):
+    """The 3.2 s treadmill excerpt with NaN samples, a duplicate stamp and 3 lost samples,
+    all inside stances 3 and 5 (of 9 full ones)."""
+    lines = (ROOT / 'test' / 'data' / 'treadmill_3s.csv').read_text().splitlines()
+    head, rows = lines[0], lines[1:]
+    rows[1000] = rows[1000].split(',')[0] + ',nan,0,0'          # in stance 3
+    rows[1001] = rows[1001].split(',')[0] + ',inf,0,0'
+    del rows[1700:1703]                                        # a 3-sample gap in stance 5
+    path.write_text('\n'.join([head] + rows) + '\n')
+    return path
+
+
+def test_nan_and_gaps_through_the_nodes_are_counted_and_nothing_valid_is_lost(tmp_path):
+    g = Graph(tmp_path)
+    try:
+        g.start('segmenter', 'rate_hz:=1000.0')
+        g.start('decomposer')
+        wait_graph(g.env, {'/force_plate/wrench': 1, '/stance/window': 1})
+        g.start('player', f'file:={faulty_csv(tmp_path / "faulty.csv")}', 'rate:=2.0',
+                'wait_for_subscribers:=1')
+        assert g.wait('player', timeout=60) == 0, g.log('player')
+        g.wait_for_log('decomposer', 'stance 9:', timeout=20)
+        assert g.stop('segmenter') == 0 and g.stop('decomposer') == 0
+        seg = g.log('segmenter')
+        assert 'rejected_non_finite=2' in seg
+        assert 'gap_repaired' in seg and 'nan_dropped' in seg
+        assert g.log('decomposer').count('NRMSE') == 9          # every full stance fitted
+    finally:
+        g.close()
+
+
+def test_decomposer_restarted_mid_stream_fits_the_later_stances(tmp_path):
+    g = Graph(tmp_path)
+    try:
+        g.start('segmenter')
+        g.start('decomposer')
+        wait_graph(g.env, {'/force_plate/wrench': 1, '/stance/window': 1})
+        g.start('simulator', 'mode:=runner', 'n_steps:=24', 'step_frequency_hz:=2.0',
+                'wait_for_subscribers:=1')
+        g.wait_for_log('decomposer', 'stance 2:', timeout=30)
+        g.procs['decomposer'].send_signal(signal.SIGKILL)
+        g.procs['decomposer'].wait(timeout=10)
+        g.start('decomposer', name='decomposer2')
+        assert g.wait('simulator', timeout=60) == 0
+        g.wait_for_log('decomposer2', 'stance 23:', timeout=20)
+        later = [int(x.split('stance ')[1].split(':')[0])
+                 for x in g.log('decomposer2').splitlines() if 'NRMSE' in x]
+        # once back, every later stance is fitted, up to the last one
+        assert len(later) >= 5 and later == list(range(later[0], 24))
+    finally:
+        g.close()
+
+
+def test_segmenter_started_mid_stream_resynchronises(tmp_path):
+    g = Graph(tmp_path)
+    try:
+        g.start('simulator', 'mode:=runner', 'n_steps:=12', 'step_frequency_hz:=2.0')
+        time.sleep(1.2)        # the fault is timed on purpose: join a running stream late
+        g.start('segmenter')
+        assert g.wait('simulator', timeout=60) == 0
+        assert g.stop('segmenter') == 0
+        lines = [x for x in g.log('segmenter').splitlines() if '[segmenter]: stance ' in x]
+        full = [x for x in lines if 'partial' not in x]
+        # every full stance after joining is whole (the runner's 385-sample stance), up to the
+        # runner's last one (touchdown 0.2 + 11 x 0.5 s)
+        assert len(full) >= 3
+        assert all('385 samples' in x for x in full)
+        assert '5.700-6.084 s' in full[-1]
+    finally:
+        g.close()

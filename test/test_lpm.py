@@ -88,7 +88,8 @@ def test_nigg_liu_window_ends_at_the_minimum_after_the_active_peak():
     for sole in ('soft', 'hard'):
         t, f = NiggLiu(sole).stance(2000)
         assert 0.37 < t[-1] < 0.40
-    assert NiggLiu('hard').stance(2000)[1][:100].max() > NiggLiu('soft').stance(2000)[1][:100].max()
+    hard, soft = NiggLiu('hard').stance(2000)[1], NiggLiu('soft').stance(2000)[1]
+    assert hard[:100].max() > soft[:100].max()          # a hard sole: a higher impact peak
 
 
 def test_linear_network_refuses_bad_elements():

@@ -11,7 +11,8 @@ touchdown; the pad pushes only (the foot may leave the ground: chattering), the 
     P = k y (y' >= 0) or beta k y (y' < 0), for y > 0; 0 otherwise.       GRF = P.
 
 Defaults (documented choices, not from the thesis): M = 70 kg, m = 4 kg, K = 20 kN/m,
-k = 50 kN/m (no chattering by Eq. 7), beta = 0.5, body velocity V = 1.0 m/s and foot velocity v = 1.5 m/s at touchdown.
+k = 50 kN/m (no chattering by Eq. 7), beta = 0.5, body velocity V = 1.0 m/s and foot velocity
+v = 1.5 m/s at touchdown.
 Eq. (6) estimates f_max / F_max = (v / V) sqrt(m k / (M K)); Eq. (7) says the foot does not
 chatter (leave and strike the ground again) when k / K < 5 V / (sqrt(beta) v) (5 = pi^2 / 2
 rounded).

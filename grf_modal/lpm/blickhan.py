@@ -58,7 +58,8 @@ class SpringMass2D:
     """Planar spring-mass running (Eq. 4-5): massless leg spring from the foot (origin) to m.
 
     Reading stated (errata): gamma is the leg angle from the vertical at touchdown (hip height
-    1.035 cos 15 deg = 1.000 m) and vy is downward. The vertical GRF is k (l/r - 1) y = m (y'' + g).
+    1.035 cos 15 deg = 1.000 m) and vy is downward. The vertical GRF is
+    k (l/r - 1) y = m (y'' + g).
     With the thesis' k = 6 kN/m the stance is not symmetric (liftoff at 62.7 deg, still moving
     down); k = 32843.7 N/m makes it symmetric.
     """

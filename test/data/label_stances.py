@@ -30,7 +30,8 @@ def touchdown(f, start, base):
 
 
 def liftoff(f, start, base):
-    """First sample after start at or below base + 10 N followed by 10 samples below base + 30 N."""
+    """First sample after start at or below base + 10 N, followed by 10 samples below
+    base + 30 N."""
     for i in range(start, len(f) - 11):
         if f[i] - base <= 10.0 and np.all(f[i + 1:i + 11] - base < 30.0):
             return i
