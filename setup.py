@@ -27,7 +27,7 @@ setup(
     ],
     python_requires='>=3.10',
     install_requires=['numpy', 'scipy', 'matplotlib', 'pyyaml', 'rosbags>=0.10', 'mcap',
-                      'mcap-ros2-support', 'tqdm'],
+                      'mcap-ros2-support', 'tqdm', 'c3d'],
     extras_require={
         'ros': ['ros-jazzy-rclpy', 'ros-jazzy-common-interfaces',
                 'ros-jazzy-rmw-fastrtps-cpp'],

@@ -29,10 +29,24 @@ def _finite(v):
     return v if not (isinstance(v, float) and not math.isfinite(v)) else None
 
 
+def reader_options(args) -> dict:
+    """The reader options given on the command line (--column, --units, --plate, ...)."""
+    names = ('column', 'units', 'plate', 'vertical_sign')
+    return {n: getattr(args, n) for n in names if getattr(args, n, None) is not None}
+
+
+def add_reader_options(p) -> None:
+    p.add_argument('--column', help='.mot/.sto: the vertical force column')
+    p.add_argument('--units', choices=('N', 'kN'), help='.c3d: force units of the channel')
+    p.add_argument('--plate', type=int, help='.c3d: plate index (0-based; default: sum all)')
+    p.add_argument('--vertical-sign', type=int, choices=(1, -1),
+                   help='.c3d: +1 if loading reads positive, -1 if negative')
+
+
 def cmd_fit(args) -> int:
     from grf_modal.batch import analyse
     from grf_modal.io.recording import read_recording
-    rec = read_recording(args.path)
+    rec = read_recording(args.path, **reader_options(args))
     results = analyse(rec, method=args.method, workers=args.workers)
     if not any(r.fit is not None for r in results):
         raise GrfModalError(f'{args.path}: no complete stance found '
@@ -136,7 +150,7 @@ def cmd_bag_repair(args) -> int:
 def cmd_report(args) -> int:
     from grf_modal.report import write_report
     paths = write_report(args.path, args.out, workers=args.workers, stance=args.stance,
-                         method=args.method)
+                         method=args.method, options=reader_options(args))
     for p in paths:
         print(p)
     return 0
@@ -163,6 +177,7 @@ def build_parser() -> argparse.ArgumentParser:
     fit.add_argument('--json', action='store_true')
     fit.add_argument('--method', choices=('joint', 'stagewise'), default='joint')
     fit.add_argument('--workers', type=int, default=1, help='processes for fitting')
+    add_reader_options(fit)
     fit.set_defaults(func=cmd_fit)
     modal = sub.add_parser('modal', help='modal analysis of a linear LPM')
     modal.add_argument('model')
@@ -188,6 +203,7 @@ def build_parser() -> argparse.ArgumentParser:
     report.add_argument('--stance', type=int, default=-1,
                         help='stance index of the Fig. 27 panels (-1 = median NRMSE)')
     report.add_argument('--method', choices=('joint', 'stagewise'), default='joint')
+    add_reader_options(report)
     report.set_defaults(func=cmd_report)
     cmp_ = sub.add_parser('lpm-compare', help="fit an LPM to each stance beside the modal model")
     cmp_.add_argument('path')

@@ -48,10 +48,10 @@ def summary(rows: list[dict]) -> dict:
 
 
 def write_report(path, out_dir, *, workers: int = 0, stance: int = -1,
-                 method: str = 'joint') -> list[Path]:
+                 method: str = 'joint', options: dict | None = None) -> list[Path]:
     """Analyse the recording at path and write stances.csv, stances.json, summary.json and
     fig27.png, overlay.png, parameters.png into out_dir; returns the paths."""
-    rec = read_recording(path)
+    rec = read_recording(path, **(options or {}))
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     workers = workers or os.cpu_count() or 1

@@ -1,4 +1,6 @@
-"""Readers: project CSV and OpenSim .mot, refusing what they cannot interpret."""
+"""Readers: project CSV, OpenSim .mot, C3D and MCAP bags, refusing what they cannot interpret."""
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -79,3 +81,30 @@ def test_bag_without_the_wrench_topic_names_the_topics():
     from grf_modal.procs import ROOT
     with pytest.raises(DataError, match='no topic'):
         read_recording(ROOT / 'test' / 'data' / 'rosbag2' / 'wbag')
+
+
+C3D = Path(__file__).parent / 'data' / 'two_plates.c3d'
+
+
+def test_c3d_plate_force_with_scale_offset_and_sign_applied():
+    """test/data/make_c3d.py stored -Fz / 0.5 + 10 (raw) for plate 1: read back in N, up."""
+    rec = read_recording(C3D)
+    csv = np.loadtxt(Path(__file__).parent / 'data' / 'treadmill_3s.csv', delimiter=',',
+                     skiprows=1)[:1000, 1]
+    assert rec.rate_hz == pytest.approx(1000.0)
+    np.testing.assert_allclose(rec.fz, csv, atol=1e-3)          # float32 storage
+    np.testing.assert_allclose(read_recording(C3D, plate=0, vertical_sign=-1).fz, csv,
+                               atol=1e-3)
+
+
+def test_c3d_empty_plate_and_unknown_units_say_which_option():
+    with pytest.raises(DataError, match='pass --vertical-sign'):
+        read_recording(C3D, plate=1)
+    assert read_recording(C3D, plate=1, vertical_sign=1).fz.max() == pytest.approx(0.0)
+    kn = read_recording(C3D, units='kN')
+    assert kn.fz.max() == pytest.approx(1000 * read_recording(C3D).fz.max(), rel=1e-6)
+
+
+def test_option_of_another_format_is_refused(tmp_path):
+    with pytest.raises(DataError, match='does not apply'):
+        read_recording(Path(__file__).parent / 'data' / 'treadmill_3s.csv', plate=0)

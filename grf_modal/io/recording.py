@@ -58,6 +58,13 @@ def read_recording(path, **options) -> Recording:
     path = Path(path)
     if not path.exists():
         raise DataError(f'{path}: no such file or directory')
+    try:
+        return _read(path, **options)
+    except TypeError as exc:
+        raise DataError(f'{path}: an option does not apply to this format ({exc})') from None
+
+
+def _read(path: Path, **options) -> Recording:
     suffix = path.suffix.lower()
     if suffix == '.csv':
         from grf_modal.io.csv_reader import read_csv
