@@ -95,19 +95,11 @@ class BagPlayer(GrfNode):
         self.clock_pub = self.create_publisher(Clock, '/clock', 10) if cfg.clock else None
         self.get_logger().info(f'replaying {len(self.records)} messages of {cfg.bag} on '
                                f'{sorted(t for t, p in self.pubs.items() if p)}')
-        self._wait_subscribers()
+        self.wait_for_subscriptions([p for p in self.pubs.values() if p is not None],
+                                    cfg.wait_for_subscribers, cfg.wait_timeout_s)
         self.pacer = Pacer([r[2] * 1e-9 for r in self.records] or [0.0], cfg.rate)
         self.timer = self.create_timer(TICK_S, self._tick)
         self._started = time.monotonic()
-
-    def _wait_subscribers(self):
-        n = self.config.wait_for_subscribers
-        pubs = [p for p in self.pubs.values() if p is not None]
-        if n <= 0 or not pubs:
-            return
-        deadline = time.monotonic() + self.config.wait_timeout_s
-        while min(p.get_subscription_count() for p in pubs) < n and time.monotonic() < deadline:
-            time.sleep(0.01)
 
     def _tick(self):
         for i in self.pacer.due():
@@ -123,12 +115,9 @@ class BagPlayer(GrfNode):
         if self.pacer.done:
             if self.config.loop:
                 self.pacer.restart()
-            elif not self.finished.done():
-                self.get_logger().info(f'finished: {len(self.records)} messages in '
-                                       f'{time.monotonic() - self._started:.2f} s')
-                self.diagnostics.publish()
-                if self.config.exit_at_end:
-                    self.finished.set_result(True)
+            elif self.config.exit_at_end:
+                self.finish(f'finished: {len(self.records)} messages in '
+                            f'{time.monotonic() - self._started:.2f} s')
 
 
 def main(args=None):

@@ -118,6 +118,27 @@ class GrfNode(Node):
         """Counters of the node's core objects, merged into each /diagnostics message."""
         return {}
 
+    def wait_for_subscriptions(self, publishers, n: int, timeout_s: float) -> None:
+        """Block until every publisher has matched n subscriptions (or timeout_s passed, which
+        is logged): the first samples of a stream are not lost to discovery."""
+        if n <= 0 or not publishers:
+            return
+        deadline = time.monotonic() + timeout_s
+        while (min(p.get_subscription_count() for p in publishers) < n
+               and time.monotonic() < deadline):
+            time.sleep(0.01)
+        got = min(p.get_subscription_count() for p in publishers)
+        if got < n:
+            self.get_logger().warning(f'only {got} of {n} subscribers after {timeout_s} s; '
+                                      'publishing anyway')
+
+    def finish(self, message: str) -> None:
+        """The node's job is done: log, publish the diagnostics, let main() return."""
+        if not self.finished.done():
+            self.get_logger().info(message)
+            self.diagnostics.publish()
+            self.finished.set_result(True)
+
     def close(self) -> None:
         """Release resources before destroy_node: final diagnostics, published and logged."""
         self.diagnostics.publish()

@@ -84,7 +84,7 @@ class Player(GrfNode):
         self.get_logger().info(
             f'playing {path}: {self.rec.t.size} samples at {self.rec.rate_hz:.1f} Hz, '
             f'rate x{cfg.rate:g}, loop={cfg.loop}')
-        self._wait_subscribers()
+        self.wait_for_subscriptions([self.pub], cfg.wait_for_subscribers, cfg.wait_timeout_s)
         self.pacer = Pacer(self.rec.t, cfg.rate, cfg.start_delay_s)
         self._lap = 0
         self._lap_s = self.rec.duration_s + 1.0 / self.rec.rate_hz
@@ -94,18 +94,6 @@ class Player(GrfNode):
     def _declare(self):
         from grf_modal.nodes.common import declare_config
         return declare_config(self, PlayerConfig, DESCRIPTIONS)
-
-    def _wait_subscribers(self):
-        n = self.config.wait_for_subscribers
-        if n <= 0:
-            return
-        deadline = time.monotonic() + self.config.wait_timeout_s
-        while self.pub.get_subscription_count() < n and time.monotonic() < deadline:
-            time.sleep(0.01)
-        got = self.pub.get_subscription_count()
-        if got < n:
-            self.get_logger().warning(f'only {got} of {n} subscribers after '
-                                      f'{self.config.wait_timeout_s} s; playing anyway')
 
     def _tick(self):
         rec, cfg = self.rec, self.config
@@ -117,13 +105,10 @@ class Player(GrfNode):
             if cfg.loop:
                 self._lap += 1
                 self.pacer.restart()
-            elif not self.finished.done():
+            elif cfg.exit_at_end and not self.finished.done():
                 elapsed = time.monotonic() - self._started
-                self.get_logger().info(f'finished: {rec.t.size} samples in {elapsed:.2f} s')
                 self.diagnostics.counters['achieved_rate_hz'] = rec.t.size / max(elapsed, 1e-9)
-                self.diagnostics.publish()
-                if cfg.exit_at_end:
-                    self.finished.set_result(True)
+                self.finish(f'finished: {rec.t.size} samples in {elapsed:.2f} s')
 
 
 def main(args=None):

@@ -123,12 +123,7 @@ class Simulator(GrfNode):
             raise ConfigError(f'step_frequency_hz: {exc}') from None
         self.pub = self.create_publisher(WrenchStamped, 'force_plate/wrench',
                                          stream_qos(cfg.qos_depth))
-        if cfg.wait_for_subscribers:
-            import time
-            deadline = time.monotonic() + 15.0
-            while (self.pub.get_subscription_count() < cfg.wait_for_subscribers
-                   and time.monotonic() < deadline):
-                time.sleep(0.01)
+        self.wait_for_subscriptions([self.pub], cfg.wait_for_subscribers, 15.0)
         self.pacer = Pacer(self.t, cfg.rate)
         self.diagnostics.counters['stances_simulated'] = self.n_stances
         self.create_timer(TICK_S, self._tick)
@@ -137,11 +132,8 @@ class Simulator(GrfNode):
         for i in self.pacer.due():
             self.pub.publish(wrench(to_ns(self.t[i]), float(self.f[i]), self.config.frame_id))
             self.diagnostics.count('samples_out')
-        if self.pacer.done and not self.finished.done():
-            self.get_logger().info(f'runner finished: {self.n_stances} stances, '
-                                   f'{self.t.size} samples')
-            self.diagnostics.publish()
-            self.finished.set_result(True)
+        if self.pacer.done:
+            self.finish(f'runner finished: {self.n_stances} stances, {self.t.size} samples')
 
     def _on_window(self, msg):
         try:
