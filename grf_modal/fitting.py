@@ -45,6 +45,7 @@ A3_MIN, A3_MAX = -2000.0, -1.0
 W1_MIN, W1_MAX = TWO_PI * 0.3, TWO_PI * 12.0
 W2_MIN, W2_MAX = TWO_PI * 3.0, TWO_PI * 120.0
 MIN_SAMPLES = 20
+PROBE_NFEV = 15       # evaluations each joint start gets before the best is refined
 
 STATUS_OK = 'ok'
 STATUS_NOT_CONVERGED = 'not_converged'
@@ -160,26 +161,43 @@ class _Projection:
 
 
 def _screen(t, y, kinds, grid):
-    """Projected residual sum of squares for each row of grid (K, p), batched normal equations."""
+    """Projected residual sum of squares for each row of grid (K, p).
+
+    Grid rows share terms (a grid over 5 parameters has few distinct (a, w) pairs per mode),
+    so the columns of the distinct terms are built once, their Gram matrix and right-hand side
+    computed once, and each row's 6 x 6 normal equations gathered from them by index.
+    """
     grid = np.atleast_2d(grid)
-    cols = []
+    cols, index = [], []
     j = 0
     for kind in kinds:
+        width = 2 if kind == 'osc' else 1
+        uniq, inverse = np.unique(grid[:, j:j + width], axis=0, return_inverse=True)
+        base = len(cols)
+        for row in uniq:
+            env = np.exp(row[0] * t)
+            if kind == 'osc':
+                cols += [env * np.sin(row[1] * t), env * np.cos(row[1] * t)]
+            else:
+                cols.append(env)
+        inverse = inverse.ravel()
         if kind == 'osc':
-            env = np.exp(grid[:, j, None] * t)
-            arg = grid[:, j + 1, None] * t
-            cols += [env * np.sin(arg), env * np.cos(arg)]
-            j += 2
+            index += [base + 2 * inverse, base + 2 * inverse + 1]
         else:
-            cols.append(np.exp(grid[:, j, None] * t))
-            j += 1
-    cols.append(np.ones((grid.shape[0], t.size)))
-    phi = np.stack(cols, axis=1)                      # (K, m, n)
-    gram = phi @ phi.transpose(0, 2, 1)
-    rhs = phi @ y
-    gram += np.eye(gram.shape[1]) * (1e-10 * np.trace(gram, axis1=1, axis2=2))[:, None, None]
-    coef = np.linalg.solve(gram, rhs[..., None])[..., 0]
-    return float(y @ y) - np.einsum('km,km->k', coef, rhs)
+            index.append(base + inverse)
+        j += width
+    cols.append(np.ones_like(t))
+    index.append(np.full(grid.shape[0], len(cols) - 1))
+    u = np.column_stack(cols)
+    gram_u, rhs_u = u.T @ u, u.T @ y
+    idx = np.column_stack(index)                                  # (K, m)
+    gram = gram_u[idx[:, :, None], idx[:, None, :]]
+    rhs = rhs_u[idx]
+    d = 1.0 / np.sqrt(np.maximum(np.einsum('kii->ki', gram), 1e-300))
+    scaled = gram * d[:, :, None] * d[:, None, :]
+    scaled += np.eye(idx.shape[1]) * 1e-12
+    coef = np.linalg.solve(scaled, (d * rhs)[..., None])[..., 0]
+    return float(y @ y) - np.einsum('km,km->k', coef, d * rhs)
 
 
 class _Bounded:
@@ -267,7 +285,7 @@ def _fit_stagewise(t, f, i0, max_nfev):
                   TWO_PI * np.linspace(w_lo / TWO_PI, 1.5 / contact, 16))
     lo1, hi1 = np.array([A_MIN, w_lo]), np.array([0.0, W1_MAX])
     best1 = None
-    for start in _best_starts(ta, fa, ('osc',), grid1, 2):
+    for start in _best_starts(ta, fa, ('osc',), grid1, 1):
         th, coef, cost, nfev1, ok1 = _optimize(ta, fa, ('osc',), start, lo1, hi1, max_nfev)
         if best1 is None or cost < best1[2]:
             best1 = (th, coef, cost, nfev1, ok1)
@@ -323,17 +341,21 @@ def _joint_starts(t, f, stage, n_best=3):
     return starts
 
 
-def _fit_joint(t, f, stage, max_nfev):
+def _fit_joint(t, f, stage, max_nfev, probe_nfev=PROBE_NFEV):
+    """Two-phase multi-start: every start gets probe_nfev evaluations, the best then runs to
+    convergence (most starts lead to the same basin, so full runs from all would be wasted)."""
     best = None
     nfev_total = 0
-    ok_any = False
     for start in _joint_starts(t, f, stage):
-        th, coef, cost, nfev, ok = _optimize(t, f, _JOINT_KINDS, start, _JOINT_LO, _JOINT_HI,
-                                             max_nfev)
+        th, coef, cost, nfev, _ = _optimize(t, f, _JOINT_KINDS, start, _JOINT_LO, _JOINT_HI,
+                                            probe_nfev)
         nfev_total += nfev
-        ok_any |= ok
         if best is None or cost < best[2]:
             best = (th, coef, cost)
+    th, coef, cost, nfev, ok_any = _optimize(t, f, _JOINT_KINDS, best[0], _JOINT_LO, _JOINT_HI,
+                                             max_nfev)
+    nfev_total += nfev
+    best = (th, coef, cost)
     th, coef, _ = best
     g1, a1, w1, p1 = _osc_params(th[0], th[1], coef[0], coef[1])
     g2, a2, w2, p2 = _osc_params(th[2], th[3], coef[2], coef[3])
