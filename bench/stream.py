@@ -29,11 +29,12 @@ def counter(log: str, key: str) -> float:
 
 
 def runner(g, rate_hz, n_steps=10, name='simulator'):
+    """Samples sent by a runner-mode simulator at rate_hz, and the rate it achieved."""
     g.start('simulator', 'mode:=runner', f'sample_rate_hz:={float(rate_hz)}',
             f'n_steps:={n_steps}', 'step_frequency_hz:=2.5', 'wait_for_subscribers:=1',
             'noise_N:=5.0', name=name)
     assert g.wait(name, timeout=120) == 0, g.log(name)
-    return counter(g.log(name), 'samples_out')
+    return counter(g.log(name), 'samples_out'), counter(g.log(name), 'achieved_rate_hz')
 
 
 def loss(tmp, rate_hz, node):
@@ -46,12 +47,12 @@ def loss(tmp, rate_hz, node):
         else:
             g.start('segmenter')
         wait_graph(g.env, {'/force_plate/wrench': 1})
-        sent = runner(g, rate_hz)
+        sent, achieved = runner(g, rate_hz)
         g.stop(list(g.procs)[0])
         got = counter(g.log(list(g.procs)[0]), 'samples')
     finally:
         g.close()
-    return 1.0 - got / sent
+    return 1.0 - got / sent, achieved
 
 
 def latency(tmp):
@@ -81,7 +82,7 @@ def recorder_loss(tmp, rate_hz=2500):
     try:
         g.start('recorder', f'output:={bag}', 'topics:=["force_plate/wrench"]')
         wait_graph(g.env, {'/force_plate/wrench': 1})
-        sent = runner(g, rate_hz, n_steps=20)
+        sent, _ = runner(g, rate_hz, n_steps=20)
         import time
         time.sleep(1.0)
         g.stop('recorder', sig=signal.SIGTERM)
@@ -98,14 +99,17 @@ def main():
     rates = [int(r) for r in args.rates.split(',')]
     tmp = Path(tempfile.mkdtemp(prefix='grf_bench_'))
     print('1. loss across processes (runner -> receiver), 10 stances per rate')
-    print(f'{"rate Hz":>8} {"trivial rclpy sub":>18} {"segmenter":>10}')
+    print(f'{"rate Hz":>8} {"sent at Hz":>10} {"trivial rclpy sub":>18} {"segmenter":>10}')
     best = {'trivial': 0, 'segmenter': 0}
+    failed = set()
     for r in rates:
-        lt, ls = loss(tmp, r, 'trivial'), loss(tmp, r, 'segmenter')
-        print(f'{r:>8} {100 * lt:>17.2f}% {100 * ls:>9.2f}%', flush=True)
+        (lt, at), (ls, aseg) = loss(tmp, r, 'trivial'), loss(tmp, r, 'segmenter')
+        print(f'{r:>8} {min(at, aseg):>10.0f} {100 * lt:>17.2f}% {100 * ls:>9.2f}%', flush=True)
         for k, v in (('trivial', lt), ('segmenter', ls)):
-            if v <= 0:
-                best[k] = max(best[k], r)
+            if v > 0:
+                failed.add(k)          # sustained = every rate up to this one lost nothing
+            elif k not in failed:
+                best[k] = r
     ratio = best['segmenter'] / best['trivial'] if best['trivial'] else float('nan')
     print(f'   highest zero-loss rate: segmenter {best["segmenter"]} Hz, trivial subscriber '
           f'{best["trivial"]} Hz (ratio {ratio:.2f})')

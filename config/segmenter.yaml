@@ -14,6 +14,7 @@ segmenter:
     baseline_tau_s: 0.04  # time constant of the flight baseline average (s)
     pretrigger_s: 0.1  # history kept to refine a touchdown back to the baseline (s)
     max_gap_samples: 5  # longest gap inside a contact that is interpolated (samples)
+    restart_jump_s: 1.0  # a stamp this far back restarts the stream, e.g. a looped bag (s)
     saturation_N: 1000000000000.0  # samples at or above this are flagged saturated (N)
     drift_warn_N: 50.0  # baseline change between stances that flags drift (N)
     initial_baseline_N: 0.0  # baseline before the first flight (N)

@@ -38,7 +38,7 @@ from grf_modal.errors import ConfigError
 PARTIAL_START = 1        # the stream started inside this contact
 PARTIAL_END = 2          # the stream ended (or the segmenter was flushed) inside this contact
 GAP_REPAIRED = 4         # missing samples were filled by linear interpolation
-SATURATED = 8            # samples at or above the plate's saturation level
+SATURATED = 8            # samples at or above saturation_N, or a flat-topped (clipped) peak
 DRIFT = 16               # the baseline moved by more than drift_warn_N since the last stance
 NAN_DROPPED = 32         # non-finite samples were dropped inside this contact
 FLAG_NAMES = {PARTIAL_START: 'partial_start', PARTIAL_END: 'partial_end',
@@ -69,6 +69,7 @@ class SegmenterConfig:
     baseline_tau_s: float = 0.04      # time constant of the baseline's moving average
     pretrigger_s: float = 0.1         # history kept to refine touchdown back to the baseline
     max_gap_samples: int = 5
+    restart_jump_s: float = 1.0       # a stamp this far back starts a new stream (a loop)
     saturation_N: float = math.inf
     drift_warn_N: float = 50.0
     initial_baseline_N: float = 0.0
@@ -90,6 +91,7 @@ class SegmenterConfig:
             ('baseline_tau_s', self.baseline_tau_s > 0, 'must be > 0'),
             ('pretrigger_s', self.pretrigger_s > 0, 'must be > 0'),
             ('max_gap_samples', self.max_gap_samples >= 0, 'must be >= 0'),
+            ('restart_jump_s', self.restart_jump_s > 0, 'must be > 0'),
             ('saturation_N', self.saturation_N > 0, 'must be > 0'),
             ('drift_warn_N', self.drift_warn_N > 0, 'must be > 0'),
         ]
@@ -224,6 +226,8 @@ class StanceSegmenter:
                 self._contact.flags |= NAN_DROPPED
             return None
         if stamp <= self._last_stamp:
+            if self._last_stamp - stamp > cfg.restart_jump_s:
+                return self._restart(stamp, f)
             self.counters['rejected_duplicate_stamp' if stamp == self._last_stamp
                           else 'rejected_out_of_order'] += 1
             return None
@@ -245,6 +249,17 @@ class StanceSegmenter:
             return self._in_contact(c, stamp, f, dt, period, gap)
         self._in_flight(stamp, f, first)
         return None
+
+    def _restart(self, stamp, f) -> Stance | None:
+        """The stamps jumped back (a looped replay, a restarted player): close the open
+        contact as partial, forget the stream, start again with this sample."""
+        self.counters['stream_restarts'] += 1
+        open_contact = self.flush()
+        index = self._index
+        self.reset()
+        self._index = index
+        done = self._step(stamp, f)
+        return open_contact[0] if open_contact else done
 
     def _in_flight(self, stamp, f, first):
         cfg = self.config
@@ -342,14 +357,32 @@ class StanceSegmenter:
     def _emit(self, c, flags) -> Stance:
         period = self._period()
         t = np.array(c.t)
-        stance = Stance(index=self._index, t=t, fz=np.array(c.f) - c.offset, offset_N=c.offset,
+        f = np.array(c.f)
+        if _flat_topped(f):
+            flags |= SATURATED
+        stance = Stance(index=self._index, t=t, fz=f - c.offset, offset_N=c.offset,
                         rate_hz=1.0 / period if period > 0 else float('nan'), flags=flags)
         self._index += 1
         self._last_offset = c.offset
         self.counters['stances'] += 1
         if flags & PARTIAL:
             self.counters['partial_stances'] += 1
+        if flags & SATURATED:
+            self.counters['saturated_stances'] += 1
         return stance
+
+
+FLAT_TOP_SAMPLES = 5
+
+
+def _flat_topped(f) -> bool:
+    """A clipped amplifier: FLAT_TOP_SAMPLES or more consecutive samples exactly at the maximum
+    (real, unfiltered force never repeats its peak value to the last bit that often)."""
+    at_max = f == f.max()
+    if np.count_nonzero(at_max) < FLAT_TOP_SAMPLES:
+        return False
+    runs = np.diff(np.flatnonzero(np.diff(np.r_[0, at_max.astype(np.int8), 0])))[::2]
+    return bool(runs.size and runs.max() >= FLAT_TOP_SAMPLES)
 
 
 def segment(t_s, fz_N, *, config: SegmenterConfig | None = None,

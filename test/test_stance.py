@@ -9,6 +9,7 @@ from grf_modal.stance import DRIFT
 from grf_modal.stance import GAP_REPAIRED
 from grf_modal.stance import PARTIAL_END
 from grf_modal.stance import PARTIAL_START
+from grf_modal.stance import SATURATED
 from grf_modal.stance import segment
 from grf_modal.stance import SegmenterConfig
 from grf_modal.stance import StanceSegmenter
@@ -179,3 +180,25 @@ def test_real_treadmill_stances_match_hand_labels(treadmill):
     err = np.abs(idx[full] - labels[full, :2])
     assert np.mean(err <= 2) >= 0.95
     assert err.max() <= 20
+
+
+def test_stamp_jump_back_restarts_the_stream_like_a_looped_replay():
+    """A replay that loops (stamps back to 0) is a new stream: stances of both laps are found,
+    the contact open at the jump is closed as partial."""
+    t, f, _, _ = steps(n=4)
+    cut = int(1.2 * RATE)                          # inside stance 4 (1.08-1.28 s)
+    seg = StanceSegmenter()
+    first = seg.feed(t[:cut], f[:cut])
+    second = seg.feed(t, f) + seg.flush()
+    assert seg.counters['stream_restarts'] == 1
+    assert [s.complete for s in first] == [True, True, True]
+    assert second[0].flags & PARTIAL_END
+    assert [s.complete for s in second[1:]] == [True] * 4
+    assert [s.index for s in first + second] == list(range(8))
+
+
+def test_flat_topped_stance_is_flagged_saturated():
+    t, f, _, _ = steps(n=2)
+    f[(t > 0.4) & (f > 1200.0)] = 1200.0           # clipped amplifier on the second stance
+    stances = [s for s in segment(t, f) if s.complete]
+    assert [bool(s.flags & SATURATED) for s in stances] == [False, True]

@@ -61,6 +61,7 @@ DESCRIPTIONS = {
     'baseline_tau_s': 'time constant of the flight baseline average (s)',
     'pretrigger_s': 'history kept to refine a touchdown back to the baseline (s)',
     'max_gap_samples': 'longest gap inside a contact that is interpolated (samples)',
+    'restart_jump_s': 'a stamp this far back restarts the stream, e.g. a looped bag (s)',
     'saturation_N': 'samples at or above this are flagged saturated (N)',
     'drift_warn_N': 'baseline change between stances that flags drift (N)',
     'initial_baseline_N': 'baseline before the first flight (N)',
@@ -80,6 +81,7 @@ class Segmenter(GrfNode):
         self.pub = self.create_publisher(Float64MultiArray, 'stance/window', 100)
         self.sub = self.create_subscription(WrenchStamped, 'force_plate/wrench', self._on_wrench,
                                             stream_qos(self.config.qos_depth))
+        self._n_reasons, self._logged = 0, set()
         self.get_logger().info(f'segmenting force_plate/wrench: {self.config.core()}')
 
     def on_config(self, config):
@@ -87,8 +89,21 @@ class Segmenter(GrfNode):
 
     def _on_wrench(self, msg):
         stance = self.seg.push(stamp_s(msg), msg.wrench.force.z)
+        if len(self.seg.counters) != self._n_reasons:
+            self._log_new_reasons()
         if stance is not None:
             self._publish(stance)
+
+    def _log_new_reasons(self):
+        """Log each rejection reason (and stream restart) the first time it occurs; the
+        counts go to /diagnostics."""
+        self._n_reasons = len(self.seg.counters)
+        for reason in self.seg.counters:
+            notable = reason.startswith('rejected') or reason == 'stream_restarts'
+            if notable and reason not in self._logged:
+                self._logged.add(reason)
+                self.get_logger().warning(f'{reason}: first occurrence; counted in '
+                                          '/diagnostics from now on')
 
     def _publish(self, stance):
         if not stance.complete and not self.config.publish_partial:

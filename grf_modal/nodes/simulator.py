@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import sys
+import time
 
 from geometry_msgs.msg import WrenchStamped
 import numpy as np
@@ -125,6 +126,7 @@ class Simulator(GrfNode):
                                          stream_qos(cfg.qos_depth))
         self.wait_for_subscriptions([self.pub], cfg.wait_for_subscribers, 15.0)
         self.pacer = Pacer(self.t, cfg.rate)
+        self._started = time.monotonic()
         self.diagnostics.counters['stances_simulated'] = self.n_stances
         self.create_timer(TICK_S, self._tick)
 
@@ -132,8 +134,11 @@ class Simulator(GrfNode):
         for i in self.pacer.due():
             self.pub.publish(wrench(to_ns(self.t[i]), float(self.f[i]), self.config.frame_id))
             self.diagnostics.count('samples_out')
-        if self.pacer.done:
-            self.finish(f'runner finished: {self.n_stances} stances, {self.t.size} samples')
+        if self.pacer.done and not self.finished.done():
+            elapsed = time.monotonic() - self._started
+            self.diagnostics.counters['achieved_rate_hz'] = self.t.size / max(elapsed, 1e-9)
+            self.finish(f'runner finished: {self.n_stances} stances, {self.t.size} samples in '
+                        f'{elapsed:.3f} s')
 
     def _on_window(self, msg):
         try:
