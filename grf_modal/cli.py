@@ -123,9 +123,12 @@ def cmd_models(_args) -> int:
 
 def cmd_bag_info(args) -> int:
     from collections import Counter
-    from grf_modal.io.bag_reader import iter_raw
+    from grf_modal.io.bag_reader import read_raw
     counts, types, first, last = Counter(), {}, None, None
-    for topic, msgtype, stamp, _ in iter_raw(args.bag):
+    records, warnings = read_raw(args.bag)
+    for text in warnings:
+        print(f'warning: {text}', file=sys.stderr)
+    for topic, msgtype, stamp, _ in records:
         counts[topic] += 1
         types[topic] = msgtype
         first = stamp if first is None else first

@@ -12,6 +12,7 @@ import yaml
 
 from grf_modal.errors import BagError
 from grf_modal.io.bag_reader import iter_raw
+from grf_modal.io.bag_reader import read_raw
 from grf_modal.io.bag_reader import read_wrench_bag
 from grf_modal.io.bag_repair import repair_bag
 from grf_modal.io.bag_writer import BagWriter
@@ -118,3 +119,22 @@ def test_rosbag2_bag_with_foreign_types_lists_them():
 def test_empty_bag(tmp_path):
     write(tmp_path / 'e', 0)
     assert list(iter_raw(tmp_path / 'e')) == []
+
+
+def test_bag_still_being_written_is_read_up_to_its_last_flush(tmp_path):
+    w = write(tmp_path / 'live', 400, close=False)
+    w.flush()
+    records, warnings = read_raw(tmp_path / 'live')
+    assert len(records) == 400
+    assert 'read 400 messages from the MCAP records directly' in warnings[0]
+    w.close()
+    assert read_raw(tmp_path / 'live') == (list(iter_raw(tmp_path / 'live')), [])
+
+
+def test_metadata_that_disagrees_with_the_mcap_gives_a_warning_not_silence(tmp_path):
+    write(tmp_path / 'q', 120)
+    meta = tmp_path / 'q' / 'metadata.yaml'
+    meta.write_text(meta.read_text().replace('/force_plate/wrench', '/something/else'))
+    assert list(iter_raw(tmp_path / 'q')) == []          # what rosbags alone does
+    records, warnings = read_raw(tmp_path / 'q')
+    assert len(records) == 120 and 'disagree' in warnings[0]

@@ -194,3 +194,25 @@ def test_segmenter_started_mid_stream_resynchronises(tmp_path):
         assert '5.700-6.084 s' in full[-1]
     finally:
         g.close()
+
+
+def test_bag_player_replays_a_bag_the_recorder_is_still_writing(tmp_path):
+    g = Graph(tmp_path)
+    bag = tmp_path / 'live'
+    try:
+        g.start('recorder', f'output:={bag}', 'topics:=["force_plate/wrench"]',
+                'flush_period_s:=0.2')
+        wait_graph(g.env, {'/force_plate/wrench': 1})
+        g.start('simulator', 'mode:=runner', 'n_steps:=20', 'step_frequency_hz:=2.0',
+                'wait_for_subscribers:=1')
+        g.wait_for_log('simulator', 'runner mode with', timeout=30)   # streaming from now on
+        time.sleep(2.0)        # the fault is timed on purpose: read while it is being written
+        g.start('bag_player', f'bag:={bag}', 'rate:=0.0', 'topics:=["/force_plate/wrench"]')
+        assert g.wait('bag_player', timeout=60) == 0, g.log('bag_player')
+        log = g.log('bag_player')
+        assert 'from the MCAP records directly' in log
+        replayed = int(log.split('replaying ')[1].split(' messages')[0])
+        assert replayed > 500
+        assert g.procs['recorder'].poll() is None                  # the recorder goes on
+    finally:
+        g.close()

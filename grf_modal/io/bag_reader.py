@@ -10,6 +10,7 @@ from rosbags.typesys import get_typestore
 from rosbags.typesys import Stores
 
 from grf_modal.errors import BagError
+from grf_modal.io.bag_repair import salvage_mcap
 from grf_modal.errors import DataError
 from grf_modal.io.recording import Recording
 
@@ -41,6 +42,39 @@ def iter_raw(path, topics=None):
             yield conn.topic, conn.msgtype, stamp, data
     finally:
         reader.close()
+
+
+def read_raw(path, topics=None) -> tuple[list, list[str]]:
+    """(records as iter_raw gives them, warnings). Where rosbags cannot open the bag (no
+    metadata.yaml yet: a recorder still writing it or killed; a truncated file) or reads nothing
+    although the MCAP holds messages (a metadata.yaml that disagrees with the file), the MCAP
+    records are read directly up to the first broken one, with a warning saying so."""
+    path = Path(path)
+    files = sorted(_bag_dir(path).glob('*.mcap')) if path.is_dir() else [path]
+    try:
+        records = list(iter_raw(path, topics))
+        if records or not files:
+            return records, []
+        problem = 'rosbags read no message (does metadata.yaml disagree with the MCAP?)'
+    except BagError as exc:
+        if not files:
+            raise
+        problem = str(exc).replace(f'{_bag_dir(path)}: ', '', 1)
+    records, truncated = [], False
+    for f in files:
+        schemas, channels, messages, cut = salvage_mcap(f)
+        truncated |= cut
+        for m in messages:
+            c = channels.get(m.channel_id)
+            if c is None or (topics is not None and c.topic not in topics):
+                continue
+            msgtype = schemas[c.schema_id].name if c.schema_id in schemas else ''
+            records.append((c.topic, msgtype, m.log_time, m.data))
+    records.sort(key=lambda r: r[2])
+    warning = (f'{path}: {problem}; read {len(records)} messages from the MCAP records '
+               f'directly{" up to a truncated record" if truncated else ""}; '
+               'grf-modal bag-repair rewrites its index and metadata.yaml')
+    return records, [warning] if records else [warning.split('; read')[0]]
 
 
 def read_wrench_bag(path, *, topic: str = WRENCH_TOPIC) -> Recording:

@@ -27,7 +27,7 @@ class RepairReport:
     truncated: bool
 
 
-def _salvage(src: Path):
+def salvage_mcap(src: Path):
     """(schemas, channels, messages, truncated) readable from the start of src."""
     schemas, channels, messages = {}, {}, []
     truncated = False
@@ -54,7 +54,7 @@ def repair_bag(path) -> RepairReport:
         raise BagError(f'{path}: no .mcap file to repair')
     file_rows, topics, any_truncated = [], {}, False
     for src in files:
-        schemas, channels, messages, truncated = _salvage(src)
+        schemas, channels, messages, truncated = salvage_mcap(src)
         any_truncated |= truncated
         tmp = src.with_suffix('.mcap.repair')
         with tmp.open('wb') as fh:

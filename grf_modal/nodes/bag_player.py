@@ -14,7 +14,7 @@ from rosgraph_msgs.msg import Clock
 
 from grf_modal.errors import BagError
 from grf_modal.errors import ConfigError
-from grf_modal.io.bag_reader import iter_raw
+from grf_modal.io.bag_reader import read_raw
 from grf_modal.nodes.common import declare_config
 from grf_modal.nodes.common import GrfNode
 from grf_modal.nodes.common import message_class
@@ -74,9 +74,12 @@ class BagPlayer(GrfNode):
         self.config = cfg = declare_config(self, BagPlayerConfig, DESCRIPTIONS)
         wanted = {t for t in cfg.topics if t} or None
         try:
-            records = list(iter_raw(cfg.bag, wanted))
+            records, warnings = read_raw(cfg.bag, wanted)
         except BagError as exc:
             raise ConfigError(f'bag: {exc}') from None
+        for text in warnings:
+            self.diagnostics.count('bag_warnings')
+            self.get_logger().warning(text)
         self.pubs = {}
         for topic, msgtype, _, _ in records:
             if topic in self.pubs:
