@@ -50,7 +50,7 @@ def read_raw(path, topics=None) -> tuple[list, list[str]]:
     although the MCAP holds messages (a metadata.yaml that disagrees with the file), the MCAP
     records are read directly up to the first broken one, with a warning saying so."""
     path = Path(path)
-    files = sorted(_bag_dir(path).glob('*.mcap')) if path.is_dir() else [path]
+    files = sorted(path.glob('*.mcap')) if path.is_dir() else [path] if path.is_file() else []
     try:
         records = list(iter_raw(path, topics))
         if records or not files:
