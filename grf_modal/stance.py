@@ -143,6 +143,7 @@ class _Contact:
     flags: int
     below: bool = False
     end: int = -1                      # candidate liftoff index, -1 = none
+    low: int = -1                      # first index of the current run below liftoff
 
 
 @dataclass
@@ -239,8 +240,8 @@ class StanceSegmenter:
         if gap:
             self.counters['gaps'] += 1
             self._history.clear()
-        elif math.isfinite(dt):
-            self._dts.append(dt)
+        if math.isfinite(dt):
+            self._dts.append(dt)           # a median over 50: gaps do not move it, a new rate does
         first, self._first = self._first, False
         if f >= cfg.saturation_N:
             self.counters['saturated_samples'] += 1
@@ -329,10 +330,14 @@ class StanceSegmenter:
             c.below = True
         elif above > self._td:
             c.below = False
-        if c.end >= 0 and above > self._lo:
-            c.end = -1                     # the force came back: a dip, not a liftoff
+        if above > self._lo:
+            c.end = c.low = -1             # the force came back: a dip, not a liftoff
+        elif c.low < 0:
+            c.low = len(c.t) - 1
         if c.end < 0 and c.below and above <= cfg.edge_N:
             c.end = len(c.t) - 1
+        if c.end < 0 and c.low >= 0 and stamp - c.t[c.low] >= cfg.min_flight_s:
+            self._baseline_stepped(c)      # a flight that never reaches the old baseline
         if c.end >= 0 and stamp - c.t[c.end] >= cfg.liftoff_confirm_s:
             self._contact = None
             self._end_flight(c.t[c.end])
@@ -342,6 +347,18 @@ class StanceSegmenter:
                 return None
             return self._emit(c, c.flags)
         return None
+
+    def _baseline_stepped(self, c):
+        """The force has stayed below liftoff for min_flight_s without reaching the old
+        baseline: the plate offset stepped during the contact (a reconnected plate). The new
+        baseline is the median of the later half of that run; liftoff is refined to it."""
+        run = np.asarray(c.f[c.low:])
+        new = float(np.median(run[run.size // 2:]))
+        at_edge = np.flatnonzero(run - new <= self.config.edge_N)
+        c.end = c.low + int(at_edge[0]) if at_edge.size else c.low
+        c.flags |= DRIFT
+        self.counters['baseline_step_in_contact'] += 1
+        self._baseline = new
 
     def _abort(self, stamp):
         """Drop the open contact; the next touchdown waits for a flight phase."""

@@ -202,3 +202,50 @@ def test_flat_topped_stance_is_flagged_saturated():
     f[(t > 0.4) & (f > 1200.0)] = 1200.0           # clipped amplifier on the second stance
     stances = [s for s in segment(t, f) if s.complete]
     assert [bool(s.flags & SATURATED) for s in stances] == [False, True]
+
+
+def test_sample_rate_change_mid_stream_keeps_every_stance():
+    """2 kHz for the first half, then 1 kHz (a reconfigured amplifier): the period estimate
+    follows within one flight; no stance is lost or cut."""
+    t, f, _, _ = steps(n=6)
+    fine_t = np.arange(0.0, 1.0, 1 / 2000.0)
+    fine_f = np.interp(fine_t, t, f)
+    coarse = t >= 1.0
+    seg = StanceSegmenter()
+    out = seg.feed(np.r_[fine_t, t[coarse]], np.r_[fine_f, f[coarse]]) + seg.flush()
+    assert len([s for s in out if s.complete]) == 6
+    assert seg.counters['rejected_gap_in_contact'] == 0
+
+
+def test_noise_burst_in_flight_is_a_rejected_tap_not_a_stance():
+    t, f, _, _ = steps(n=3)
+    burst = (t > 0.36) & (t < 0.38)                         # 20 ms in the first flight
+    f[burst] += np.random.default_rng(5).normal(0, 300, burst.sum())
+    seg = StanceSegmenter()
+    out = seg.feed(t, f) + seg.flush()
+    assert len([s for s in out if s.complete]) == 3
+    assert seg.counters['rejected_short_contact'] >= 1
+
+
+def test_disconnected_plate_run_of_zeros_loses_no_stance_around_it():
+    """The plate reads 15 N offset, then exact zeros for 0.6 s (disconnected), then 15 N again."""
+    t, f, _, _ = steps(n=6)
+    f = f + 15.0
+    f[(t > 0.66) & (t < 1.26)] = 0.0                        # stances 3 and 4 are lost
+    stances = [s for s in segment(t, f) if s.complete]
+    kept = [round(s.touchdown_s, 2) for s in stances]
+    assert kept[:2] == [0.12, 0.44] and kept[-2:] == [1.4, 1.72]
+
+
+def test_walking_double_support_is_rejected_not_fitted():
+    """Two feet on one plate: overlapping contacts, the force never returns to the baseline."""
+    t = np.arange(0.0, 4.0, 1 / RATE)
+    f = np.zeros_like(t)
+    for k in range(6):
+        t0 = 0.2 + 0.55 * k
+        inside = (t > t0) & (t < t0 + 0.7)
+        f[inside] += 700 * np.sin(np.pi * (t[inside] - t0) / 0.7)
+    seg = StanceSegmenter()
+    out = seg.feed(t, f) + seg.flush()
+    assert [s for s in out if s.complete] == []
+    assert seg.counters['rejected_long_contact'] >= 1
