@@ -16,6 +16,7 @@ from grf_modal.errors import ConfigError
 from grf_modal.errors import GrfModalError
 from grf_modal.io.recording import default_recording_path
 from grf_modal.io.recording import read_recording
+from grf_modal.nodes.common import declare_config
 from grf_modal.nodes.common import GrfNode
 from grf_modal.nodes.common import Pacer
 from grf_modal.nodes.common import run
@@ -73,7 +74,7 @@ class Player(GrfNode):
 
     def __init__(self):
         super().__init__('player')
-        self.config = cfg = self._declare()
+        self.config = cfg = declare_config(self, PlayerConfig, DESCRIPTIONS)
         try:
             path = cfg.file or str(default_recording_path())
             self.rec = read_recording(path)
@@ -90,10 +91,6 @@ class Player(GrfNode):
         self._lap_s = self.rec.duration_s + 1.0 / self.rec.rate_hz
         self._started = time.monotonic()
         self.timer = self.create_timer(TICK_S, self._tick)
-
-    def _declare(self):
-        from grf_modal.nodes.common import declare_config
-        return declare_config(self, PlayerConfig, DESCRIPTIONS)
 
     def _tick(self):
         rec, cfg = self.rec, self.config
