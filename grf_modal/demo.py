@@ -40,9 +40,15 @@ def main(argv=None) -> int:
         g.start('simulator', 'mode:=compare', 'model:=lpm3_soft')
         g.start('print_modes', script=ROOT / 'examples' / 'print_modes.py')
         wait_graph(g.env, {'/force_plate/wrench': 2, '/stance/window': 3, '/stance/modes': 3})
+        for node, text in (('segmenter', 'stance/window: 3 subscriber(s) matched'),
+                           ('decomposer', 'stance/modes: 3 subscriber(s) matched')):
+            try:
+                g.wait_for_log(node, text, timeout=15)
+            except AssertionError:
+                print(f'warning: {node} did not log "{text}"; the first stances may be missed')
         player = ['wait_for_subscribers:=2', f'rate:={args.rate}']
         if args.file:
-            player.append(f'file:={args.file}')
+            player.append(f'file:={Path(args.file).resolve()}')   # nodes run in the log dir
         print(f'playing {"bundled treadmill data" if not args.file else args.file} at '
               f'x{args.rate:g}; recording to {out} (logs in {logs})', flush=True)
         g.start('player', *player)
@@ -59,6 +65,8 @@ def main(argv=None) -> int:
         for name in ('print_modes', 'simulator', 'segmenter', 'decomposer'):
             g.stop(name)
         g.stop('recorder', sig=signal.SIGTERM)
+        if g.procs['player'].returncode != 0:
+            print(f"player failed: {g.log('player').strip()}", file=sys.stderr)
         print(g.log('recorder').strip().splitlines()[-1].split(']: ')[-1])
         print(f'bag: {out}  (open it in Foxglove or PlotJuggler, see README)')
         return 0 if g.procs['player'].returncode == 0 else 1

@@ -54,6 +54,9 @@ def run_pipeline(tmp_path, source: list[str], source_node: str, bag: Path, last_
         counts = {t: n for t, n in PIPE_TOPICS.items() if t[1:] in record}
         counts['/force_plate/wrench'] = 2 if 'force_plate/wrench' in record else 1
         wait_graph(g.env, counts)
+        g.wait_for_log('segmenter', f'stance/window: {counts["/stance/window"]} subscriber(s) '
+                       'matched', timeout=20)
+        g.wait_for_log('decomposer', 'stance/modes: 1 subscriber(s) matched', timeout=20)
         g.start(source_node, *source)
         assert g.wait(source_node, timeout=120) == 0, g.log(source_node)
         g.wait_for_log('decomposer', last_fit, timeout=20)
@@ -129,7 +132,9 @@ def test_runner_mode_feeds_the_graph_and_a_user_script_prints_modes(tmp_path):
         g.start('segmenter')
         g.start('decomposer')
         g.start('print_modes', script=ROOT / 'examples' / 'print_modes.py')
-        wait_graph(g.env, {'/force_plate/wrench': 1, '/stance/window': 1, '/stance/modes': 1})
+        # matched as seen by the publishers themselves (a third party's view is not enough)
+        g.wait_for_log('decomposer', 'stance/modes: 1 subscriber(s) matched', timeout=20)
+        g.wait_for_log('segmenter', 'stance/window: 1 subscriber(s) matched', timeout=20)
         g.start('simulator', 'mode:=runner', 'model:=lpm3_soft', 'n_steps:=8',
                 'step_frequency_hz:=2.0', 'noise_N:=5.0', 'rate:=2.0', 'wait_for_subscribers:=1')
         assert g.wait('simulator', timeout=60) == 0, g.log('simulator')

@@ -20,6 +20,7 @@ from rcl_interfaces.msg import SetParametersResult
 import rclpy
 from rclpy.node import Node
 from rclpy.task import Future
+from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import HistoryPolicy
 from rclpy.qos import QoSProfile
@@ -117,6 +118,14 @@ class GrfNode(Node):
     def diagnostic_values(self) -> dict:
         """Counters of the node's core objects, merged into each /diagnostics message."""
         return {}
+
+    def matched_publisher(self, msg_type, topic: str, qos):
+        """A publisher that logs each change of its matched subscriptions ("<topic>: N
+        subscriber(s) matched"): discovery is visible in the log, and tests wait on it."""
+        def on_matched(info):
+            self.get_logger().info(f'{topic}: {info.current_count} subscriber(s) matched')
+        return self.create_publisher(msg_type, topic, qos,
+                                     event_callbacks=PublisherEventCallbacks(matched=on_matched))
 
     def wait_for_subscriptions(self, publishers, n: int, timeout_s: float) -> None:
         """Block until every publisher has matched n subscriptions (or timeout_s passed, which

@@ -57,8 +57,8 @@ class Decomposer(GrfNode):
     def __init__(self):
         super().__init__('decomposer')
         self.config = declare_config(self, DecomposerConfig, DESCRIPTIONS)
-        self.modes_pub = self.create_publisher(Float64MultiArray, 'stance/modes', 100)
-        self.model_pub = self.create_publisher(WrenchStamped, 'model/wrench', stream_qos(1000))
+        self.modes_pub = self.matched_publisher(Float64MultiArray, 'stance/modes', 100)
+        self.model_pub = self.matched_publisher(WrenchStamped, 'model/wrench', stream_qos(1000))
         self.sub = self.create_subscription(Float64MultiArray, 'stance/window', self._on_window,
                                             100)
         self.get_logger().info(f'fitting stance/window with the {self.config.method} method')

@@ -78,7 +78,7 @@ class Segmenter(GrfNode):
         super().__init__('segmenter')
         self.config = declare_config(self, SegmenterNodeConfig, DESCRIPTIONS)
         self.seg = StanceSegmenter(self.config.core(), rate_hz=self.config.rate_hz)
-        self.pub = self.create_publisher(Float64MultiArray, 'stance/window', 100)
+        self.pub = self.matched_publisher(Float64MultiArray, 'stance/window', 100)
         self.sub = self.create_subscription(WrenchStamped, 'force_plate/wrench', self._on_wrench,
                                             stream_qos(self.config.qos_depth))
         self._n_reasons, self._logged = 0, set()
