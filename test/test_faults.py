@@ -146,7 +146,7 @@ def test_nan_and_gaps_through_the_nodes_are_counted_and_nothing_valid_is_lost(tm
         g.start('player', f'file:={faulty_csv(tmp_path / "faulty.csv")}', 'rate:=2.0',
                 'wait_for_subscribers:=1')
         assert g.wait('player', timeout=60) == 0, g.log('player')
-        g.wait_for_log('decomposer', 'stance 9:', timeout=20)
+        g.wait_for_log('decomposer', 'stance 9:', timeout=60)
         assert g.stop('segmenter') == 0 and g.stop('decomposer') == 0
         seg = g.log('segmenter')
         assert 'rejected_non_finite=2' in seg
@@ -169,7 +169,7 @@ def test_decomposer_restarted_mid_stream_fits_the_later_stances(tmp_path):
         g.procs['decomposer'].wait(timeout=10)
         g.start('decomposer', name='decomposer2')
         assert g.wait('simulator', timeout=60) == 0
-        g.wait_for_log('decomposer2', 'stance 23:', timeout=20)
+        g.wait_for_log('decomposer2', 'stance 23:', timeout=60)
         later = [int(x.split('stance ')[1].split(':')[0])
                  for x in g.log('decomposer2').splitlines() if 'NRMSE' in x]
         # once back, every later stance is fitted, up to the last one

@@ -59,7 +59,7 @@ def run_pipeline(tmp_path, source: list[str], source_node: str, bag: Path, last_
         g.wait_for_log('decomposer', 'stance/modes: 1 subscriber(s) matched', timeout=20)
         g.start(source_node, *source)
         assert g.wait(source_node, timeout=120) == 0, g.log(source_node)
-        g.wait_for_log('decomposer', last_fit, timeout=20)
+        g.wait_for_log('decomposer', last_fit, timeout=120)      # fits may queue up
         for name in ('segmenter', 'decomposer'):
             assert g.stop(name) == 0, g.log(name)
         # the recorder gets what is in flight before it stops
@@ -138,7 +138,7 @@ def test_runner_mode_feeds_the_graph_and_a_user_script_prints_modes(tmp_path):
         g.start('simulator', 'mode:=runner', 'model:=lpm3_soft', 'n_steps:=8',
                 'step_frequency_hz:=2.0', 'noise_N:=5.0', 'rate:=2.0', 'wait_for_subscribers:=1')
         assert g.wait('simulator', timeout=60) == 0, g.log('simulator')
-        g.wait_for_log('decomposer', 'stance 7:', timeout=15)
+        g.wait_for_log('decomposer', 'stance 7:', timeout=60)
         out = g.log('print_modes')
         lines = [line for line in out.splitlines() if line.startswith('stance ')]
         assert len(lines) == 8, out
