@@ -232,6 +232,18 @@ def _optimize(t, y, kinds, theta0, lower, upper, max_nfev):
     return theta, prob.coefficients(theta), 2.0 * sol.cost, sol.nfev, sol.status > 0
 
 
+def _multistart(t, y, kinds, starts, lower, upper, max_nfev):
+    """Optimise from each start: (theta, coef, cost, converged) of the lowest cost, and the
+    evaluations of all runs."""
+    best, nfev_total = None, 0
+    for start in starts:
+        th, coef, cost, nfev, ok = _optimize(t, y, kinds, start, lower, upper, max_nfev)
+        nfev_total += nfev
+        if best is None or cost < best[2]:
+            best = (th, coef, cost, ok)
+    return best, nfev_total
+
+
 def _best_starts(t, y, kinds, grid, n_best):
     cost = _screen(t, y, kinds, grid)
     cost[~np.isfinite(cost)] = np.inf
@@ -284,12 +296,8 @@ def _fit_stagewise(t, f, i0, max_nfev):
     grid1 = _grid(np.array([0.0, -2.0, -8.0, -25.0]),
                   TWO_PI * np.linspace(w_lo / TWO_PI, 1.5 / contact, 16))
     lo1, hi1 = np.array([A_MIN, w_lo]), np.array([0.0, W1_MAX])
-    best1 = None
-    for start in _best_starts(ta, fa, ('osc',), grid1, 1):
-        th, coef, cost, nfev1, ok1 = _optimize(ta, fa, ('osc',), start, lo1, hi1, max_nfev)
-        if best1 is None or cost < best1[2]:
-            best1 = (th, coef, cost, nfev1, ok1)
-    th1, coef1, _, nfev1, ok1 = best1
+    (th1, coef1, _, ok1), nfev1 = _multistart(
+        ta, fa, ('osc',), _best_starts(ta, fa, ('osc',), grid1, 1), lo1, hi1, max_nfev)
     g1, a1, w1, p1 = _osc_params(th1[0], th1[1], coef1[0], coef1[1])
     e1 = float(coef1[2])
     mode1 = g1 * np.exp(a1 * t) * np.sin(w1 * t + p1) + e1
@@ -300,12 +308,8 @@ def _fit_stagewise(t, f, i0, max_nfev):
                   TWO_PI * np.geomspace(4.0, 60.0, 10), np.array([-8.0, -40.0, -150.0]))
     lo2 = np.array([A_MIN, W2_MIN, A3_MIN])
     hi2 = np.array([0.0, W2_MAX, A3_MAX])
-    best2 = None
-    for start in _best_starts(t, resid, kinds, grid2, 2):
-        th, coef, cost, nfev2, ok2 = _optimize(t, resid, kinds, start, lo2, hi2, max_nfev)
-        if best2 is None or cost < best2[2]:
-            best2 = (th, coef, cost, nfev2, ok2)
-    th2, coef2, _, nfev2, ok2 = best2
+    (th2, coef2, _, ok2), nfev2 = _multistart(
+        t, resid, kinds, _best_starts(t, resid, kinds, grid2, 2), lo2, hi2, max_nfev)
     g2, a2, w2, p2 = _osc_params(th2[0], th2[1], coef2[0], coef2[1])
     params = ModalParams(g1, a1, w1, p1, e1, g2, a2, w2, p2, float(coef2[3]),
                          float(coef2[2]), float(th2[2]))
@@ -344,25 +348,16 @@ def _joint_starts(t, f, stage, n_best=3):
 def _fit_joint(t, f, stage, max_nfev, probe_nfev=PROBE_NFEV):
     """Two-phase multi-start: every start gets probe_nfev evaluations, the best then runs to
     convergence (most starts lead to the same basin, so full runs from all would be wasted)."""
-    best = None
-    nfev_total = 0
-    for start in _joint_starts(t, f, stage):
-        th, coef, cost, nfev, _ = _optimize(t, f, _JOINT_KINDS, start, _JOINT_LO, _JOINT_HI,
-                                            probe_nfev)
-        nfev_total += nfev
-        if best is None or cost < best[2]:
-            best = (th, coef, cost)
-    th, coef, cost, nfev, ok_any = _optimize(t, f, _JOINT_KINDS, best[0], _JOINT_LO, _JOINT_HI,
-                                             max_nfev)
-    nfev_total += nfev
-    best = (th, coef, cost)
-    th, coef, _ = best
+    best, nfev_probe = _multistart(t, f, _JOINT_KINDS, _joint_starts(t, f, stage), _JOINT_LO,
+                                   _JOINT_HI, probe_nfev)
+    th, coef, _, nfev, ok = _optimize(t, f, _JOINT_KINDS, best[0], _JOINT_LO, _JOINT_HI,
+                                      max_nfev)
     g1, a1, w1, p1 = _osc_params(th[0], th[1], coef[0], coef[1])
     g2, a2, w2, p2 = _osc_params(th[2], th[3], coef[2], coef[3])
     e_sum = float(coef[5])
     params = ModalParams(g1, a1, w1, p1, e_sum - stage.E2, g2, a2, w2, p2, stage.E2,
                          float(coef[4]), float(th[4]))
-    return params, nfev_total, ok_any
+    return params, nfev_probe + nfev, ok
 
 
 def fit_stance(t: NDArray[np.float64], f: NDArray[np.float64], *, method: str = 'joint',
