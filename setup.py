@@ -26,7 +26,7 @@ setup(
         (f'share/{PACKAGE}/data/dryft_treadmill', glob('data/dryft_treadmill/*')),
     ],
     python_requires='>=3.10',
-    install_requires=['numpy', 'scipy', 'matplotlib', 'pyyaml', 'rosbags>=0.10', 'mcap',
+    install_requires=['numpy', 'scipy', 'numba', 'matplotlib', 'pyyaml', 'rosbags>=0.10', 'mcap',
                       'mcap-ros2-support', 'tqdm', 'c3d'],
     extras_require={
         'ros': ['ros-jazzy-rclpy', 'ros-jazzy-common-interfaces',

@@ -12,8 +12,10 @@ Two methods share one solver:
 Solver: amplitudes, phases and offsets enter linearly, G sin(w t + p) = A sin(w t) + B cos(w t),
 so every fit is a separable least-squares problem (variable projection, Golub & Pereyra). Only the
 decay rates and angular frequencies are nonlinear unknowns; for each trial of those the linear
-coefficients are the least-squares solution, and ``scipy.optimize.least_squares`` (trf, bounds)
-moves the nonlinear ones with Kaufman's analytic Jacobian of the projected residual.
+coefficients are the least-squares solution. Starts come from screens of the projected cost over
+grids of the nonlinear parameters; a Levenberg-Marquardt compiled with numba
+(grf_modal.varpro) runs the multi-start, and ``scipy.optimize.least_squares`` (MINPACK LM,
+Kaufman's analytic Jacobian of the projected residual) has the last word on the joint fit.
 
 Degeneracy: E1 and E2 enter the total only as their sum, so the joint model has 11 identifiable
 parameters. The joint fit estimates the sum E = E1 + E2 as one linear coefficient and keeps E2 at
@@ -35,6 +37,7 @@ from scipy.signal import find_peaks
 from grf_modal.modal_model import evaluate
 from grf_modal.modal_model import ModalParams
 from grf_modal.modal_model import nrmse_pct
+from grf_modal import varpro
 
 METHODS = ('joint', 'stagewise')
 TWO_PI = 2.0 * np.pi
@@ -46,6 +49,7 @@ W1_MIN, W1_MAX = TWO_PI * 0.3, TWO_PI * 12.0
 W2_MIN, W2_MAX = TWO_PI * 3.0, TWO_PI * 120.0
 MIN_SAMPLES = 20
 PROBE_NFEV = 15       # evaluations each joint start gets before the best is refined
+TOL = 1e-7            # ftol, xtol and gtol of every least-squares run (MINPACK's meaning)
 
 STATUS_OK = 'ok'
 STATUS_NOT_CONVERGED = 'not_converged'
@@ -80,124 +84,34 @@ class FitResult:
 
 # --- variable projection -------------------------------------------------------------------
 # A basis is a tuple of kinds: 'osc' (nonlinear a, w; columns e^{at} sin wt, e^{at} cos wt),
-# 'exp' (nonlinear a; column e^{at}); a constant column is always appended.
-
-def _n_nonlinear(kinds):
-    return sum(2 if k == 'osc' else 1 for k in kinds)
-
-
-def _design(t, kinds, theta):
-    """Design matrix (n, m) of the basis at theta, and per term the columns needed for the
-    derivatives: ('osc', s, c) or ('exp', e), with the term's first column index."""
-    cols, terms = [], []
-    j = 0
-    for kind in kinds:
-        if kind == 'osc':
-            env = np.exp(theta[j] * t)
-            arg = theta[j + 1] * t
-            s, c = env * np.sin(arg), env * np.cos(arg)
-            terms.append(('osc', len(cols), s, c))
-            cols += [s, c]
-            j += 2
-        else:
-            e = np.exp(theta[j] * t)
-            terms.append(('exp', len(cols), e, None))
-            cols.append(e)
-            j += 1
-    cols.append(np.ones_like(t))
-    return np.column_stack(cols), terms
-
+# 'exp' (nonlinear a; column e^{at}); a constant column is always appended. The numerics are
+# compiled in grf_modal.varpro; this module chooses starts, bounds and the order of the fits.
 
 class _Projection:
-    """Residual and Kaufman Jacobian of the projected problem for one basis and data set.
+    """Residual, Kaufman Jacobian (n, p) and coefficients of the projected problem, for
+    scipy.optimize.least_squares; the last theta's values are cached (MINPACK asks for the
+    Jacobian at the point it has just evaluated)."""
 
-    The linear coefficients solve the column-equilibrated normal equations (a 6 x 6 system,
-    far cheaper than a QR of the n x 6 design at every evaluation); a singular system falls
-    back to an SVD least-squares solve.
-    """
-
-    def __init__(self, t, y, kinds):
-        self.t, self.y, self.kinds = t, y, kinds
+    def __init__(self, t, dt, y, kinds):
+        self.args = (t, dt, y)
+        self.n_osc, self.n_exp = kinds.count('osc'), kinds.count('exp')
         self._key = None
 
-    def _solve(self, theta):
+    def _at(self, theta):
         key = theta.tobytes()
         if key != self._key:
-            phi, terms = _design(self.t, self.kinds, theta)
-            gram = phi.T @ phi
-            d = 1.0 / np.sqrt(np.maximum(np.diag(gram), 1e-300))
-            scaled = gram * np.outer(d, d)
-            try:
-                coef = d * np.linalg.solve(scaled, d * (phi.T @ self.y))
-            except np.linalg.LinAlgError:
-                scaled = None
-                coef = np.linalg.lstsq(phi, self.y, rcond=None)[0]
-            self._cache = (phi, scaled, d, coef, terms, self.y - phi @ coef)
+            self._value = varpro.residual_jacobian(*self.args, theta, self.n_osc, self.n_exp)
             self._key = key
-        return self._cache
+        return self._value
 
     def residual(self, theta):
-        return self._solve(theta)[5]
+        return self._at(theta)[0]
 
     def jacobian(self, theta):
-        phi, scaled, d, coef, terms, _ = self._solve(theta)
-        t = self.t
-        v = []
-        for kind, ci, a, b in terms:
-            if kind == 'osc':
-                v.append(t * (coef[ci] * a + coef[ci + 1] * b))        # d/da
-                v.append(t * (coef[ci] * b - coef[ci + 1] * a))        # d/dw
-            else:
-                v.append(t * coef[ci] * a)
-        v = np.column_stack(v)
-        if scaled is None:
-            proj = phi @ np.linalg.lstsq(phi, v, rcond=None)[0]
-        else:
-            proj = phi @ (d[:, None] * np.linalg.solve(scaled, d[:, None] * (phi.T @ v)))
-        return proj - v
+        return self._at(theta)[1].T
 
     def coefficients(self, theta):
-        return self._solve(theta)[3]
-
-
-def _screen(t, y, kinds, grid):
-    """Projected residual sum of squares for each row of grid (K, p).
-
-    Grid rows share terms (a grid over 5 parameters has few distinct (a, w) pairs per mode),
-    so the columns of the distinct terms are built once, their Gram matrix and right-hand side
-    computed once, and each row's 6 x 6 normal equations gathered from them by index.
-    """
-    grid = np.atleast_2d(grid)
-    cols, index = [], []
-    j = 0
-    for kind in kinds:
-        width = 2 if kind == 'osc' else 1
-        uniq, inverse = np.unique(grid[:, j:j + width], axis=0, return_inverse=True)
-        base = len(cols)
-        for row in uniq:
-            env = np.exp(row[0] * t)
-            if kind == 'osc':
-                cols += [env * np.sin(row[1] * t), env * np.cos(row[1] * t)]
-            else:
-                cols.append(env)
-        inverse = inverse.ravel()
-        if kind == 'osc':
-            index += [base + 2 * inverse, base + 2 * inverse + 1]
-        else:
-            index.append(base + inverse)
-        j += width
-    cols.append(np.ones_like(t))
-    index.append(np.full(grid.shape[0], len(cols) - 1))
-    u = np.column_stack(cols)
-    gram_u, rhs_u = u.T @ u, u.T @ y
-    idx = np.column_stack(index)                                  # (K, m)
-    gram = gram_u[idx[:, :, None], idx[:, None, :]]
-    rhs = rhs_u[idx]
-    d = 1.0 / np.sqrt(np.maximum(np.einsum('kii->ki', gram), 1e-300))
-    scaled = gram * d[:, :, None] * d[:, None, :]
-    scaled += np.eye(idx.shape[1]) * 1e-12
-    coef = np.linalg.solve(scaled, (d * rhs)[..., None])[..., 0]
-    return float(y @ y) - np.einsum('km,km->k', coef, d * rhs)
+        return self._at(theta)[2]
 
 
 class _Bounded:
@@ -217,42 +131,74 @@ class _Bounded:
         return self.half * np.cos(u)
 
 
-def _optimize(t, y, kinds, theta0, lower, upper, max_nfev):
-    """Bounded VarPro least squares from theta0; returns (theta, coef, cost, nfev, ok)."""
-    prob = _Projection(t, y, kinds)
+def _inside(theta, lower, upper, margin):
+    """theta moved at least margin * (upper - lower) inside the box."""
+    gap = margin * (upper - lower)
+    return np.clip(theta, lower + gap, upper - gap)
+
+
+def _polish(t, dt, y, kinds, theta0, lower, upper, max_nfev):
+    """scipy.optimize.least_squares (MINPACK LM, Kaufman Jacobian) from theta0, the final word
+    on the joint fit: returns (theta, coef, cost, nfev, converged)."""
+    prob = _Projection(t, dt, y, kinds)
     box = _Bounded(lower, upper)
     # Start inside the box: on a bound the transform's slope is zero and LM cannot move.
-    margin = 0.005 * (upper - lower)
     sol = least_squares(lambda u: prob.residual(box.to_external(u)),
-                        box.to_internal(np.clip(theta0, lower + margin, upper - margin)),
+                        box.to_internal(_inside(theta0, lower, upper, 1e-6)),
                         jac=lambda u: prob.jacobian(box.to_external(u)) * box.scale(u),
                         method='lm', x_scale='jac', max_nfev=max_nfev,
-                        ftol=1e-7, xtol=1e-7, gtol=1e-7)
+                        ftol=TOL, xtol=TOL, gtol=TOL)
     theta = box.to_external(sol.x)
     return theta, prob.coefficients(theta), 2.0 * sol.cost, sol.nfev, sol.status > 0
 
 
-def _multistart(t, y, kinds, starts, lower, upper, max_nfev):
-    """Optimise from each start: (theta, coef, cost, converged) of the lowest cost, and the
-    evaluations of all runs."""
-    best, nfev_total = None, 0
-    for start in starts:
-        th, coef, cost, nfev, ok = _optimize(t, y, kinds, start, lower, upper, max_nfev)
+def _multistart(t, dt, y, kinds, starts, lower, upper, max_nfev, probe_nfev=None):
+    """Compiled VarPro LM (grf_modal.varpro) from each start; every start gets probe_nfev
+    evaluations (max_nfev when None) and the best then runs on to convergence.
+
+    Returns ((theta, coef, cost, converged) of the lowest cost, evaluations of all runs).
+    """
+    n_osc, n_exp = kinds.count('osc'), kinds.count('exp')
+
+    def run(theta0, budget):
+        th, coef, cost, nfev, ok = varpro.levenberg_marquardt(
+            t, dt, y, n_osc, n_exp, _inside(np.asarray(theta0, float), lower, upper, 0.005),
+            lower, upper, budget, TOL, TOL, TOL)
+        return (th, coef, cost, ok), nfev
+
+    runs = [run(start, probe_nfev or max_nfev) for start in starts]
+    nfev_total = sum(n for _, n in runs)
+    best = min((r for r, _ in runs), key=lambda r: r[2])
+    if probe_nfev is not None and not best[3]:
+        best, nfev = run(best[0], max_nfev)
         nfev_total += nfev
-        if best is None or cost < best[2]:
-            best = (th, coef, cost, ok)
     return best, nfev_total
 
 
-def _best_starts(t, y, kinds, grid, n_best):
-    cost = _screen(t, y, kinds, grid)
+def _best_starts(t, dt, y, kinds, candidates, lower, upper, n_best):
+    """The n_best rows, lowest projected cost first, of the product of per-term candidates
+    (grf_modal.varpro.screen): per term of kinds an array (n_i, 2) of (a, w) for 'osc' or
+    (n_i,) of a for 'exp', clipped to the bounds; a constant term is always appended."""
+    clipped, j = [], 0
+    for kind, cand in zip(kinds, candidates):
+        width = 2 if kind == 'osc' else 1
+        clipped.append(np.clip(np.asarray(cand, float).reshape(-1, width), lower[j:j + width],
+                               upper[j:j + width]))
+        j += width
+    counts = np.array([c.shape[0] for c in clipped] + [1])
+    cand = np.zeros((counts.size, counts.max(), 2))
+    for k, c in enumerate(clipped):
+        cand[k, :c.shape[0], :c.shape[1]] = c
+    codes = np.array([varpro.OSC if k == 'osc' else varpro.EXP for k in kinds] + [varpro.CONST])
+    cost = varpro.screen(t, dt, y, codes, cand, counts)
     cost[~np.isfinite(cost)] = np.inf
-    return grid[np.argsort(cost)[:n_best]]
+    rows = np.unravel_index(np.argsort(cost, kind='stable')[:n_best], counts)
+    return np.column_stack([c[r] for c, r in zip(clipped, rows)])
 
 
-def _grid(*axes):
-    mesh = np.meshgrid(*axes, indexing='ij')
-    return np.column_stack([m.ravel() for m in mesh])
+def _pairs(a, w):
+    """All (a, w) pairs of the two axes, as rows."""
+    return np.array([(x, y) for x in a for y in w], dtype=float)
 
 
 def _osc_params(a, w, coef_s, coef_c):
@@ -288,28 +234,31 @@ def active_region_start(t: NDArray[np.float64], f: NDArray[np.float64]) -> int:
 
 # --- the two methods ------------------------------------------------------------------------
 
-def _fit_stagewise(t, f, i0, max_nfev):
+def _fit_stagewise(t, dt, f, i0, max_nfev):
     """Thesis stagewise fit; returns (params, nfev, converged)."""
     contact = t[-1]
     ta, fa = t[i0:], f[i0:]
     w_lo = max(W1_MIN, TWO_PI * 0.25 / contact)
-    grid1 = _grid(np.array([0.0, -2.0, -8.0, -25.0]),
-                  TWO_PI * np.linspace(w_lo / TWO_PI, 1.5 / contact, 16))
+    kinds1 = ('osc',)
     lo1, hi1 = np.array([A_MIN, w_lo]), np.array([0.0, W1_MAX])
+    cand1 = [_pairs([0.0, -2.0, -8.0, -25.0],
+                    TWO_PI * np.linspace(w_lo / TWO_PI, 1.5 / contact, 16))]
     (th1, coef1, _, ok1), nfev1 = _multistart(
-        ta, fa, ('osc',), _best_starts(ta, fa, ('osc',), grid1, 1), lo1, hi1, max_nfev)
+        ta, dt, fa, kinds1, _best_starts(ta, dt, fa, kinds1, cand1, lo1, hi1, 1), lo1, hi1,
+        max_nfev)
     g1, a1, w1, p1 = _osc_params(th1[0], th1[1], coef1[0], coef1[1])
     e1 = float(coef1[2])
     mode1 = g1 * np.exp(a1 * t) * np.sin(w1 * t + p1) + e1
     resid = f - mode1
 
-    kinds = ('osc', 'exp')
-    grid2 = _grid(np.array([-5.0, -25.0, -70.0, -150.0]),
-                  TWO_PI * np.geomspace(4.0, 60.0, 10), np.array([-8.0, -40.0, -150.0]))
+    kinds2 = ('osc', 'exp')
     lo2 = np.array([A_MIN, W2_MIN, A3_MIN])
     hi2 = np.array([0.0, W2_MAX, A3_MAX])
+    cand2 = [_pairs([-5.0, -25.0, -70.0, -150.0], TWO_PI * np.geomspace(4.0, 60.0, 10)),
+             [-8.0, -40.0, -150.0]]
     (th2, coef2, _, ok2), nfev2 = _multistart(
-        t, resid, kinds, _best_starts(t, resid, kinds, grid2, 2), lo2, hi2, max_nfev)
+        t, dt, resid, kinds2, _best_starts(t, dt, resid, kinds2, cand2, lo2, hi2, 2), lo2, hi2,
+        max_nfev)
     g2, a2, w2, p2 = _osc_params(th2[0], th2[1], coef2[0], coef2[1])
     params = ModalParams(g1, a1, w1, p1, e1, g2, a2, w2, p2, float(coef2[3]),
                          float(coef2[2]), float(th2[2]))
@@ -321,7 +270,7 @@ _JOINT_LO = np.array([A_MIN, W1_MIN, A_MIN, W2_MIN, A3_MIN])
 _JOINT_HI = np.array([0.0, W1_MAX, 0.0, W2_MAX, A3_MAX])
 
 
-def _joint_starts(t, f, stage, n_best=3):
+def _joint_starts(t, dt, f, stage, n_best=3):
     """Starting points of the joint fit: the stagewise solution; the best few of a screen that
     keeps its modes 1 and 3 and scans mode 2 over decay rate and a frequency grid finer than the
     stance's spectral resolution (a weakly damped mode over a stance of length T has local
@@ -329,35 +278,51 @@ def _joint_starts(t, f, stage, n_best=3):
     (for stances where the stagewise mode 1 is far off)."""
     contact = t[-1]
     base = np.array([stage.a1, stage.w1, stage.a2, stage.w2, stage.a3])
-    f2 = np.arange(W2_MIN / TWO_PI, 70.0, 0.4 / contact)
-    mesh = _grid(np.array([-1.0, -6.0, -20.0, -60.0]), TWO_PI * f2,
-                 np.array([stage.a3, -30.0, -150.0]))
-    local = np.repeat(base[None, :], mesh.shape[0], axis=0)
-    local[:, 2:] = mesh
-    coarse = _grid(np.array([0.0, -5.0, -20.0]),
-                   TWO_PI * np.linspace(0.4 / contact, 1.4 / contact, 6),
-                   np.array([-10.0, -40.0, -120.0]), TWO_PI * np.geomspace(5.0, 50.0, 7),
-                   np.array([-10.0, -60.0]))
-    starts = [base]
-    starts += list(_best_starts(t, f, _JOINT_KINDS, np.clip(local, _JOINT_LO, _JOINT_HI),
-                                n_best))
-    starts += list(_best_starts(t, f, _JOINT_KINDS, np.clip(coarse, _JOINT_LO, _JOINT_HI), 1))
-    return starts
+    local = [base[None, :2],
+             _pairs([-1.0, -6.0, -20.0, -60.0],
+                    TWO_PI * np.arange(W2_MIN / TWO_PI, 70.0, 0.4 / contact)),
+             [stage.a3, -30.0, -150.0]]
+    coarse = [_pairs([0.0, -5.0, -20.0], TWO_PI * np.linspace(0.4 / contact, 1.4 / contact, 6)),
+              _pairs([-10.0, -40.0, -120.0], TWO_PI * np.geomspace(5.0, 50.0, 7)),
+              [-10.0, -60.0]]
+    lo, hi = _JOINT_LO, _JOINT_HI
+    return np.vstack([np.clip(base, lo, hi)[None, :],
+                      _best_starts(t, dt, f, _JOINT_KINDS, local, lo, hi, n_best),
+                      _best_starts(t, dt, f, _JOINT_KINDS, coarse, lo, hi, 1)])
 
 
-def _fit_joint(t, f, stage, max_nfev, probe_nfev=PROBE_NFEV):
-    """Two-phase multi-start: every start gets probe_nfev evaluations, the best then runs to
-    convergence (most starts lead to the same basin, so full runs from all would be wasted)."""
-    best, nfev_probe = _multistart(t, f, _JOINT_KINDS, _joint_starts(t, f, stage), _JOINT_LO,
-                                   _JOINT_HI, probe_nfev)
-    th, coef, _, nfev, ok = _optimize(t, f, _JOINT_KINDS, best[0], _JOINT_LO, _JOINT_HI,
-                                      max_nfev)
+def _fit_joint(t, dt, f, stage, max_nfev, probe_nfev=PROBE_NFEV):
+    """Two-phase multi-start (every start gets probe_nfev evaluations, the best runs on to
+    convergence: most starts lead to the same basin), then least_squares from the best."""
+    best, nfev_ms = _multistart(t, dt, f, _JOINT_KINDS, _joint_starts(t, dt, f, stage), _JOINT_LO,
+                                _JOINT_HI, max_nfev, probe_nfev)
+    th, coef, _, nfev, ok = _polish(t, dt, f, _JOINT_KINDS, best[0], _JOINT_LO, _JOINT_HI,
+                                    max_nfev)
     g1, a1, w1, p1 = _osc_params(th[0], th[1], coef[0], coef[1])
     g2, a2, w2, p2 = _osc_params(th[2], th[3], coef[2], coef[3])
     e_sum = float(coef[5])
     params = ModalParams(g1, a1, w1, p1, e_sum - stage.E2, g2, a2, w2, p2, stage.E2,
                          float(coef[4]), float(th[4]))
-    return params, nfev_probe + nfev, ok
+    return params, nfev_ms + nfev, ok
+
+
+def warm_up() -> float:
+    """Compile (first run on a machine, ~15 s) or load from numba's cache (~0.2 s) the solver
+    kernels, by fitting a synthetic stance; returns the seconds it took."""
+    start = time.perf_counter()
+    t = np.arange(250) / 1000.0
+    fit_stance(t, 2000.0 * np.sin(np.pi * t / t[-1])
+               + 400.0 * np.exp(-40.0 * t) * np.sin(TWO_PI * 15.0 * t))
+    return time.perf_counter() - start
+
+
+def _uniform(t):
+    """(t, dt) with t rebuilt as i * dt when the stamps are uniform to 1e-9 dt, else (t, 0)."""
+    dt = t[-1] / (t.size - 1)
+    grid = np.arange(t.size) * dt
+    if np.max(np.abs(t - grid)) <= 1e-9 * dt:
+        return grid, dt
+    return t, 0.0
 
 
 def fit_stance(t: NDArray[np.float64], f: NDArray[np.float64], *, method: str = 'joint',
@@ -397,10 +362,11 @@ def fit_stance(t: NDArray[np.float64], f: NDArray[np.float64], *, method: str = 
         return failed(STATUS_NO_LOAD, f'peak force {np.max(f):.3g} N is not positive')
     t = t - t[0]
     try:
+        tf, dt = _uniform(t)
         i0 = active_region_start(t, f)
-        stage, nfev, ok = _fit_stagewise(t, f, i0, max_nfev)
+        stage, nfev, ok = _fit_stagewise(tf, dt, f, i0, max_nfev)
         if method == 'joint':
-            params, nfev2, ok = _fit_joint(t, f, stage, max_nfev)
+            params, nfev2, ok = _fit_joint(tf, dt, f, stage, max_nfev)
             nfev += nfev2
         else:
             params = stage

@@ -9,3 +9,5 @@ fi
   | grep -v "^WARNING: Location" || true
 .venv/bin/python -c 'import grf_modal, rclpy, rosbags, mcap' \
   || { echo "setup failed: grf_modal or its ROS wheels do not import" >&2; exit 1; }
+echo "setup: loading the compiled fit kernels (compiled once per checkout, ~15 s)"
+.venv/bin/python -c 'from grf_modal.fitting import warm_up; print(f"setup: fit kernels ready in {warm_up():.1f} s")'

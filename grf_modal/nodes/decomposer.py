@@ -11,6 +11,7 @@ from std_msgs.msg import Float64MultiArray
 from grf_modal.errors import CodecError
 from grf_modal.errors import ConfigError
 from grf_modal.fitting import fit_stance
+from grf_modal.fitting import warm_up
 from grf_modal.fitting import METHODS
 from grf_modal.io.codec import decode_window
 from grf_modal.io.codec import encode
@@ -59,6 +60,8 @@ class Decomposer(GrfNode):
         self.config = declare_config(self, DecomposerConfig, DESCRIPTIONS)
         self.modes_pub = self.matched_publisher(Float64MultiArray, 'stance/modes', 100)
         self.model_pub = self.matched_publisher(WrenchStamped, 'model/wrench', stream_qos(1000))
+        # Subscribe only once the compiled solver is loaded, so the first stance is not delayed.
+        self.get_logger().info(f'fit kernels ready in {warm_up():.2f} s')
         self.sub = self.create_subscription(Float64MultiArray, 'stance/window', self._on_window,
                                             100)
         self.get_logger().info(f'fitting stance/window with the {self.config.method} method')

@@ -1,0 +1,308 @@
+"""Compiled variable projection for sums of damped oscillations, decaying exponentials and a
+constant -- the building blocks of Eq. (126).
+
+Model, for n_osc oscillating and n_exp exponential terms (oscillating terms first):
+
+    y(t) ~ sum_k e^{a_k t} (A_k sin w_k t + B_k cos w_k t) + sum_j C_j e^{b_j t} + E
+
+The nonlinear parameters are theta = (a_1, w_1, ..., a_n, w_n, b_1, ..., b_m) (1/s, rad/s); the
+linear coefficients (A_1, B_1, ..., C_1, ..., E) are eliminated by least squares at every theta
+(Golub & Pereyra), through the column-equilibrated normal equations and a Cholesky factor, and
+the Jacobian of the projected residual is Kaufman's. Box bounds enter through the MINUIT/lmfit
+sine transform, theta = lo + (hi - lo)(sin u + 1)/2.
+
+The Levenberg-Marquardt loop follows MINPACK's lmder in its scaling (the largest column norms
+seen so far) and convergence tests (ftol on the actual and predicted relative reduction, xtol on
+the scaled step, gtol on the cosine between residual and Jacobian columns), with Nielsen's
+damping update. It is compiled with numba (cached on disk after the first call): one evaluation
+on a 200-sample stance costs a few microseconds, where the same steps through numpy and scipy
+cost ~100 us of call overhead.
+
+Arrays of basis columns are stored transposed, (columns, samples), so that every product is one
+contiguous BLAS call. On uniformly sampled times (``dt > 0``) the columns come from the
+recurrence e^{(a+iw)(t+dt)} = e^{(a+iw)t} e^{(a+iw)dt}, re-anchored every ANCHOR samples (the
+relative error stays below ~1e-13); otherwise every sample is evaluated directly.
+"""
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+RIDGE = 1e-12       # added to the unit diagonal of an equilibrated Gram matrix that is singular
+ANCHOR = 64         # samples between direct evaluations of the column recurrence
+
+_jit = numba.njit(cache=True, nogil=True, error_model='numpy')
+
+
+@_jit
+def _columns(t, dt, theta, n_osc, n_exp, phi):
+    """Fill phi (2 n_osc + n_exp + 1, n) with the basis at theta; dt > 0: t is uniform."""
+    n = t.size
+    for k in range(n_osc + n_exp):
+        if k < n_osc:
+            lam = complex(theta[2 * k], theta[2 * k + 1])
+        else:
+            lam = complex(theta[n_osc + k], 0.0)
+        step = np.exp(lam * dt)
+        z = 1.0 + 0.0j
+        for i in range(n):
+            if dt <= 0.0 or i % ANCHOR == 0:
+                z = np.exp(lam * t[i])
+            if k < n_osc:
+                phi[2 * k, i] = z.imag
+                phi[2 * k + 1, i] = z.real
+            else:
+                phi[n_osc + k, i] = z.real
+            z *= step
+    phi[phi.shape[0] - 1, :] = 1.0
+
+
+@_jit
+def _factor(gram, low, d):
+    """Cholesky factor, into low, of D gram D with D = diag(d) = diag(gram)^(-1/2) (into d);
+    with a ridge where that matrix is singular. Returns False if it is not positive even so."""
+    m = gram.shape[0]
+    for i in range(m):
+        d[i] = 1.0 / np.sqrt(max(gram[i, i], 1e-300))
+    for ridge in (0.0, RIDGE):
+        ok = True
+        for j in range(m):
+            s = gram[j, j] * d[j] * d[j] + ridge
+            for k in range(j):
+                s -= low[j, k] * low[j, k]
+            if not s > 0.0:
+                ok = False
+                break
+            low[j, j] = np.sqrt(s)
+            for i in range(j + 1, m):
+                s = gram[i, j] * d[i] * d[j]
+                for k in range(j):
+                    s -= low[i, k] * low[j, k]
+                low[i, j] = s / low[j, j]
+        if ok:
+            return True
+    return False
+
+
+@_jit
+def _solve(low, d, b, x):
+    """x = gram^(-1) b from _factor's low and d: D (L L^T)^(-1) D b."""
+    m = b.size
+    for i in range(m):
+        s = d[i] * b[i]
+        for k in range(i):
+            s -= low[i, k] * x[k]
+        x[i] = s / low[i, i]
+    for i in range(m - 1, -1, -1):
+        s = x[i]
+        for k in range(i + 1, m):
+            s -= low[k, i] * x[k]
+        x[i] = s / low[i, i]
+    for i in range(m):
+        x[i] *= d[i]
+
+
+@_jit
+def _evaluate(t, dt, y, theta, n_osc, n_exp, phi):
+    """Basis at theta into phi; returns (residual y - phi^T coef, its sum of squares, coef,
+    Cholesky factor and scaling of the equilibrated Gram matrix, ok)."""
+    _columns(t, dt, theta, n_osc, n_exp, phi)
+    m = phi.shape[0]
+    low, d, coef = np.empty((m, m)), np.empty(m), np.empty(m)
+    ok = _factor(phi @ phi.T, low, d)
+    _solve(low, d, phi @ y, coef)
+    r = y - phi.T @ coef
+    cost = np.sum(r * r)
+    return r, cost, coef, low, d, ok and np.isfinite(cost)
+
+
+@_jit
+def _kaufman(t, phi, coef, low, d, n_osc, n_exp):
+    """Kaufman's Jacobian of the projected residual r = y - phi^T coef w.r.t. theta, as
+    (p, n): -(I - P) V with V[l] = (d phi / d theta_l)^T coef."""
+    p = 2 * n_osc + n_exp
+    v = np.empty((p, t.size))
+    for k in range(n_osc):
+        ca, cb = coef[2 * k], coef[2 * k + 1]
+        for i in range(t.size):
+            s, c = phi[2 * k, i], phi[2 * k + 1, i]
+            v[2 * k, i] = t[i] * (ca * s + cb * c)
+            v[2 * k + 1, i] = t[i] * (ca * c - cb * s)
+    for j in range(n_exp):
+        cc = coef[2 * n_osc + j]
+        for i in range(t.size):
+            v[2 * n_osc + j, i] = t[i] * cc * phi[2 * n_osc + j, i]
+    ptv = phi @ v.T
+    sol = np.empty_like(ptv)
+    for col in range(p):
+        _solve(low, d, ptv[:, col].copy(), sol[:, col])
+    return sol.T @ phi - v
+
+
+@_jit
+def residual_jacobian(t, dt, y, theta, n_osc, n_exp):
+    """(residual y - phi^T coef (n,), Kaufman Jacobian (p, n), coef (m,)) at theta."""
+    phi = np.empty((2 * n_osc + n_exp + 1, t.size))
+    r, _, coef, low, d, _ = _evaluate(t, dt, y, theta, n_osc, n_exp, phi)
+    return r, _kaufman(t, phi, coef, low, d, n_osc, n_exp), coef
+
+
+@_jit
+def levenberg_marquardt(t, dt, y, n_osc, n_exp, theta0, lo, hi, max_nfev, ftol, xtol, gtol):
+    """Bounded VarPro least squares from theta0 (strictly inside [lo, hi]).
+
+    Returns (theta, coef, cost, nfev, converged); cost is the residual sum of squares (N^2).
+    """
+    p, m = theta0.size, 2 * n_osc + n_exp + 1
+    half = 0.5 * (hi - lo)
+    u = np.arcsin(np.minimum(np.maximum((theta0 - lo) / half - 1.0, -1.0), 1.0))
+    theta = lo + half * (np.sin(u) + 1.0)
+    phi = np.empty((m, t.size))
+    r, cost, coef, low, d, ok = _evaluate(t, dt, y, theta, n_osc, n_exp, phi)
+    nfev = 1
+    if not ok:
+        return theta, coef, np.inf, nfev, False
+    jac = _kaufman(t, phi, coef, low, d, n_osc, n_exp) * np.expand_dims(half * np.cos(u), 1)
+    jtj, grad = jac @ jac.T, jac @ r
+    diag = np.sqrt(np.maximum(np.diag(jtj), 1e-300))
+    mu = 1e-3                   # Marquardt damping, relative to the scaling diag**2
+    nu = 2.0
+    low_p, d_p, step = np.empty((p, p)), np.empty(p), np.empty(p)
+    converged = False
+    while nfev < max_nfev:
+        cosines = np.abs(grad) / (np.sqrt(np.diag(jtj)) + 1e-300)
+        if np.max(cosines) <= gtol * np.sqrt(cost):
+            converged = True
+            break
+        damped = jtj.copy()
+        for i in range(p):
+            damped[i, i] += mu * diag[i] * diag[i]
+        if not _factor(damped, low_p, d_p):
+            mu *= nu
+            nu *= 2.0
+            continue
+        _solve(low_p, d_p, -grad, step)
+        u_new = u + step
+        theta_new = lo + half * (np.sin(u_new) + 1.0)
+        r_new, cost_new, coef_new, low_new, d_new, ok_new = _evaluate(
+            t, dt, y, theta_new, n_osc, n_exp, phi)
+        nfev += 1
+        # Reductions of |r|^2, relative to it: actual, and predicted by the linear model.
+        pred = -np.sum(step * grad) + mu * np.sum((diag * step) ** 2)
+        rel_pred = pred / cost if cost > 0.0 else 0.0
+        rel_act = (cost - cost_new) / cost if (ok_new and cost > 0.0) else -1.0
+        ratio = rel_act / rel_pred if rel_pred > 0.0 else 0.0
+        small_step = np.sqrt(np.sum((diag * step) ** 2)) <= xtol * (
+            np.sqrt(np.sum((diag * u) ** 2)) + xtol)
+        if ok_new and cost_new < cost:
+            u, theta, r, cost, coef = u_new, theta_new, r_new, cost_new, coef_new
+            jac = _kaufman(t, phi, coef, low_new, d_new, n_osc, n_exp) * np.expand_dims(
+                half * np.cos(u), 1)
+            jtj, grad = jac @ jac.T, jac @ r
+            diag = np.maximum(diag, np.sqrt(np.maximum(np.diag(jtj), 1e-300)))
+            mu *= max(1.0 / 3.0, 1.0 - (2.0 * ratio - 1.0) ** 3)
+            nu = 2.0
+        else:
+            mu *= nu
+            nu *= 2.0
+        if (abs(rel_act) <= ftol and rel_pred <= ftol and ratio <= 2.0) or small_step:
+            converged = True
+            break
+    return theta, coef, cost, nfev, converged
+
+
+OSC, EXP, CONST = 0, 1, 2      # term kinds of a screen
+
+
+@_jit
+def screen(t, dt, y, kinds, cand, counts):
+    """Projected residual sum of squares of every basis in a product of per-term candidates.
+
+    kinds (T,): OSC, EXP or CONST per term; cand (T, C, 2): each term's candidate (a, w), or
+    (a, -) for EXP; counts (T,): candidates per term. Returns the costs in C order of the
+    product (last term fastest, as numpy.unravel_index counts); inf where a basis is singular.
+
+    Each candidate's columns are built once, and of their Gram matrix only the blocks a basis
+    can use: between different terms, and within a term each candidate's own columns.
+    """
+    n_terms, n = kinds.size, t.size
+    width = np.where(kinds == OSC, 2, 1)
+    offset = np.zeros(n_terms + 1, dtype=np.int64)
+    for a in range(n_terms):
+        offset[a + 1] = offset[a] + counts[a] * width[a]
+    cols = np.empty((offset[n_terms], n))
+    for a in range(n_terms):
+        for c in range(counts[a]):
+            g = offset[a] + c * width[a]
+            if kinds[a] == CONST:
+                cols[g] = 1.0
+                continue
+            lam = complex(cand[a, c, 0], cand[a, c, 1] if kinds[a] == OSC else 0.0)
+            step = np.exp(lam * dt)
+            z = 1.0 + 0.0j
+            for i in range(n):
+                if dt <= 0.0 or i % ANCHOR == 0:
+                    z = np.exp(lam * t[i])
+                if kinds[a] == OSC:
+                    cols[g, i] = z.imag
+                    cols[g + 1, i] = z.real
+                else:
+                    cols[g, i] = z.real
+                z *= step
+    rhs = cols @ y
+    gram = np.zeros((offset[n_terms], offset[n_terms]))
+    for a in range(n_terms):
+        for c in range(counts[a]):
+            g = offset[a] + c * width[a]
+            for i in range(g, g + width[a]):
+                for k in range(i, g + width[a]):
+                    acc = 0.0
+                    for q in range(n):
+                        acc += cols[i, q] * cols[k, q]
+                    gram[i, k] = gram[k, i] = acc
+        for b in range(a + 1, n_terms):
+            block = cols[offset[a]:offset[a + 1]] @ cols[offset[b]:offset[b + 1]].T
+            gram[offset[a]:offset[a + 1], offset[b]:offset[b + 1]] = block
+            gram[offset[b]:offset[b + 1], offset[a]:offset[a + 1]] = block.T
+    n_rows = 1
+    for a in range(n_terms):
+        n_rows *= counts[a]
+    m = np.sum(width)
+    idx = np.empty((n_rows, m), dtype=np.int64)
+    digit = np.zeros(n_terms, dtype=np.int64)
+    for row in range(n_rows):
+        j = 0
+        for a in range(n_terms):
+            for w in range(width[a]):
+                idx[row, j] = offset[a] + digit[a] * width[a] + w
+                j += 1
+        for a in range(n_terms - 1, -1, -1):
+            digit[a] += 1
+            if digit[a] < counts[a]:
+                break
+            digit[a] = 0
+    return screen_costs(gram, rhs, np.sum(y * y), idx)
+
+
+@_jit
+def screen_costs(gram_u, rhs_u, yy, idx):
+    """Projected residual sum of squares of every candidate basis.
+
+    gram_u, rhs_u: Gram matrix and right-hand side of all distinct columns (u^T u, u^T y);
+    yy = y^T y; idx (K, m): the columns of each candidate basis (inf where it is singular).
+    """
+    k_rows, m = idx.shape
+    out = np.empty(k_rows)
+    gram, rhs = np.empty((m, m)), np.empty(m)
+    low, d, coef = np.empty((m, m)), np.empty(m), np.empty(m)
+    for k in range(k_rows):
+        for i in range(m):
+            rhs[i] = rhs_u[idx[k, i]]
+            for j in range(m):
+                gram[i, j] = gram_u[idx[k, i], idx[k, j]]
+        if not _factor(gram, low, d):
+            out[k] = np.inf
+            continue
+        _solve(low, d, rhs, coef)
+        out[k] = yy - np.sum(coef * rhs)
+    return out
