@@ -16,6 +16,7 @@ segmenter:
     max_gap_samples: 5  # longest gap inside a contact that is interpolated (samples)
     restart_jump_s: 1.0  # a stamp this far back restarts the stream, e.g. a looped bag (s)
     saturation_N: 1000000000000.0  # samples at or above this are flagged saturated (N)
+    max_abs_N: 50000.0  # samples beyond +-this are dropped as impossible (N)
     drift_warn_N: 50.0  # baseline change between stances that flags drift (N)
     initial_baseline_N: 0.0  # baseline before the first flight (N)
     rate_hz: 0.0  # nominal sample rate (Hz); 0 = estimated from the stamps

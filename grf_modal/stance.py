@@ -16,8 +16,9 @@ State machine per sample, on the force above the tracked baseline (f - b):
 * a contact shorter than ``min_contact_s`` (a tap, a noise burst) or longer than
   ``max_contact_s`` (standing, walking double support) is rejected and counted, not emitted.
 
-Bad samples are never silently used: NaN/inf samples and stamps that do not increase are
-dropped and counted; a gap of up to ``max_gap_samples`` inside a contact is filled by linear
+Bad samples are never silently used: NaN/inf samples, samples beyond +-``max_abs_N`` (no
+plate measures them: a glitch or a wrong unit) and stamps that do not increase are dropped and
+counted; a gap of up to ``max_gap_samples`` inside a contact is filled by linear
 interpolation and flagged, a longer one aborts the contact (counted). Stances cut by the start or
 the end of the stream carry PARTIAL_START / PARTIAL_END flags.
 """
@@ -41,9 +42,10 @@ GAP_REPAIRED = 4         # missing samples were filled by linear interpolation
 SATURATED = 8            # samples at or above saturation_N, or a flat-topped (clipped) peak
 DRIFT = 16               # the baseline moved by more than drift_warn_N since the last stance
 NAN_DROPPED = 32         # non-finite samples were dropped inside this contact
+OUT_OF_RANGE = 64        # samples beyond +-max_abs_N were dropped inside this contact
 FLAG_NAMES = {PARTIAL_START: 'partial_start', PARTIAL_END: 'partial_end',
               GAP_REPAIRED: 'gap_repaired', SATURATED: 'saturated', DRIFT: 'drift',
-              NAN_DROPPED: 'nan_dropped'}
+              NAN_DROPPED: 'nan_dropped', OUT_OF_RANGE: 'out_of_range_dropped'}
 PARTIAL = PARTIAL_START | PARTIAL_END
 
 
@@ -71,6 +73,7 @@ class SegmenterConfig:
     max_gap_samples: int = 5
     restart_jump_s: float = 1.0       # a stamp this far back starts a new stream (a loop)
     saturation_N: float = math.inf
+    max_abs_N: float = 50_000.0       # beyond any plate's range (a glitch, a wrong unit)
     drift_warn_N: float = 50.0
     initial_baseline_N: float = 0.0
 
@@ -93,6 +96,7 @@ class SegmenterConfig:
             ('max_gap_samples', self.max_gap_samples >= 0, 'must be >= 0'),
             ('restart_jump_s', self.restart_jump_s > 0, 'must be > 0'),
             ('saturation_N', self.saturation_N > 0, 'must be > 0'),
+            ('max_abs_N', self.max_abs_N > 0, 'must be > 0'),
             ('drift_warn_N', self.drift_warn_N > 0, 'must be > 0'),
         ]
         for name, ok, rule in rules:
@@ -225,6 +229,11 @@ class StanceSegmenter:
             self.counters['rejected_non_finite'] += 1
             if self._contact is not None:
                 self._contact.flags |= NAN_DROPPED
+            return None
+        if abs(f) > cfg.max_abs_N:
+            self.counters['rejected_out_of_range'] += 1
+            if self._contact is not None:
+                self._contact.flags |= OUT_OF_RANGE
             return None
         if stamp <= self._last_stamp:
             if self._last_stamp - stamp > cfg.restart_jump_s:

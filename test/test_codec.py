@@ -54,34 +54,45 @@ def test_wrong_array_length_is_refused():
         decode_window(dims, data)
 
 
-PUBLISH_BAD = '''
+PUBLISH_BAD_THEN_GOOD = '''
 import rclpy, time
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from grf_modal.io.codec import encode, window_fields
+from grf_modal.nodes.common import array_msg
+from grf_modal.reference import thesis_stance
+from grf_modal.stance import Stance
 rclpy.init()
 n = rclpy.create_node('bad_pub')
 p = n.create_publisher(Float64MultiArray, 'stance/window', 10)
 deadline = time.monotonic() + 15
 while p.get_subscription_count() < 1 and time.monotonic() < deadline:
     time.sleep(0.05)
-m = Float64MultiArray(data=[1.0, 2.0])
-m.layout.dim = [MultiArrayDimension(label='wrong', size=2, stride=0)]
+wrong_labels = Float64MultiArray(data=[1.0, 2.0])
+wrong_labels.layout.dim = [MultiArrayDimension(label='wrong', size=2, stride=0)]
 for _ in range(3):
-    p.publish(m)
+    p.publish(wrong_labels)
+t, f, _ = thesis_stance('derrick_2000')
+dims, data = encode(window_fields(Stance(index=7, t=t, fz=f, offset_N=0.0, rate_hz=1000.0)))
+p.publish(array_msg((dims, data[:-10])))                    # fz_N runs past the data
+p.publish(array_msg((dims, data)))                          # valid: must still be fitted
 time.sleep(0.5)
 '''
 
 
-def test_decomposer_counts_malformed_windows_and_keeps_running(tmp_path):
+def test_decomposer_counts_malformed_windows_and_fits_the_next_valid_one(tmp_path):
     g = Graph(tmp_path)
     try:
         g.start('decomposer')
         wait_graph(g.env, {'/stance/window': 1})
-        out = subprocess.run([sys.executable, '-c', PUBLISH_BAD], env=g.env, timeout=60,
-                             capture_output=True, text=True)
+        out = subprocess.run([sys.executable, '-c', PUBLISH_BAD_THEN_GOOD], env=g.env,
+                             timeout=60, capture_output=True, text=True)
         assert out.returncode == 0, out.stderr
-        g.wait_for_log('decomposer', 'rejected (malformed_window)')
-        assert g.procs['decomposer'].poll() is None            # still running
+        g.wait_for_log('decomposer', 'stance 7: NRMSE', timeout=60)
         assert g.stop('decomposer') == 0
-        assert 'rejected_malformed_window=3' in g.log('decomposer')
+        log = g.log('decomposer')
+        assert log.count('rejected_malformed_window x1:') == 1   # logged once, not per message
+        assert 'do not match' in log
+        assert 'rejected_malformed_window=4' in log             # 3 wrong labels + 1 too short
+        assert 'stances_fitted=1' in log
     finally:
         g.close()

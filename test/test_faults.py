@@ -125,12 +125,13 @@ def test_bag_player_skips_foreign_types_and_replays_rosbag2_split_bags(tmp_path)
 
 
 def faulty_csv(path):
-    """The 3.2 s treadmill excerpt with NaN samples, a duplicate stamp and 3 lost samples,
-    all inside stances 3 and 5 (of 9 full ones)."""
+    """The 3.2 s treadmill excerpt with NaN samples, a 5 MN glitch, and 3 lost samples, inside
+    stances 3, 4 and 5 (of 9 full ones)."""
     lines = (ROOT / 'test' / 'data' / 'treadmill_3s.csv').read_text().splitlines()
     head, rows = lines[0], lines[1:]
     rows[1000] = rows[1000].split(',')[0] + ',nan,0,0'          # in stance 3
     rows[1001] = rows[1001].split(',')[0] + ',inf,0,0'
+    rows[1380] = rows[1380].split(',')[0] + ',5e6,0,0'         # in stance 4
     del rows[1700:1703]                                        # a 3-sample gap in stance 5
     path.write_text('\n'.join([head] + rows) + '\n')
     return path
@@ -149,7 +150,8 @@ def test_nan_and_gaps_through_the_nodes_are_counted_and_nothing_valid_is_lost(tm
         g.wait_for_log('decomposer', 'stance 9:', timeout=60)
         assert g.stop('segmenter') == 0 and g.stop('decomposer') == 0
         seg = g.log('segmenter')
-        assert 'rejected_non_finite=2' in seg
+        assert 'rejected_non_finite=2' in seg and 'rejected_out_of_range=1' in seg
+        assert seg.count('rejected_non_finite x') == 1             # logged once, counted twice
         assert 'gap_repaired' in seg and 'nan_dropped' in seg
         assert g.log('decomposer').count('NRMSE') == 9          # every full stance fitted
     finally:

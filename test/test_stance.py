@@ -5,8 +5,10 @@ import numpy as np
 import pytest
 
 from grf_modal.errors import ConfigError
+from grf_modal.fitting import fit_stance
 from grf_modal.stance import DRIFT
 from grf_modal.stance import GAP_REPAIRED
+from grf_modal.stance import OUT_OF_RANGE
 from grf_modal.stance import PARTIAL_END
 from grf_modal.stance import PARTIAL_START
 from grf_modal.stance import SATURATED
@@ -249,3 +251,38 @@ def test_walking_double_support_is_rejected_not_fitted():
     out = seg.feed(t, f) + seg.flush()
     assert [s for s in out if s.complete] == []
     assert seg.counters['rejected_long_contact'] >= 1
+
+
+def test_samples_beyond_any_plates_range_are_dropped_and_the_stance_kept():
+    """A 3e6 N glitch inside stance 1 and a -1e9 N one in flight (no saturation_N set): both
+    dropped and counted; stance 1 keeps its edges, the missing sample is interpolated and the
+    stance flagged; the flight glitch opens no contact."""
+    t, f, tds, los = steps(n=3)
+    f[tds[0] + 60] = 3e6
+    f[los[0] + 40] = -1e9
+    seg = StanceSegmenter()
+    out = [s for s in seg.feed(t, f) + seg.flush() if s.complete]
+    assert seg.counters['rejected_out_of_range'] == 2
+    assert len(out) == 3
+    first = out[0]
+    assert first.flags & OUT_OF_RANGE and first.flags & GAP_REPAIRED
+    assert first.t.size == los[0] - tds[0] + 1
+    assert abs(first.fz.max() - 1500.0) < 1.0          # the glitch is not in the stance
+    assert not out[1].flags & OUT_OF_RANGE
+
+
+def test_noise_burst_inside_a_stance_neither_splits_nor_loses_it():
+    """A 20 ms burst of 300 N SD noise mid-stance (dips below the liftoff level are shorter
+    than the liftoff confirmation): one stance with its true edges, and it is still fitted."""
+    t, f, tds, los = steps(n=3)
+    mid = slice(tds[1] + 90, tds[1] + 110)
+    f[mid] += np.random.default_rng(9).normal(0, 300, 20)
+    out = [s for s in segment(t, f) if s.complete]
+    assert len(out) == 3
+    assert round(out[1].touchdown_s * RATE) == tds[1]
+    assert round(out[1].liftoff_s * RATE) == los[1]
+    fit = fit_stance(out[1].t, out[1].fz)
+    assert fit.status == 'ok'
+    # the model cannot follow white noise: what is left is about the burst's own energy
+    burst_rmse = 300.0 * np.sqrt(20 / out[1].t.size)
+    assert fit.rmse_N < 1.2 * burst_rmse

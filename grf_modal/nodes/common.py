@@ -157,6 +157,9 @@ class GrfNode(Node):
             for k, v in sorted(values.items())))
 
 
+LOG_EVERY = 1000        # a rejection reason is logged at its first and every 1000th count
+
+
 class Diagnostics:
     """Counters published on /diagnostics (DiagnosticArray) every period_s."""
 
@@ -165,18 +168,31 @@ class Diagnostics:
         self.counters: dict[str, float] = {}
         self._pub = node.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self._timer = node.create_timer(period_s, self.publish)
-        self._logged: set[str] = set()
+        self._logged: dict[str, float] = {}
 
     def count(self, key: str, n: float = 1) -> None:
         self.counters[key] = self.counters.get(key, 0) + n
 
     def reject(self, reason: str, detail: str = '') -> None:
-        """Count a rejection; log the first of each reason, and every 1000th."""
+        """Count a rejection; log it with reject()'s policy (see _log)."""
         key = f'rejected_{reason}'
         self.count(key)
-        n = self.counters[key]
-        if n == 1 or n % 1000 == 0:
-            self.node.get_logger().warning(f'rejected ({reason}) x{int(n)}: {detail}')
+        self._log(key, self.counters[key], detail)
+
+    def watch(self, counters) -> None:
+        """Log the rejections a science-core object counted in its own counters (keys
+        rejected_*, and stream_restarts) with reject()'s policy; call it after feeding it."""
+        for key, n in counters.items():
+            if key.startswith('rejected') or key == 'stream_restarts':
+                self._log(key, n, 'counted in /diagnostics')
+
+    def _log(self, key: str, n: float, detail: str) -> None:
+        """The logging policy of every rejection: the first of each reason, then once per
+        LOG_EVERY more (a line per bad sample would flood the log at 2.5 kHz)."""
+        last = self._logged.get(key, 0)
+        if n > last and (last == 0 or n // LOG_EVERY > last // LOG_EVERY):
+            self.node.get_logger().warning(f'{key} x{int(n)}: {detail}')
+        self._logged[key] = n
 
     def publish(self) -> None:
         values = dict(self.counters)

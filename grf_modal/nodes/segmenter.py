@@ -63,6 +63,7 @@ DESCRIPTIONS = {
     'max_gap_samples': 'longest gap inside a contact that is interpolated (samples)',
     'restart_jump_s': 'a stamp this far back restarts the stream, e.g. a looped bag (s)',
     'saturation_N': 'samples at or above this are flagged saturated (N)',
+    'max_abs_N': 'samples beyond +-this are dropped as impossible (N)',
     'drift_warn_N': 'baseline change between stances that flags drift (N)',
     'initial_baseline_N': 'baseline before the first flight (N)',
     'rate_hz': 'nominal sample rate (Hz); 0 = estimated from the stamps',
@@ -81,7 +82,7 @@ class Segmenter(GrfNode):
         self.pub = self.matched_publisher(Float64MultiArray, 'stance/window', 100)
         self.sub = self.create_subscription(WrenchStamped, 'force_plate/wrench', self._on_wrench,
                                             stream_qos(self.config.qos_depth))
-        self._n_reasons, self._logged = 0, set()
+        self._n_msgs, self._n_keys = 0, 0
         self.get_logger().info(f'segmenting force_plate/wrench: {self.config.core()}')
 
     def on_config(self, config):
@@ -89,21 +90,12 @@ class Segmenter(GrfNode):
 
     def _on_wrench(self, msg):
         stance = self.seg.push(stamp_s(msg), msg.wrench.force.z)
-        if len(self.seg.counters) != self._n_reasons:
-            self._log_new_reasons()
+        self._n_msgs += 1
+        if len(self.seg.counters) != self._n_keys or self._n_msgs % 64 == 0:
+            self._n_keys = len(self.seg.counters)        # a new reason is logged at once
+            self.diagnostics.watch(self.seg.counters)
         if stance is not None:
             self._publish(stance)
-
-    def _log_new_reasons(self):
-        """Log each rejection reason (and stream restart) the first time it occurs; the
-        counts go to /diagnostics."""
-        self._n_reasons = len(self.seg.counters)
-        for reason in self.seg.counters:
-            notable = reason.startswith('rejected') or reason == 'stream_restarts'
-            if notable and reason not in self._logged:
-                self._logged.add(reason)
-                self.get_logger().warning(f'{reason}: first occurrence; counted in '
-                                          '/diagnostics from now on')
 
     def _publish(self, stance):
         if not stance.complete and not self.config.publish_partial:
