@@ -97,3 +97,14 @@ def test_every_real_stance_converges_and_joint_beats_stagewise(treadmill):
     assert np.all(joint <= stage + 1e-9)
     assert np.median(joint) <= 2.25
     assert np.max(joint) <= 3.5
+
+
+def test_jittered_stamps_fit_like_uniform_ones():
+    """Stamps with 0.1 ms jitter (a software-timestamped stream) take the direct-evaluation path
+    of the solver; the fit of the model's own curve stays as good as on uniform stamps."""
+    t, f, _ = thesis_stance('derrick_2000')
+    jittered = t + np.random.default_rng(4).uniform(-1e-4, 1e-4, t.size)
+    jittered[0] = t[0]
+    res = fit_stance(jittered, evaluate(fit_stance(t, f).params, jittered))
+    assert res.status == 'ok'
+    assert res.nrmse_pct <= 0.1

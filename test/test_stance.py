@@ -286,3 +286,15 @@ def test_noise_burst_inside_a_stance_neither_splits_nor_loses_it():
     # the model cannot follow white noise: what is left is about the burst's own energy
     burst_rmse = 300.0 * np.sqrt(20 / out[1].t.size)
     assert fit.rmse_N < 1.2 * burst_rmse
+
+
+def test_paused_publisher_in_flight_loses_no_stance():
+    """The stream pauses for 2 s in a flight (stamps jump forward): the stances before and
+    after the pause are found whole, with their edges."""
+    t, f, tds, los = steps(n=4)
+    cut = los[1] + 60                                      # in the flight after stance 2
+    t = np.r_[t[:cut], t[cut:] + 2.0]
+    out = [s for s in segment(t, f) if s.complete]
+    assert len(out) == 4
+    assert round(out[2].touchdown_s * RATE) == tds[2] + 2 * RATE
+    assert round(out[2].liftoff_s * RATE) == los[2] + 2 * RATE
