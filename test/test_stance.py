@@ -168,20 +168,25 @@ def test_invalid_config_names_the_parameter(change, message):
 
 
 def test_real_treadmill_stances_match_hand_labels(treadmill):
-    """Labels (test/data/label_stances.py: robust baselines from both neighbouring flights)
-    against the online segmenter: same stances, partial ones flagged, edges within 2 samples
-    for >= 95 % of them; the rest are toe-off shelves/precursors whose edge depends on the
-    baseline estimate (within 20 samples)."""
+    """Labels (test/data/label_stances.py: robust baselines from both neighbouring flights, and
+    each edge's range when that baseline moves by its standard error) against the online
+    segmenter: the same stances, partial ones flagged; edges within 2 samples of the labels
+    where the label itself is defined to 2 samples, and for >= 95 % overall; everywhere within
+    2 samples of the label's own range, but for one flight that rings at +-35 N."""
     labels = np.loadtxt(LABELS, delimiter=',', skiprows=1).astype(int)
     stances = segment(treadmill.t, treadmill.fz)
     assert len(stances) == len(labels)
     assert [s.complete for s in stances] == list(labels[:, 2] == 0)
-    full = labels[:, 2] == 0
+    full = labels[labels[:, 2] == 0]
     idx = np.array([[round(s.touchdown_s * RATE), round(s.liftoff_s * RATE)]
-                    for s in stances])
-    err = np.abs(idx[full] - labels[full, :2])
+                    for s in stances if s.complete])
+    err = np.abs(idx - full[:, :2])
     assert np.mean(err <= 2) >= 0.95
-    assert err.max() <= 20
+    defined = (full[:, [4, 6]] - full[:, [3, 5]]) <= 2            # per edge
+    assert defined.sum() >= 150                                    # of 188 edges
+    assert np.mean(err[defined] <= 2) >= 0.99
+    inside = (idx >= full[:, [3, 5]] - 2) & (idx <= full[:, [4, 6]] + 2)
+    assert (~inside).sum() <= 1
 
 
 def test_stamp_jump_back_restarts_the_stream_like_a_looped_replay():

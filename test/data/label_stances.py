@@ -12,6 +12,12 @@ less than 50 ms bridged):
   the rise at or below baseline + 10 N; liftoff the first sample after the fall at or below the
   next flight's baseline + 10 N after which the force stays below baseline + 30 N for 10 ms.
 Contacts that touch the ends of the file are labelled partial (1 = start, 2 = end).
+
+Each label also carries its own uncertainty: the range of each edge when its baseline moves by
++-BASELINE_SE_N (about the standard error of a flight median: ~11 N of flight noise over ~75
+samples, ~1.6 N, rounded up). Where a toe-off shelf or flight ringing hovers near the 10/30 N
+levels, that range is wider than 2 samples: there the edge is not defined to 2 samples by the
+data, whatever the method.
 """
 from pathlib import Path
 
@@ -19,6 +25,8 @@ import numpy as np
 
 HERE = Path(__file__).parent
 DATA = HERE.parents[1] / 'data' / 'dryft_treadmill' / 'dryft_treadmill_run_1000Hz.csv'
+BASELINE_SE_N = 2.0
+SHIFTS = np.linspace(-BASELINE_SE_N, BASELINE_SE_N, 9)
 
 
 def touchdown(f, start, base):
@@ -52,10 +60,10 @@ def main():
     for u in ups:
         dn = downs[downs > u]
         if u < 100 and f[0] > 50:           # the file starts inside this contact
-            rows.append((0, int(dn[0]) + 40, 1))
+            rows.append((0, int(dn[0]) + 40, 1, 0, 0, 0, 0))
             continue
         if not dn.size:
-            rows.append((int(u) - 30, len(f) - 1, 2))
+            rows.append((int(u) - 30, len(f) - 1, 2, 0, 0, 0, 0))
             break
         dn = int(dn[0])
         prev_dn = downs[downs < u]
@@ -63,12 +71,16 @@ def main():
         pre = f[(int(prev_dn[-1]) + 50 if prev_dn.size else max(0, u - 100)):u - 30]
         post = f[dn + 50:(int(next_u[0]) - 30 if next_u.size else dn + 100)]
         b0, b1 = np.median(pre), np.median(post)
-        rows.append((touchdown(f, u, b0), liftoff(f, dn, b1), 0))
+        tds = [touchdown(f, u, b0 + x) for x in SHIFTS]
+        los = [liftoff(f, dn, b1 + x) for x in SHIFTS]
+        rows.append((touchdown(f, u, b0), liftoff(f, dn, b1), 0, min(tds), max(tds), min(los),
+                     max(los)))
     out = HERE / 'dryft_labels.csv'
     with out.open('w') as fh:
-        fh.write('touchdown_index,liftoff_index,partial\n')
+        fh.write('touchdown_index,liftoff_index,partial,touchdown_min,touchdown_max,'
+                 'liftoff_min,liftoff_max\n')
         for r in rows:
-            fh.write(f'{r[0]},{r[1]},{r[2]}\n')
+            fh.write(','.join(map(str, r)) + '\n')
     print(f'{out}: {len(rows)} contacts')
 
 
