@@ -13,6 +13,7 @@ import re
 import signal
 import sys
 import tempfile
+import time
 
 import numpy as np
 
@@ -64,9 +65,10 @@ def latency(tmp):
         g.start('probe', script=BENCH / 'latency_probe.py')
         wait_graph(g.env, {'/force_plate/wrench': 2, '/stance/window': 1, '/stance/modes': 1})
         runner(g, 1000, n_steps=40)
-        g.wait_for_log('probe', 'latency_ms', timeout=10)
-        import time
-        time.sleep(1.0)
+        g.wait_for_log('decomposer', 'stance 39:', timeout=60)
+        deadline = time.monotonic() + 10.0        # the probe prints each modes it receives
+        while g.log('probe').count('latency_ms') < 40 and time.monotonic() < deadline:
+            time.sleep(0.05)
         g.stop('probe')
         vals = [float(x) for x in re.findall(r'latency_ms=([0-9.]+)', g.log('probe'))]
         fits = [float(x) for x in re.findall(r'fit_ms=([0-9.]+)', g.log('probe'))]

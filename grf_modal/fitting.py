@@ -21,7 +21,8 @@ Degeneracy: E1 and E2 enter the total only as their sum, so the joint model has 
 parameters. The joint fit estimates the sum E = E1 + E2 as one linear coefficient and keeps E2 at
 the value the stagewise residual fit gave it (E1 = E - E2), so the split stays the thesis' one.
 Every decay rate is bounded to a <= 0 (a passive system's modes decay); the overdamped mode's is
-bounded away from zero (a3 <= A3_MAX) so that it cannot degenerate into a second offset.
+bounded away from zero (a3 <= A3_MAX) so that it cannot degenerate into a second offset or a
+linear trend.
 """
 from __future__ import annotations
 
@@ -44,7 +45,10 @@ TWO_PI = 2.0 * np.pi
 
 # Physical bounds of the nonlinear parameters (1/s for a, rad/s for w).
 A_MIN = -400.0          # fastest decay of an underdamped mode
-A3_MIN, A3_MAX = -2000.0, -1.0
+# The overdamped mode must decay within a stance (time constant <= 0.1 s): slower, it is a linear
+# trend that cancels E with huge G3 (a3 <= -1 gave |G3| up to 10 kN and E1 up to 9.3 kN on the
+# bundled data) for no gain (the median NRMSE is equal to 4 digits).
+A3_MIN, A3_MAX = -2000.0, -10.0
 W1_MIN, W1_MAX = TWO_PI * 0.3, TWO_PI * 12.0
 W2_MIN, W2_MAX = TWO_PI * 3.0, TWO_PI * 120.0
 MIN_SAMPLES = 20
@@ -270,8 +274,21 @@ _JOINT_LO = np.array([A_MIN, W1_MIN, A_MIN, W2_MIN, A3_MIN])
 _JOINT_HI = np.array([0.0, W1_MAX, 0.0, W2_MAX, A3_MAX])
 
 
-def _joint_starts(t, dt, f, stage, n_best=3):
-    """Starting points of the joint fit: the stagewise solution; the best few of a screen that
+def _joint_bounds(stage):
+    """Box of the joint fit: the physical bounds, with modes 1 and 2 kept apart in frequency at
+    the geometric mean of their stagewise frequencies. Two modes closer than a stance's spectral
+    resolution (~1/T) are not separable: on the bundled data they cancelled each other with
+    amplitudes of ~19 peak forces, for 0.1 points of NRMSE."""
+    split = np.sqrt(stage.w1 * stage.w2) if stage.w2 > stage.w1 else 1.3 * stage.w1
+    lo, hi = _JOINT_LO.copy(), _JOINT_HI.copy()
+    hi[1] = min(hi[1], split)
+    lo[3] = max(lo[3], split)
+    return lo, hi
+
+
+def _joint_starts(t, dt, f, stage, lo, hi, n_best=3):
+    """Starting points of the joint fit within [lo, hi]: the stagewise solution; the best few of
+    a screen that
     keeps its modes 1 and 3 and scans mode 2 over decay rate and a frequency grid finer than the
     stance's spectral resolution (a weakly damped mode over a stance of length T has local
     minima every ~1/T Hz); and the best of a coarse screen over all five nonlinear parameters
@@ -285,7 +302,6 @@ def _joint_starts(t, dt, f, stage, n_best=3):
     coarse = [_pairs([0.0, -5.0, -20.0], TWO_PI * np.linspace(0.4 / contact, 1.4 / contact, 6)),
               _pairs([-10.0, -40.0, -120.0], TWO_PI * np.geomspace(5.0, 50.0, 7)),
               [-10.0, -60.0]]
-    lo, hi = _JOINT_LO, _JOINT_HI
     return np.vstack([np.clip(base, lo, hi)[None, :],
                       _best_starts(t, dt, f, _JOINT_KINDS, local, lo, hi, n_best),
                       _best_starts(t, dt, f, _JOINT_KINDS, coarse, lo, hi, 1)])
@@ -294,10 +310,10 @@ def _joint_starts(t, dt, f, stage, n_best=3):
 def _fit_joint(t, dt, f, stage, max_nfev, probe_nfev=PROBE_NFEV):
     """Two-phase multi-start (every start gets probe_nfev evaluations, the best runs on to
     convergence: most starts lead to the same basin), then least_squares from the best."""
-    best, nfev_ms = _multistart(t, dt, f, _JOINT_KINDS, _joint_starts(t, dt, f, stage), _JOINT_LO,
-                                _JOINT_HI, max_nfev, probe_nfev)
-    th, coef, _, nfev, ok = _polish(t, dt, f, _JOINT_KINDS, best[0], _JOINT_LO, _JOINT_HI,
-                                    max_nfev)
+    lo, hi = _joint_bounds(stage)
+    best, nfev_ms = _multistart(t, dt, f, _JOINT_KINDS, _joint_starts(t, dt, f, stage, lo, hi),
+                                lo, hi, max_nfev, probe_nfev)
+    th, coef, _, nfev, ok = _polish(t, dt, f, _JOINT_KINDS, best[0], lo, hi, max_nfev)
     g1, a1, w1, p1 = _osc_params(th[0], th[1], coef[0], coef[1])
     g2, a2, w2, p2 = _osc_params(th[2], th[3], coef[2], coef[3])
     e_sum = float(coef[5])

@@ -142,12 +142,17 @@ def test_nan_and_gaps_through_the_nodes_are_counted_and_nothing_valid_is_lost(tm
     try:
         g.start('segmenter', 'rate_hz:=1000.0')
         g.start('decomposer')
-        wait_graph(g.env, {'/force_plate/wrench': 1, '/stance/window': 1})
+        g.start('listener', script=ROOT / 'test' / 'data' / 'diagnostics_listener.py')
+        wait_graph(g.env, {'/force_plate/wrench': 1, '/stance/window': 1, '/diagnostics': 1})
         g.wait_for_log('segmenter', 'stance/window: 1 subscriber(s) matched', timeout=20)
         g.start('player', f'file:={faulty_csv(tmp_path / "faulty.csv")}', 'rate:=2.0',
                 'wait_for_subscribers:=1')
         assert g.wait('player', timeout=60) == 0, g.log('player')
         g.wait_for_log('decomposer', 'stance 9:', timeout=60)
+        # /diagnostics itself (published every second) carries the counts, at level WARN
+        g.wait_for_log('listener', 'rejected_out_of_range=1', timeout=15)
+        diag = [x for x in g.log('listener').splitlines() if '/segmenter level=' in x][-1]
+        assert 'level=1 ' in diag and 'rejected_non_finite=2' in diag
         assert g.stop('segmenter') == 0 and g.stop('decomposer') == 0
         seg = g.log('segmenter')
         assert 'rejected_non_finite=2' in seg and 'rejected_out_of_range=1' in seg

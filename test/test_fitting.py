@@ -99,6 +99,18 @@ def test_every_real_stance_converges_and_joint_beats_stagewise(treadmill):
     assert np.max(joint) <= 3.5
 
 
+def test_real_stance_modes_stay_on_the_scale_of_the_force(treadmill):
+    """No pair of terms cancels: every amplitude and offset of every real stance is below 1.5
+    peak forces (before the a3 <= -10/s bound and the mode 1/2 frequency split, a slow mode 3
+    cancelled E1 with |G3| up to 10 kN, and equal-frequency modes 1 and 2 cancelled with
+    G1 ~ G2 ~ 19 peak forces)."""
+    for s in [s for s in segment(treadmill.t, treadmill.fz) if s.complete]:
+        p = fit_stance(s.t, s.fz).params
+        scale = 1.5 * s.fz.max()
+        assert max(p.G1, p.G2, abs(p.G3), abs(p.E1), abs(p.E2)) <= scale, s.index
+        assert p.w1 < p.w2
+
+
 def test_jittered_stamps_fit_like_uniform_ones():
     """Stamps with 0.1 ms jitter (a software-timestamped stream) take the direct-evaluation path
     of the solver; the fit of the model's own curve stays as good as on uniform stamps."""
