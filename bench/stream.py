@@ -65,9 +65,11 @@ def latency(tmp):
         g.start('probe', script=BENCH / 'latency_probe.py')
         wait_graph(g.env, {'/force_plate/wrench': 2, '/stance/window': 1, '/stance/modes': 1})
         runner(g, 1000, n_steps=40)
-        g.wait_for_log('decomposer', 'stance 39:', timeout=60)
-        deadline = time.monotonic() + 10.0        # the probe prints each modes it receives
-        while g.log('probe').count('latency_ms') < 40 and time.monotonic() < deadline:
+        deadline = time.monotonic() + 60.0        # until all 40 are fitted and probed
+        while time.monotonic() < deadline:
+            fitted = g.log('decomposer').count('NRMSE')
+            if fitted >= 40 and g.log('probe').count('latency_ms') >= fitted:
+                break
             time.sleep(0.05)
         g.stop('probe')
         vals = [float(x) for x in re.findall(r'latency_ms=([0-9.]+)', g.log('probe'))]
