@@ -1,6 +1,7 @@
 """grf-modal: the offline command-line tool (no ROS needed).
 
   grf-modal fit PATH [--json] [--method joint|stagewise]
+  grf-modal segment PATH [--json]
   grf-modal modal MODEL [--json]
   grf-modal simulate MODEL --out FILE.csv [--rate HZ]
   grf-modal models
@@ -8,13 +9,15 @@
   grf-modal report PATH [--out DIR] [--workers N]
   grf-modal lpm-compare PATH --model NAME [--body-mass KG]
 
-Bad input ends with a one-line error and exit code 2.
+fit, segment and report take the segmenter's thresholds: --touchdown, --liftoff (N, or body
+weights with --body-weight N). Bad input ends with a one-line error and exit code 2.
 """
 from __future__ import annotations
 
 import argparse
 import json
 import math
+import os
 import sys
 
 import numpy as np
@@ -43,11 +46,60 @@ def add_reader_options(p) -> None:
                    help='.c3d: +1 if loading reads positive, -1 if negative')
 
 
+def add_segmenter_options(p) -> None:
+    p.add_argument('--touchdown', type=float, help='rise above the baseline that opens a '
+                   'contact (N, or body weights with --body-weight; default 60 N)')
+    p.add_argument('--liftoff', type=float, help='fall below this ends a contact (N, or body '
+                   'weights; default 30 N)')
+    p.add_argument('--body-weight', type=float,
+                   help='body weight (N): --touchdown and --liftoff are then multiples of it')
+
+
+def segmenter_config(args):
+    """SegmenterConfig from the command line (its defaults where an option is not given)."""
+    from grf_modal.stance import SegmenterConfig
+    changes = {k: getattr(args, k) for k in ('touchdown', 'liftoff')
+               if getattr(args, k, None) is not None}
+    if getattr(args, 'body_weight', None) is not None:
+        changes.update(threshold_unit='BW', body_weight_N=args.body_weight)
+        if not {'touchdown', 'liftoff'} <= set(changes):
+            raise GrfModalError('--body-weight needs --touchdown and --liftoff in body weights')
+    return SegmenterConfig(**changes).validate()
+
+
+def cmd_segment(args) -> int:
+    from grf_modal.io.recording import read_recording
+    from grf_modal.stance import flag_names
+    from grf_modal.stance import StanceSegmenter
+    rec = read_recording(args.path, **reader_options(args))
+    seg = StanceSegmenter(segmenter_config(args))
+    stances = seg.feed(rec.t, rec.fz) + seg.flush()
+    rows = [{'index': s.index, 'touchdown_s': s.touchdown_s, 'liftoff_s': s.liftoff_s,
+             'contact_s': s.liftoff_s - s.touchdown_s, 'samples': int(s.t.size),
+             'peak_N': float(s.fz.max()), 'offset_N': s.offset_N, 'complete': s.complete,
+             'flags': ','.join(flag_names(s.flags))} for s in stances]
+    counts = {k: v for k, v in sorted(seg.counters.items())}
+    if args.json:
+        json.dump({'source': str(args.path), 'stances': rows, 'counters': counts}, sys.stdout,
+                  indent=1)
+        sys.stdout.write('\n')
+        return 0
+    print(f'{"index":>5} {"touchdown_s":>11} {"liftoff_s":>10} {"contact_s":>9} '
+          f'{"samples":>7} {"peak_N":>8} {"offset_N":>8}  flags')
+    for r in rows:
+        print(f'{r["index"]:>5} {r["touchdown_s"]:>11.3f} {r["liftoff_s"]:>10.3f} '
+              f'{r["contact_s"]:>9.3f} {r["samples"]:>7} {r["peak_N"]:>8.1f} '
+              f'{r["offset_N"]:>8.1f}  {r["flags"] or "-"}')
+    print('counters: ' + ', '.join(f'{k}={v:g}' for k, v in counts.items()))
+    return 0
+
+
 def cmd_fit(args) -> int:
     from grf_modal.batch import analyse
     from grf_modal.io.recording import read_recording
     rec = read_recording(args.path, **reader_options(args))
-    results = analyse(rec, method=args.method, workers=args.workers)
+    results = analyse(rec, config=segmenter_config(args), method=args.method,
+                      workers=args.workers)
     if not any(r.fit is not None for r in results):
         raise GrfModalError(f'{args.path}: no complete stance found '
                             f'({len(results)} partial, {rec.t.size} samples)')
@@ -153,7 +205,8 @@ def cmd_bag_repair(args) -> int:
 def cmd_report(args) -> int:
     from grf_modal.report import write_report
     paths = write_report(args.path, args.out, workers=args.workers, stance=args.stance,
-                         method=args.method, options=reader_options(args))
+                         method=args.method, options=reader_options(args),
+                         config=segmenter_config(args))
     for p in paths:
         print(p)
     return 0
@@ -181,7 +234,14 @@ def build_parser() -> argparse.ArgumentParser:
     fit.add_argument('--method', choices=('joint', 'stagewise'), default='joint')
     fit.add_argument('--workers', type=int, default=1, help='processes for fitting')
     add_reader_options(fit)
+    add_segmenter_options(fit)
     fit.set_defaults(func=cmd_fit)
+    seg = sub.add_parser('segment', help='find the stances of a recording (no fitting)')
+    seg.add_argument('path')
+    seg.add_argument('--json', action='store_true')
+    add_reader_options(seg)
+    add_segmenter_options(seg)
+    seg.set_defaults(func=cmd_segment)
     modal = sub.add_parser('modal', help='modal analysis of a linear LPM')
     modal.add_argument('model')
     modal.add_argument('--json', action='store_true')
@@ -207,6 +267,7 @@ def build_parser() -> argparse.ArgumentParser:
                         help='stance index of the Fig. 27 panels (-1 = median NRMSE)')
     report.add_argument('--method', choices=('joint', 'stagewise'), default='joint')
     add_reader_options(report)
+    add_segmenter_options(report)
     report.set_defaults(func=cmd_report)
     cmp_ = sub.add_parser('lpm-compare', help="fit an LPM to each stance beside the modal model")
     cmp_.add_argument('path')
@@ -221,6 +282,9 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
+    except BrokenPipeError:                   # the reader went away (`| head`): no traceback
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 1
     except (GrfModalError, ValueError, OSError) as exc:
         print(f'grf-modal {args.command}: error: {exc}', file=sys.stderr)
         return EXIT_BAD_INPUT

@@ -22,6 +22,7 @@ from grf_modal.modal_model import FEATURE_NAMES
 from grf_modal.modal_model import modes
 from grf_modal.modal_model import PARAM_NAMES
 from grf_modal.stance import segment
+from grf_modal.stance import SegmenterConfig
 
 G = 9.81
 
@@ -48,7 +49,8 @@ def summary(rows: list[dict]) -> dict:
 
 
 def write_report(path, out_dir, *, workers: int = 0, stance: int = -1,
-                 method: str = 'joint', options: dict | None = None) -> list[Path]:
+                 method: str = 'joint', options: dict | None = None,
+                 config: SegmenterConfig | None = None) -> list[Path]:
     """Analyse the recording at path and write stances.csv, stances.json, summary.json and
     fig27.png, overlay.png, parameters.png into out_dir; returns the paths."""
     rec = read_recording(path, **(options or {}))
@@ -56,7 +58,8 @@ def write_report(path, out_dir, *, workers: int = 0, stance: int = -1,
     out.mkdir(parents=True, exist_ok=True)
     workers = workers or os.cpu_count() or 1
     n_est = max(1, int(rec.duration_s / 0.3))
-    results = analyse(rec, method=method, workers=workers, progress=_progress(n_est))
+    results = analyse(rec, config=config, method=method, workers=workers,
+                      progress=_progress(n_est))
     rows = [r.row() for r in results]
     cols = list(rows[0]) if rows else []
     for r in rows:

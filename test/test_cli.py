@@ -6,7 +6,10 @@ import sys
 
 import pytest
 
+from grf_modal.io.recording import default_recording_path
 from grf_modal.modal_model import PARAM_NAMES
+
+DATA = str(default_recording_path())
 
 
 def run(*args):
@@ -36,6 +39,25 @@ def test_fit_prints_a_row_per_stance_of_the_bundled_data(treadmill):
     assert sum(' partial' in line for line in lines) == 2
 
 
+def test_segment_lists_every_stance_with_flags_and_counters(treadmill):
+    out = run('segment', treadmill.source, '--json')
+    assert out.returncode == 0, out.stderr
+    doc = json.loads(out.stdout)
+    assert len(doc['stances']) == 96 and doc['counters']['samples'] == treadmill.t.size
+    partial = [s for s in doc['stances'] if not s['complete']]
+    assert [s['flags'] for s in partial] == ['partial_start', 'partial_end']
+    assert all(0.15 < s['contact_s'] < 0.3 for s in doc['stances'] if s['complete'])
+
+
+def test_segment_thresholds_in_body_weights_find_the_same_stances(treadmill):
+    """60/30 N as multiples of a 700 N body weight: the same 96 stances as the default."""
+    out = run('segment', treadmill.source, '--json', '--body-weight', 700,
+              '--touchdown', 60 / 700, '--liftoff', 30 / 700)
+    assert out.returncode == 0, out.stderr
+    default = json.loads(run('segment', treadmill.source, '--json').stdout)
+    assert json.loads(out.stdout)['stances'] == default['stances']
+
+
 def test_modal_json_lists_eq87_eigenvalues():
     doc = json.loads(run('modal', 'azm5_soft', '--json').stdout)
     assert doc['eigenvalues'][0] == pytest.approx([-3.5, 10.95], abs=5e-3)
@@ -47,6 +69,11 @@ def test_modal_json_lists_eq87_eigenvalues():
     (('modal', 'nope'), "unknown model 'nope'"),
     (('modal', 'nigg_liu_soft'), 'nonlinear'),
     (('simulate', 'clark', '--out', 'x.csv', '--rate', '0'), '--rate must be > 0'),
+    (('segment', '/no/such/file.csv'), 'no such file'),
+    (('fit', DATA, '--touchdown', '10'),
+     'liftoff must be > 0 and < touchdown'),
+    (('segment', DATA, '--body-weight', '700'),
+     '--body-weight needs --touchdown and --liftoff'),
 ])
 def test_bad_input_is_one_line_and_exit_code_2(args, message):
     out = run(*args)
