@@ -1,8 +1,10 @@
 """Per-stance fit time and NRMSE: joint and stagewise against a stagewise
 scipy.optimize.differential_evolution baseline (the thesis used a derivative-free pattern
-search), on the same real stances, in one run, on one core.
+search), on the same real stances, in one run, on one core. Each stance is timed --repeats
+times per method and its fastest run kept (as timeit does: the other runs measure the machine's
+load, not the method).
 
-    python bench/fit_speed.py [--stances N]
+    python bench/fit_speed.py [--stances N] [--repeats K]
 """
 import argparse
 import os
@@ -48,9 +50,20 @@ def de_stagewise(t, f, seed=0):
     return nrmse_pct(f, evaluate(params, t))
 
 
+def timed(fn, repeats):
+    """(fastest of repeats runs of fn in s, fn's value)."""
+    best, value = np.inf, None
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        value = fn()
+        best = min(best, time.perf_counter() - t0)
+    return best, value
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--stances', type=int, default=20, help='real stances to use')
+    ap.add_argument('--repeats', type=int, default=3, help='timed runs per stance and method')
     args = ap.parse_args()
     if hasattr(os, 'sched_setaffinity'):
         os.sched_setaffinity(0, {0})                 # one core
@@ -59,14 +72,13 @@ def main():
     rows = {'joint': [], 'stagewise': [], 'DE stagewise (baseline)': []}
     for s in stances:
         for method in ('joint', 'stagewise'):
-            t0 = time.perf_counter()
-            res = fit_stance(s.t, s.fz, method=method)
-            rows[method].append((time.perf_counter() - t0, res.nrmse_pct))
-        t0 = time.perf_counter()
-        nrmse = de_stagewise(s.t, s.fz)
-        rows['DE stagewise (baseline)'].append((time.perf_counter() - t0, nrmse))
+            dt, res = timed(lambda: fit_stance(s.t, s.fz, method=method), args.repeats)
+            rows[method].append((dt, res.nrmse_pct))
+        rows['DE stagewise (baseline)'].append(timed(lambda: de_stagewise(s.t, s.fz),
+                                                     args.repeats))
     base = np.median([r[0] for r in rows['DE stagewise (baseline)']])
-    print(f'{len(stances)} real stances of {rec.source} (1 core)')
+    print(f'{len(stances)} real stances of {rec.source} (1 core, fastest of {args.repeats} '
+          'runs per stance)')
     print(f'{"method":26} {"median ms":>10} {"p90 ms":>8} {"median NRMSE %":>15} '
           f'{"speed-up vs baseline":>21}')
     for name, r in rows.items():

@@ -286,13 +286,14 @@ def _joint_bounds(stage):
     return lo, hi
 
 
-def _joint_starts(t, dt, f, stage, lo, hi, n_best=3):
+def _joint_starts(t, dt, f, stage, lo, hi, n_best=3, n_coarse=3):
     """Starting points of the joint fit within [lo, hi]: the stagewise solution; the best few of
     a screen that
     keeps its modes 1 and 3 and scans mode 2 over decay rate and a frequency grid finer than the
     stance's spectral resolution (a weakly damped mode over a stance of length T has local
-    minima every ~1/T Hz); and the best of a coarse screen over all five nonlinear parameters
-    (for stances where the stagewise mode 1 is far off)."""
+    minima every ~1/T Hz); and the best few of a coarse screen over all five nonlinear
+    parameters (for stances where the stagewise mode 1 is far off: its best three instead of
+    one lowered the NRMSE of 7 of the 94 bundled stances, by up to 0.38 points)."""
     contact = t[-1]
     base = np.array([stage.a1, stage.w1, stage.a2, stage.w2, stage.a3])
     local = [base[None, :2],
@@ -304,7 +305,7 @@ def _joint_starts(t, dt, f, stage, lo, hi, n_best=3):
               [-10.0, -60.0]]
     return np.vstack([np.clip(base, lo, hi)[None, :],
                       _best_starts(t, dt, f, _JOINT_KINDS, local, lo, hi, n_best),
-                      _best_starts(t, dt, f, _JOINT_KINDS, coarse, lo, hi, 1)])
+                      _best_starts(t, dt, f, _JOINT_KINDS, coarse, lo, hi, n_coarse)])
 
 
 def _fit_joint(t, dt, f, stage, max_nfev, probe_nfev=PROBE_NFEV):

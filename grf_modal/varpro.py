@@ -285,24 +285,53 @@ def screen(t, dt, y, kinds, cand, counts):
 
 
 @_jit
+def _explained(gram_u, rhs_u, d, cols, low, z):
+    """rhs^T gram^(-1) rhs of the basis `cols` (the squares the basis explains), from the
+    equilibrated Cholesky factor L and z = L^(-1) D rhs: |z|^2; -inf where it is singular."""
+    m = cols.size
+    for ridge in (0.0, RIDGE):
+        ok = True
+        for j in range(m):
+            cj = cols[j]
+            s = gram_u[cj, cj] * d[cj] * d[cj] + ridge
+            for k in range(j):
+                s -= low[j, k] * low[j, k]
+            if not s > 0.0:
+                ok = False
+                break
+            low[j, j] = np.sqrt(s)
+            for i in range(j + 1, m):
+                ci = cols[i]
+                s = gram_u[ci, cj] * d[ci] * d[cj]
+                for k in range(j):
+                    s -= low[i, k] * low[j, k]
+                low[i, j] = s / low[j, j]
+        if ok:
+            total = 0.0
+            for i in range(m):
+                s = rhs_u[cols[i]] * d[cols[i]]
+                for k in range(i):
+                    s -= low[i, k] * z[k]
+                z[i] = s / low[i, i]
+                total += z[i] * z[i]
+            return total
+    return -np.inf
+
+
+@_jit
 def screen_costs(gram_u, rhs_u, yy, idx):
     """Projected residual sum of squares of every candidate basis.
 
     gram_u, rhs_u: Gram matrix and right-hand side of all distinct columns (u^T u, u^T y);
     yy = y^T y; idx (K, m): the columns of each candidate basis (inf where it is singular).
+    The cost is y^T y - |L^(-1) D rhs|^2: one forward substitution per basis.
     """
     k_rows, m = idx.shape
+    d = np.empty(gram_u.shape[0])
+    for i in range(d.size):
+        d[i] = 1.0 / np.sqrt(max(gram_u[i, i], 1e-300))
     out = np.empty(k_rows)
-    gram, rhs = np.empty((m, m)), np.empty(m)
-    low, d, coef = np.empty((m, m)), np.empty(m), np.empty(m)
+    low, z = np.empty((m, m)), np.empty(m)
     for k in range(k_rows):
-        for i in range(m):
-            rhs[i] = rhs_u[idx[k, i]]
-            for j in range(m):
-                gram[i, j] = gram_u[idx[k, i], idx[k, j]]
-        if not _factor(gram, low, d):
-            out[k] = np.inf
-            continue
-        _solve(low, d, rhs, coef)
-        out[k] = yy - np.sum(coef * rhs)
+        out[k] = yy - _explained(gram_u, rhs_u, d, idx[k], low, z)
     return out
