@@ -78,7 +78,7 @@ def cmd_segment(args) -> int:
              'contact_s': s.liftoff_s - s.touchdown_s, 'samples': int(s.t.size),
              'peak_N': float(s.fz.max()), 'offset_N': s.offset_N, 'complete': s.complete,
              'flags': ','.join(flag_names(s.flags))} for s in stances]
-    counts = {k: v for k, v in sorted(seg.counters.items())}
+    counts = dict(sorted(seg.counters.items()))
     if args.json:
         json.dump({'source': str(args.path), 'stances': rows, 'counters': counts}, sys.stdout,
                   indent=1)

@@ -35,10 +35,10 @@ from numpy.typing import NDArray
 from scipy.optimize import least_squares
 from scipy.signal import find_peaks
 
+from grf_modal import varpro
 from grf_modal.modal_model import evaluate
 from grf_modal.modal_model import ModalParams
 from grf_modal.modal_model import nrmse_pct
-from grf_modal import varpro
 
 METHODS = ('joint', 'stagewise')
 TWO_PI = 2.0 * np.pi

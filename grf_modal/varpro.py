@@ -58,12 +58,10 @@ def _columns(t, dt, theta, n_osc, n_exp, phi):
 
 
 @_jit
-def _factor(gram, low, d):
-    """Cholesky factor, into low, of D gram D with D = diag(d) = diag(gram)^(-1/2) (into d);
-    with a ridge where that matrix is singular. Returns False if it is not positive even so."""
+def _factor_scaled(gram, d, low):
+    """Cholesky factor, into low, of D gram D with D = diag(d); with a ridge where that matrix
+    is singular. Returns False if it is not positive even so."""
     m = gram.shape[0]
-    for i in range(m):
-        d[i] = 1.0 / np.sqrt(max(gram[i, i], 1e-300))
     for ridge in (0.0, RIDGE):
         ok = True
         for j in range(m):
@@ -85,14 +83,28 @@ def _factor(gram, low, d):
 
 
 @_jit
+def _factor(gram, low, d):
+    """_factor_scaled with D = diag(gram)^(-1/2) (into d): the equilibrated factor."""
+    for i in range(gram.shape[0]):
+        d[i] = 1.0 / np.sqrt(max(gram[i, i], 1e-300))
+    return _factor_scaled(gram, d, low)
+
+
+@_jit
+def _forward(low, d, b, z):
+    """z = L^(-1) D b."""
+    for i in range(b.size):
+        s = d[i] * b[i]
+        for k in range(i):
+            s -= low[i, k] * z[k]
+        z[i] = s / low[i, i]
+
+
+@_jit
 def _solve(low, d, b, x):
     """x = gram^(-1) b from _factor's low and d: D (L L^T)^(-1) D b."""
     m = b.size
-    for i in range(m):
-        s = d[i] * b[i]
-        for k in range(i):
-            s -= low[i, k] * x[k]
-        x[i] = s / low[i, i]
+    _forward(low, d, b, x)
     for i in range(m - 1, -1, -1):
         s = x[i]
         for k in range(i + 1, m):
@@ -285,53 +297,29 @@ def screen(t, dt, y, kinds, cand, counts):
 
 
 @_jit
-def _explained(gram_u, rhs_u, d, cols, low, z):
-    """rhs^T gram^(-1) rhs of the basis `cols` (the squares the basis explains), from the
-    equilibrated Cholesky factor L and z = L^(-1) D rhs: |z|^2; -inf where it is singular."""
-    m = cols.size
-    for ridge in (0.0, RIDGE):
-        ok = True
-        for j in range(m):
-            cj = cols[j]
-            s = gram_u[cj, cj] * d[cj] * d[cj] + ridge
-            for k in range(j):
-                s -= low[j, k] * low[j, k]
-            if not s > 0.0:
-                ok = False
-                break
-            low[j, j] = np.sqrt(s)
-            for i in range(j + 1, m):
-                ci = cols[i]
-                s = gram_u[ci, cj] * d[ci] * d[cj]
-                for k in range(j):
-                    s -= low[i, k] * low[j, k]
-                low[i, j] = s / low[j, j]
-        if ok:
-            total = 0.0
-            for i in range(m):
-                s = rhs_u[cols[i]] * d[cols[i]]
-                for k in range(i):
-                    s -= low[i, k] * z[k]
-                z[i] = s / low[i, i]
-                total += z[i] * z[i]
-            return total
-    return -np.inf
-
-
-@_jit
 def screen_costs(gram_u, rhs_u, yy, idx):
     """Projected residual sum of squares of every candidate basis.
 
     gram_u, rhs_u: Gram matrix and right-hand side of all distinct columns (u^T u, u^T y);
     yy = y^T y; idx (K, m): the columns of each candidate basis (inf where it is singular).
-    The cost is y^T y - |L^(-1) D rhs|^2: one forward substitution per basis.
+    The columns are equilibrated once; a basis then costs one factor and one forward
+    substitution: cost = y^T y - |L^(-1) D rhs|^2.
     """
     k_rows, m = idx.shape
-    d = np.empty(gram_u.shape[0])
-    for i in range(d.size):
-        d[i] = 1.0 / np.sqrt(max(gram_u[i, i], 1e-300))
+    d_u = np.empty(gram_u.shape[0])
+    for i in range(d_u.size):
+        d_u[i] = 1.0 / np.sqrt(max(gram_u[i, i], 1e-300))
     out = np.empty(k_rows)
+    gram, rhs, d = np.empty((m, m)), np.empty(m), np.empty(m)
     low, z = np.empty((m, m)), np.empty(m)
     for k in range(k_rows):
-        out[k] = yy - _explained(gram_u, rhs_u, d, idx[k], low, z)
+        for i in range(m):
+            rhs[i], d[i] = rhs_u[idx[k, i]], d_u[idx[k, i]]
+            for j in range(i + 1):
+                gram[i, j] = gram_u[idx[k, i], idx[k, j]]
+        if not _factor_scaled(gram, d, low):
+            out[k] = np.inf
+            continue
+        _forward(low, d, rhs, z)
+        out[k] = yy - np.sum(z * z)
     return out

@@ -174,14 +174,14 @@ class Diagnostics:
         self.counters[key] = self.counters.get(key, 0) + n
 
     def reject(self, reason: str, detail: str = '') -> None:
-        """Count a rejection; log it with reject()'s policy (see _log)."""
+        """Count a rejection and log it by the policy of _log."""
         key = f'rejected_{reason}'
         self.count(key)
         self._log(key, self.counters[key], detail)
 
     def watch(self, counters) -> None:
         """Log the rejections a science-core object counted in its own counters (keys
-        rejected_*, and stream_restarts) with reject()'s policy; call it after feeding it."""
+        rejected_*, and stream_restarts) by the policy of _log; call it after feeding it."""
         for key, n in counters.items():
             if key.startswith('rejected') or key == 'stream_restarts':
                 self._log(key, n, 'counted in /diagnostics')

@@ -11,8 +11,8 @@ from std_msgs.msg import Float64MultiArray
 from grf_modal.errors import CodecError
 from grf_modal.errors import ConfigError
 from grf_modal.fitting import fit_stance
-from grf_modal.fitting import warm_up
 from grf_modal.fitting import METHODS
+from grf_modal.fitting import warm_up
 from grf_modal.io.codec import decode_window
 from grf_modal.io.codec import encode
 from grf_modal.io.codec import modes_fields
