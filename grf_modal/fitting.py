@@ -36,6 +36,12 @@ from scipy.optimize import least_squares
 from scipy.signal import find_peaks
 
 from grf_modal import varpro
+from grf_modal.fit_status import STATUS_ERROR
+from grf_modal.fit_status import STATUS_NO_LOAD
+from grf_modal.fit_status import STATUS_NOT_CONVERGED
+from grf_modal.fit_status import STATUS_NOT_FINITE
+from grf_modal.fit_status import STATUS_OK
+from grf_modal.fit_status import STATUS_TOO_SHORT
 from grf_modal.modal_model import evaluate
 from grf_modal.modal_model import ModalParams
 from grf_modal.modal_model import nrmse_pct
@@ -54,15 +60,6 @@ W2_MIN, W2_MAX = TWO_PI * 3.0, TWO_PI * 120.0
 MIN_SAMPLES = 20
 PROBE_NFEV = 15       # evaluations each joint start gets before the best is refined
 TOL = 1e-7            # ftol, xtol and gtol of every least-squares run (MINPACK's meaning)
-
-STATUS_OK = 'ok'
-STATUS_NOT_CONVERGED = 'not_converged'
-STATUS_TOO_SHORT = 'too_short'
-STATUS_NOT_FINITE = 'not_finite'
-STATUS_NO_LOAD = 'no_load'
-STATUS_ERROR = 'error'
-STATUSES = (STATUS_OK, STATUS_NOT_CONVERGED, STATUS_TOO_SHORT, STATUS_NOT_FINITE,
-            STATUS_NO_LOAD, STATUS_ERROR)
 
 
 @dataclass(frozen=True)

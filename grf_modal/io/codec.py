@@ -9,7 +9,7 @@ from __future__ import annotations
 import numpy as np
 
 from grf_modal.errors import CodecError
-from grf_modal.fitting import STATUSES
+from grf_modal.fit_status import STATUSES
 from grf_modal.modal_model import FEATURE_NAMES
 from grf_modal.modal_model import PARAM_NAMES
 
