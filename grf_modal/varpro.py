@@ -152,6 +152,14 @@ def _kaufman(t, phi, coef, low, d, n_osc, n_exp):
 
 
 @_jit
+def _normal_equations(t, phi, coef, low, d, n_osc, n_exp, r, scale):
+    """(J^T J, J^T r) of the Kaufman Jacobian with row l scaled by scale[l] (the chain rule of
+    the bound transform)."""
+    jac = _kaufman(t, phi, coef, low, d, n_osc, n_exp) * np.expand_dims(scale, 1)
+    return jac @ jac.T, jac @ r
+
+
+@_jit
 def residual_jacobian(t, dt, y, theta, n_osc, n_exp):
     """(residual y - phi^T coef (n,), Kaufman Jacobian (p, n), coef (m,)) at theta."""
     phi = np.empty((2 * n_osc + n_exp + 1, t.size))
@@ -174,8 +182,7 @@ def levenberg_marquardt(t, dt, y, n_osc, n_exp, theta0, lo, hi, max_nfev, ftol, 
     nfev = 1
     if not ok:
         return theta, coef, np.inf, nfev, False
-    jac = _kaufman(t, phi, coef, low, d, n_osc, n_exp) * np.expand_dims(half * np.cos(u), 1)
-    jtj, grad = jac @ jac.T, jac @ r
+    jtj, grad = _normal_equations(t, phi, coef, low, d, n_osc, n_exp, r, half * np.cos(u))
     diag = np.sqrt(np.maximum(np.diag(jtj), 1e-300))
     mu = 1e-3                   # Marquardt damping, relative to the scaling diag**2
     nu = 2.0
@@ -208,9 +215,8 @@ def levenberg_marquardt(t, dt, y, n_osc, n_exp, theta0, lo, hi, max_nfev, ftol, 
             np.sqrt(np.sum((diag * u) ** 2)) + xtol)
         if ok_new and cost_new < cost:
             u, theta, r, cost, coef = u_new, theta_new, r_new, cost_new, coef_new
-            jac = _kaufman(t, phi, coef, low_new, d_new, n_osc, n_exp) * np.expand_dims(
-                half * np.cos(u), 1)
-            jtj, grad = jac @ jac.T, jac @ r
+            jtj, grad = _normal_equations(t, phi, coef, low_new, d_new, n_osc, n_exp, r,
+                                          half * np.cos(u))
             diag = np.maximum(diag, np.sqrt(np.maximum(np.diag(jtj), 1e-300)))
             mu *= max(1.0 / 3.0, 1.0 - (2.0 * ratio - 1.0) ** 3)
             nu = 2.0
