@@ -28,7 +28,8 @@ class StanceFit:
     def row(self) -> dict:
         """Flat record: index, touchdown_s, liftoff_s, G1..a3, nrmse_pct, fit_ms, status, ..."""
         s, f = self.stance, self.fit
-        row = {'index': s.index, 'touchdown_s': s.touchdown_s, 'liftoff_s': s.liftoff_s}
+        row = {'index': s.index, 'foot': s.foot, 'touchdown_s': s.touchdown_s,
+               'liftoff_s': s.liftoff_s}
         values = f.params.as_array() if f is not None and f.params else [np.nan] * 12
         row.update(zip(PARAM_NAMES, map(float, values)))
         row['nrmse_pct'] = f.nrmse_pct if f is not None else float('nan')
@@ -36,6 +37,7 @@ class StanceFit:
         row['status'] = f.status if f is not None else STATUS_PARTIAL
         row['flags'] = ','.join(flag_names(s.flags))
         row['offset_N'] = s.offset_N
+        row['flight_noise_N'] = s.flight_noise_N
         if f is not None and f.params:
             row.update(features(f.params, s.liftoff_s - s.touchdown_s))
         return row

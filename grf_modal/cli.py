@@ -51,6 +51,8 @@ def add_segmenter_options(p) -> None:
                    'contact (N, or body weights with --body-weight; default 60 N)')
     p.add_argument('--liftoff', type=float, help='fall below this ends a contact (N, or body '
                    'weights; default 30 N)')
+    p.add_argument('--edge', type=float, help='touchdown and liftoff are the crossings of this '
+                   'level above the flight baseline (N, or body weights; default 20 N)')
     p.add_argument('--body-weight', type=float,
                    help='body weight (N): --touchdown and --liftoff are then multiples of it')
 
@@ -58,12 +60,15 @@ def add_segmenter_options(p) -> None:
 def segmenter_config(args):
     """SegmenterConfig from the command line (its defaults where an option is not given)."""
     from grf_modal.stance import SegmenterConfig
-    changes = {k: getattr(args, k) for k in ('touchdown', 'liftoff')
+    changes = {k: getattr(args, k) for k in ('touchdown', 'liftoff', 'edge')
                if getattr(args, k, None) is not None}
     if getattr(args, 'body_weight', None) is not None:
+        if not args.body_weight > 0:
+            raise GrfModalError(f'--body-weight must be > 0 (N), got {args.body_weight}')
         changes.update(threshold_unit='BW', body_weight_N=args.body_weight)
         if not {'touchdown', 'liftoff'} <= set(changes):
             raise GrfModalError('--body-weight needs --touchdown and --liftoff in body weights')
+        changes.setdefault('edge', SegmenterConfig.edge / args.body_weight)
     return SegmenterConfig(**changes).validate()
 
 
@@ -74,9 +79,10 @@ def cmd_segment(args) -> int:
     rec = read_recording(args.path, **reader_options(args))
     seg = StanceSegmenter(segmenter_config(args))
     stances = seg.feed(rec.t, rec.fz) + seg.flush()
-    rows = [{'index': s.index, 'touchdown_s': s.touchdown_s, 'liftoff_s': s.liftoff_s,
-             'contact_s': s.liftoff_s - s.touchdown_s, 'samples': int(s.t.size),
-             'peak_N': float(s.fz.max()), 'offset_N': s.offset_N, 'complete': s.complete,
+    rows = [{'index': s.index, 'foot': s.foot, 'touchdown_s': s.touchdown_s,
+             'liftoff_s': s.liftoff_s, 'contact_s': s.contact_s, 'samples': int(s.t.size),
+             'peak_N': float(s.fz.max()), 'offset_N': s.offset_N,
+             'flight_noise_N': s.flight_noise_N, 'complete': s.complete,
              'flags': ','.join(flag_names(s.flags))} for s in stances]
     counts = dict(sorted(seg.counters.items()))
     if args.json:
@@ -84,12 +90,12 @@ def cmd_segment(args) -> int:
                   indent=1)
         sys.stdout.write('\n')
         return 0
-    print(f'{"index":>5} {"touchdown_s":>11} {"liftoff_s":>10} {"contact_s":>9} '
-          f'{"samples":>7} {"peak_N":>8} {"offset_N":>8}  flags')
+    print(f'{"index":>5} {"foot":>4} {"touchdown_s":>11} {"liftoff_s":>10} {"contact_s":>9} '
+          f'{"samples":>7} {"peak_N":>8} {"offset_N":>8} {"noise_N":>7}  flags')
     for r in rows:
-        print(f'{r["index"]:>5} {r["touchdown_s"]:>11.3f} {r["liftoff_s"]:>10.3f} '
-              f'{r["contact_s"]:>9.3f} {r["samples"]:>7} {r["peak_N"]:>8.1f} '
-              f'{r["offset_N"]:>8.1f}  {r["flags"] or "-"}')
+        print(f'{r["index"]:>5} {r["foot"]:>4} {r["touchdown_s"]:>11.4f} {r["liftoff_s"]:>10.4f} '
+              f'{r["contact_s"]:>9.4f} {r["samples"]:>7} {r["peak_N"]:>8.1f} '
+              f'{r["offset_N"]:>8.1f} {r["flight_noise_N"]:>7.1f}  {r["flags"] or "-"}')
     print('counters: ' + ', '.join(f'{k}={v:g}' for k, v in counts.items()))
     return 0
 

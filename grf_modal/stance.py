@@ -1,26 +1,46 @@
 """Online stance segmentation of a vertical GRF stream (one class, used sample by sample by the
 segmenter node and over whole arrays by the offline tools, with identical results).
 
-State machine per sample, on the force above the tracked baseline (f - b):
+Events are defined by a force level. Touchdown and liftoff are the instants where the force
+crosses ``edge`` (default 20 N, the common running convention) above the local flight
+baseline, linearly interpolated between the two samples around the crossing. A window holds
+the samples from the last one at or below the edge before touchdown to the first one at or
+below it after liftoff, both included, so every sample strictly inside the contact is in it.
 
-* flight: b is an exponential moving average (time constant ``baseline_tau_s``) of the flight
-  samples (those at least ``guard_s`` from either edge), so a drifting or stepping plate offset
-  is followed from step to step. ``f - b`` rising above
-  ``touchdown`` opens a contact; touchdown is refined back to the baseline crossing: the last
-  sample at or below ``edge_N`` above the baseline (edge_N, default 10 N, is about one standard
-  deviation of a plate's flight noise, the level at which a crossing can be told from noise),
-  taken from a short pre-trigger buffer.
-* contact: ``f - b`` falling below ``liftoff`` (< touchdown: hysteresis) looks for the baseline
-  crossing; the first sample at or below the baseline is liftoff and the stance is emitted at
-  once (low latency). A touchdown needs ``min_flight_s`` of flight since the last liftoff.
-* a contact shorter than ``min_contact_s`` (a tap, a noise burst) or longer than
-  ``max_contact_s`` (standing, walking double support) is rejected and counted, not emitted.
+Detection is separate from the event: a contact opens when the force rises above the
+touchdown level and is closed once it has fallen below the liftoff level, reached the edge and
+stayed below the liftoff level for ``liftoff_confirm_s``. Both levels adapt to the plate: the
+segmenter keeps a robust SD of the flight samples around the baseline (1.4826 MAD of the last
+``noise_window`` of them), ``flight_noise_N``, and uses max(configured level, k * noise) with
+k = ``noise_k_touchdown`` (6) and ``noise_k_liftoff`` (4): white noise crosses 6 SD about once
+in 10^9 samples. Where the noise is above a quarter of the edge level, edges are found on a
+centred moving average of w samples, the fewest that bring it below a quarter of the edge, and
+never spanning more than ``max_smooth_s`` (5 ms), and only where the noise is mostly white
+(a moving average does not shrink a belt's 20-60 Hz ringing). A flight whose noise stays above
+three quarters of the edge level even so (for 20 N: half the 10-40 N band) is flagged RINGING.
+Where the flight rings, the crossing of the edge before the final rise (after the final fall)
+may lie in the ringing: touchdown is then the foot of the final rise (the last local minimum
+below 2 edge), and never earlier than the crossing of 2 edge minus twice the time the rise's
+slope there takes to fall to the edge (liftoff: alike, mirrored).
 
-Bad samples are never silently used: NaN/inf samples, samples beyond +-``max_abs_N`` (no
-plate measures them: a glitch or a wrong unit) and stamps that do not increase are dropped and
-counted; a gap of up to ``max_gap_samples`` inside a contact is filled by linear
-interpolation and flagged, a longer one aborts the contact (counted). Stances cut by the start or
-the end of the stream carry PARTIAL_START / PARTIAL_END flags.
+Flight: the baseline b is an exponential moving average (time constant ``baseline_tau_s``) of
+the flight samples at least ``guard_s`` from either edge, so a drifting or stepping offset is
+followed from step to step. The first ``warmup_s`` of a stream measure the noise and baseline
+before any contact can open; a stream that starts above the touchdown level starts in a
+contact (flagged PARTIAL_START).
+
+Every duration is compared in integer nanoseconds (stamps are rounded once, to the nearest ns),
+so CSV seconds, bag nanoseconds and live header stamps give the same stances.
+
+Feet: consecutive stances alternate feet (``foot`` 1, 2, 1, ...). The chain is kept across a
+flight that spans a whole number of step periods (a missed stance) and starts again at 1 after
+a gap, an aborted contact or a restart; partial stances carry foot 0 (unknown).
+
+Bad samples are never silently used: NaN/inf samples, samples beyond +-``max_abs_N`` and stamps
+that do not increase are dropped and counted; a gap of up to ``max_gap_samples`` inside a
+contact is filled by linear interpolation and flagged, a longer one aborts the contact
+(counted). A contact shorter than ``min_contact_s`` (a tap) or longer than ``max_contact_s``
+(standing, walking double support) is rejected and counted, not emitted.
 """
 from __future__ import annotations
 
@@ -34,6 +54,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from grf_modal.errors import ConfigError
+from grf_modal.stamps import NS
 
 # Quality flags (bit mask) of a stance.
 PARTIAL_START = 1        # the stream started inside this contact
@@ -43,10 +64,13 @@ SATURATED = 8            # samples at or above saturation_N, or a flat-topped (c
 DRIFT = 16               # the baseline moved by more than drift_warn_N since the last stance
 NAN_DROPPED = 32         # non-finite samples were dropped inside this contact
 OUT_OF_RANGE = 64        # samples beyond +-max_abs_N were dropped inside this contact
+RINGING = 128            # the flight noise is above 3/4 of the edge level even after smoothing
 FLAG_NAMES = {PARTIAL_START: 'partial_start', PARTIAL_END: 'partial_end',
               GAP_REPAIRED: 'gap_repaired', SATURATED: 'saturated', DRIFT: 'drift',
-              NAN_DROPPED: 'nan_dropped', OUT_OF_RANGE: 'out_of_range_dropped'}
+              NAN_DROPPED: 'nan_dropped', OUT_OF_RANGE: 'out_of_range_dropped',
+              RINGING: 'ringing'}
 PARTIAL = PARTIAL_START | PARTIAL_END
+MAD_TO_SD = 1.4826
 
 
 def flag_names(flags: int) -> list[str]:
@@ -54,37 +78,54 @@ def flag_names(flags: int) -> list[str]:
     return [name for bit, name in FLAG_NAMES.items() if flags & bit]
 
 
+def _ns(seconds: float) -> int:
+    return int(round(seconds * NS))
+
+
 @dataclass(frozen=True)
 class SegmenterConfig:
     """Segmenter settings; forces in N (or body weights, see threshold_unit), times in s."""
 
-    touchdown: float = 60.0           # rise above baseline that opens a contact
-    liftoff: float = 30.0             # fall below this (above baseline) ends the contact
-    edge_N: float = 10.0              # edges are refined to this level above the baseline
+    touchdown: float = 60.0           # least rise above baseline that opens a contact
+    liftoff: float = 30.0             # least level (above baseline) that ends a contact
+    edge: float = 20.0                # event level: touchdown/liftoff are its crossings
     threshold_unit: str = 'N'         # 'N' or 'BW' (multiples of body_weight_N)
     body_weight_N: float = 0.0        # needed when threshold_unit == 'BW'
+    adapt_to_noise: bool = True       # levels = max(level, k * flight noise)
+    noise_k_touchdown: float = 6.0
+    noise_k_liftoff: float = 4.0
+    noise_window: int = 256           # flight samples in the noise estimate
+    max_smooth_s: float = 0.005       # longest span of the edge moving average
+    warmup_s: float = 0.02            # stream start measured before a contact can open
     min_contact_s: float = 0.08
     max_contact_s: float = 1.0
     min_flight_s: float = 0.03
-    liftoff_confirm_s: float = 0.01   # the force must stay below liftoff this long after edge
+    liftoff_confirm_s: float = 0.005  # the force must stay below liftoff this long after edge
     guard_s: float = 0.015            # flight samples this close to an edge do not update b
     baseline_tau_s: float = 0.04      # time constant of the baseline's moving average
-    pretrigger_s: float = 0.1         # history kept to refine touchdown back to the baseline
+    pretrigger_s: float = 0.1         # history kept to find touchdown back at the edge
     max_gap_samples: int = 5
     restart_jump_s: float = 1.0       # a stamp this far back starts a new stream (a loop)
     saturation_N: float = math.inf
     max_abs_N: float = 50_000.0       # beyond any plate's range (a glitch, a wrong unit)
     drift_warn_N: float = 50.0
-    initial_baseline_N: float = 0.0
+    initial_baseline_N: float = 0.0   # offset assumed to judge whether the stream starts loaded
 
     def validate(self) -> SegmenterConfig:
         """Raise ConfigError naming the first parameter that breaks its rule."""
         rules = [
             ('touchdown', self.touchdown > 0, 'must be > 0'),
             ('liftoff', 0 < self.liftoff < self.touchdown, 'must be > 0 and < touchdown'),
+            ('edge', 0 < self.edge < self.liftoff, 'must be > 0 and < liftoff'),
             ('threshold_unit', self.threshold_unit in ('N', 'BW'), "must be 'N' or 'BW'"),
             ('body_weight_N', self.threshold_unit != 'BW' or self.body_weight_N > 0,
              "must be > 0 when threshold_unit is 'BW'"),
+            ('noise_k_touchdown', self.noise_k_touchdown > self.noise_k_liftoff,
+             'must be > noise_k_liftoff'),
+            ('noise_k_liftoff', self.noise_k_liftoff > 0, 'must be > 0'),
+            ('noise_window', self.noise_window >= 16, 'must be >= 16'),
+            ('max_smooth_s', self.max_smooth_s >= 0, 'must be >= 0'),
+            ('warmup_s', self.warmup_s >= 0, 'must be >= 0'),
             ('min_contact_s', self.min_contact_s > 0, 'must be > 0'),
             ('max_contact_s', self.max_contact_s > self.min_contact_s, 'must be > min_contact_s'),
             ('min_flight_s', self.min_flight_s >= 0, 'must be >= 0'),
@@ -98,25 +139,23 @@ class SegmenterConfig:
             ('saturation_N', self.saturation_N > 0, 'must be > 0'),
             ('max_abs_N', self.max_abs_N > 0, 'must be > 0'),
             ('drift_warn_N', self.drift_warn_N > 0, 'must be > 0'),
+            ('initial_baseline_N', math.isfinite(self.initial_baseline_N), 'must be finite'),
         ]
         for name, ok, rule in rules:
             if not ok:
                 raise ConfigError(f'{name} {rule}, got {getattr(self, name)!r}')
-        if not 0 <= self.edge_N < self.thresholds_N()[1]:
-            raise ConfigError(f'edge_N must be >= 0 and < liftoff (in N), got {self.edge_N!r}')
-        if not math.isfinite(self.initial_baseline_N):
-            raise ConfigError(f'initial_baseline_N must be finite, got {self.initial_baseline_N}')
         return self
 
-    def thresholds_N(self) -> tuple[float, float]:
-        """(touchdown, liftoff) in N."""
+    def levels_N(self) -> tuple[float, float, float]:
+        """(touchdown, liftoff, edge) in N."""
         scale = self.body_weight_N if self.threshold_unit == 'BW' else 1.0
-        return self.touchdown * scale, self.liftoff * scale
+        return self.touchdown * scale, self.liftoff * scale, self.edge * scale
 
 
 @dataclass(frozen=True)
 class Stance:
-    """One contact: stamps (s, from the data), vertical force with the baseline removed (N)."""
+    """One contact: stamps (s, from the data) and vertical force with the baseline removed (N)
+    of the window's samples; touchdown_s/liftoff_s are the interpolated edge crossings."""
 
     index: int
     t: NDArray[np.float64]
@@ -124,14 +163,20 @@ class Stance:
     offset_N: float
     rate_hz: float
     flags: int = 0
+    touchdown_s: float = math.nan
+    liftoff_s: float = math.nan
+    flight_noise_N: float = math.nan
+    foot: int = 0
+
+    def __post_init__(self):
+        if math.isnan(self.touchdown_s):
+            object.__setattr__(self, 'touchdown_s', float(self.t[0]))
+        if math.isnan(self.liftoff_s):
+            object.__setattr__(self, 'liftoff_s', float(self.t[-1]))
 
     @property
-    def touchdown_s(self) -> float:
-        return float(self.t[0])
-
-    @property
-    def liftoff_s(self) -> float:
-        return float(self.t[-1])
+    def contact_s(self) -> float:
+        return self.liftoff_s - self.touchdown_s
 
     @property
     def complete(self) -> bool:
@@ -141,32 +186,46 @@ class Stance:
 
 @dataclass
 class _Contact:
-    t: list
-    f: list
+    t: list                            # stamps (ns)
+    f: list                            # raw forces (N)
     offset: float
     flags: int
-    below: bool = False
-    end: int = -1                      # candidate liftoff index, -1 = none
+    half: int                          # half width of the edge moving average (samples)
+    td_level: float
+    lo_level: float
+    noise: float
+    touchdown_ns: float = math.nan
+    loaded: bool = False               # the force has been above the touchdown level
+    below: bool = False                # ... and has fallen below the liftoff level since
+    end: int = -1                      # index of the first sample at/below the edge, -1 = none
     low: int = -1                      # first index of the current run below liftoff
+    edge_shift: float = 0.0            # baseline step inside the contact (N)
+    end_at_minimum: bool = False       # liftoff not at an edge crossing (ringing)
+    limit_ns: float = math.inf         # latest liftoff the fall through 2 edge allows
+    liftoff_ns: float = math.nan
+    smooth: list = field(default_factory=list)   # moving average, lagging by `half` samples
 
 
 @dataclass
 class StanceSegmenter:
-    """Feed samples (stamp s, force N) in order; completed stances come back from feed()."""
+    """Feed samples (stamp, force N) in order; completed stances come back from feed()."""
 
     config: SegmenterConfig = field(default_factory=SegmenterConfig)
     rate_hz: float = 0.0              # nominal rate; 0 = estimated from the stream
 
     def __post_init__(self):
-        self.config.validate()
-        self._td, self._lo = self.config.thresholds_N()
         self.counters: Counter = Counter()
+        self.reconfigure(self.config)
         self.reset()
 
     def reconfigure(self, config: SegmenterConfig) -> None:
         """New settings for the next samples; the stream state is kept."""
         self.config = config.validate()
-        self._td, self._lo = config.thresholds_N()
+        self._td, self._lo, self._edge = config.levels_N()
+        c = config
+        self._ns = {name: _ns(getattr(c, name)) for name in (
+            'max_smooth_s', 'warmup_s', 'min_contact_s', 'max_contact_s', 'min_flight_s',
+            'liftoff_confirm_s', 'guard_s', 'pretrigger_s', 'restart_jump_s')}
 
     def reset(self) -> None:
         """Forget the stream (keeps counters): the next samples start a new stream."""
@@ -174,14 +233,24 @@ class StanceSegmenter:
         self._contact: _Contact | None = None
         self._baseline = self.config.initial_baseline_N
         self._pending: deque = deque()
-        self._last_stamp = -math.inf
-        self._last_liftoff = -math.inf
+        self._warm: list | None = []
+        self._deviations: deque = deque(maxlen=self.config.noise_window)
+        self._noise = math.nan
+        self._white = math.nan         # its white (sample-to-sample) part
+        self._last_stamp = -(1 << 62)
+        self._last_liftoff = -(1 << 62)
         self._last_offset: float | None = None
-        self._first = True
         self._need_flight = False      # after an aborted contact: re-arm only in a flight
         self._dts: deque = deque(maxlen=50)
-        self._period_cache: float | None = None
-        self._index = 0
+        self._period_cache = 0
+        self._n = 0
+        self._index = getattr(self, '_index', 0)
+        self._feet_reset()
+
+    def _feet_reset(self):
+        self._foot = 0
+        self._last_td: int | None = None
+        self._steps: deque = deque(maxlen=8)
 
     @property
     def baseline_N(self) -> float:
@@ -189,43 +258,63 @@ class StanceSegmenter:
         return self._baseline
 
     @property
+    def flight_noise_N(self) -> float:
+        """Robust SD of the recent flight samples around the baseline (N); NaN until known."""
+        return self._noise
+
+    @property
     def in_contact(self) -> bool:
         return self._contact is not None
 
-    def _period(self) -> float:
-        """Nominal sample period (s): from rate_hz, else the median of recent intervals
-        (re-estimated every 64 samples)."""
+    def _period(self) -> int:
+        """Nominal sample period (ns): from rate_hz, else the median of the last 50 intervals
+        (re-estimated every 64 samples; a gap does not move it, a new rate does)."""
         if self.rate_hz > 0:
-            return 1.0 / self.rate_hz
-        if self._period_cache is None or self.counters['samples'] % 64 == 0:
-            self._period_cache = float(np.median(self._dts)) if self._dts else 0.0
+            return _ns(1.0 / self.rate_hz)
+        if self._n % 64 == 1 or not self._period_cache:
+            self._period_cache = int(np.median(self._dts)) if self._dts else 0
         return self._period_cache
 
     def feed(self, stamps_s, fz_N) -> list[Stance]:
-        """Process samples in stamp order; return the stances completed by them."""
-        out: list[Stance] = []
-        for stamp, f in zip(np.asarray(stamps_s, dtype=float).ravel(),
-                            np.asarray(fz_N, dtype=float).ravel()):
-            stance = self._step(float(stamp), float(f))
+        """Process samples (stamps in s) in order; return the stances completed by them."""
+        stamps = np.asarray(stamps_s, dtype=float).ravel()
+        finite = np.isfinite(stamps)
+        ns = np.zeros(stamps.size, dtype=np.int64)
+        ns[finite] = np.rint(stamps[finite] * NS).astype(np.int64)
+        return self._feed(ns, finite, np.asarray(fz_N, dtype=float).ravel())
+
+    def feed_ns(self, stamps_ns, fz_N) -> list[Stance]:
+        """Process samples (integer stamps in ns) in order; return the completed stances."""
+        ns = np.asarray(stamps_ns, dtype=np.int64).ravel()
+        return self._feed(ns, np.ones(ns.size, bool), np.asarray(fz_N, dtype=float).ravel())
+
+    def _feed(self, ns, finite, f) -> list[Stance]:
+        out = []
+        for stamp, ok, value in zip(ns.tolist(), finite.tolist(), f.tolist()):
+            stance = self._step(stamp if ok else None, value)
             if stance is not None:
                 out.append(stance)
         return out
 
-    def push(self, stamp_s: float, fz_N: float) -> Stance | None:
+    def push_ns(self, stamp_ns: int, fz_N: float) -> Stance | None:
         """Process one sample; the stance it completes, if any (the streaming hot path)."""
-        return self._step(stamp_s, fz_N)
+        return self._step(stamp_ns, fz_N)
 
     def flush(self) -> list[Stance]:
         """End of stream: return an open contact flagged PARTIAL_END (never fitted as whole)."""
         c = self._contact
         self._contact = None
+        if self._warm:
+            warm, self._warm = self._warm, None
+            self._start_stream(warm)
+            c, self._contact = self._contact, None
         if c is None or len(c.t) < 2:
             return []
-        return [self._emit(c, c.flags | PARTIAL_END)]
+        return [self._emit(c, c.flags | PARTIAL_END, len(c.t) - 1)]
 
-    def _step(self, stamp: float, f: float) -> Stance | None:
+    def _step(self, stamp: int | None, f: float) -> Stance | None:
         cfg = self.config
-        if not (math.isfinite(stamp) and math.isfinite(f)):
+        if stamp is None or not math.isfinite(f):
             self.counters['rejected_non_finite'] += 1
             if self._contact is not None:
                 self._contact.flags |= NAN_DROPPED
@@ -236,80 +325,164 @@ class StanceSegmenter:
                 self._contact.flags |= OUT_OF_RANGE
             return None
         if stamp <= self._last_stamp:
-            if self._last_stamp - stamp > cfg.restart_jump_s:
+            if self._last_stamp - stamp > self._ns['restart_jump_s']:
                 return self._restart(stamp, f)
             self.counters['rejected_duplicate_stamp' if stamp == self._last_stamp
                           else 'rejected_out_of_order'] += 1
             return None
         dt = stamp - self._last_stamp
+        first = self._n == 0
         self._last_stamp = stamp
+        self._n += 1
         self.counters['samples'] += 1
+        if not first:
+            self._dts.append(dt)
         period = self._period()
-        gap = period > 0 and dt > 1.5 * period
+        gap = not first and period > 0 and 2 * dt > 3 * period
         if gap:
             self.counters['gaps'] += 1
             self._history.clear()
-        if math.isfinite(dt):
-            self._dts.append(dt)           # a median over 50: gaps do not move it, a new rate does
-        first, self._first = self._first, False
+            self._feet_reset()
         if f >= cfg.saturation_N:
             self.counters['saturated_samples'] += 1
+        if self._warm is not None:
+            return self._warm_up(stamp, f)
         c = self._contact
         if c is not None:
             return self._in_contact(c, stamp, f, dt, period, gap)
-        self._in_flight(stamp, f, first)
+        self._in_flight(stamp, f)
         return None
+
+    def _warm_up(self, stamp, f):
+        """Collect the first warmup_s; then judge: loaded (a partial contact) or a flight
+        (baseline = median, noise = robust SD of the samples)."""
+        w = self._warm
+        w.append((stamp, f))
+        if stamp - w[0][0] < self._ns['warmup_s'] or len(w) < 8:
+            return None
+        self._warm = None
+        self._start_stream(w)
+        return None
+
+    def _start_stream(self, samples):
+        values = np.array([v for _, v in samples])
+        med = float(np.median(values))
+        if med - self._baseline > self._td:
+            self._open_contact(samples, len(samples) - 1, partial=True)
+            return
+        self._baseline = med
+        self._deviations.extend((values - med).tolist())
+        self._update_noise()
+        for stamp, v in samples:
+            if self._contact is None:
+                self._in_flight(stamp, v)
+            else:
+                self._contact.t.append(stamp)
+                self._contact.f.append(v)
 
     def _restart(self, stamp, f) -> Stance | None:
         """The stamps jumped back (a looped replay, a restarted player): close the open
         contact as partial, forget the stream, start again with this sample."""
         self.counters['stream_restarts'] += 1
         open_contact = self.flush()
-        index = self._index
         self.reset()
-        self._index = index
         done = self._step(stamp, f)
         return open_contact[0] if open_contact else done
 
-    def _in_flight(self, stamp, f, first):
+    def _update_noise(self):
+        d = np.asarray(self._deviations)
+        if d.size >= 8:
+            self._noise = MAD_TO_SD * float(np.median(np.abs(d - np.median(d))))
+            step = np.diff(d)
+            self._white = min(self._noise, MAD_TO_SD / math.sqrt(2) * float(
+                np.median(np.abs(step - np.median(step)))))
+
+    def _levels(self) -> tuple[float, float]:
+        """(touchdown, liftoff) levels (N) at the current flight noise."""
+        if not self.config.adapt_to_noise or math.isnan(self._noise):
+            return self._td, self._lo
+        cfg = self.config
+        return (max(self._td, cfg.noise_k_touchdown * self._noise),
+                max(self._lo, cfg.noise_k_liftoff * self._noise))
+
+    def _half_width(self) -> tuple[int, bool]:
+        """(half width of the edge moving average in samples, ringing) at the current noise."""
+        noise, white = self._noise, self._white
+        if math.isnan(noise):
+            return 0, False
+        period = self._period()
+        max_half = int(self._ns['max_smooth_s'] // (2 * period)) if period > 0 else 0
+        half = 0
+        while (half < max_half and 2 * white ** 2 > noise ** 2
+               and white / math.sqrt(2 * half + 1) > self._edge / 4):
+            half += 1
+        left = math.sqrt(max(0.0, noise ** 2 - white ** 2) + white ** 2 / (2 * half + 1))
+        return half, left > 0.75 * self._edge
+
+    def _in_flight(self, stamp, f):
         cfg = self.config
         h = self._history
         h.append((stamp, f))
-        while h[0][0] < stamp - cfg.pretrigger_s:
+        while h[0][0] < stamp - self._ns['pretrigger_s']:
             h.popleft()
         above = f - self._baseline
+        td_level, lo_level = self._levels()
         if self._need_flight:
-            self._need_flight = above >= self._lo
+            self._need_flight = above >= lo_level
             return
-        if above > self._td and (first or stamp - self._last_liftoff >= cfg.min_flight_s):
-            self._open_contact(first)
+        if above > td_level and stamp - self._last_liftoff >= self._ns['min_flight_s']:
+            self._open_contact(list(h), len(h) - 1, partial=False)
             return
         # Samples enter the baseline once guard_s old, so the start of a rise never does.
         p = self._pending
         p.append((stamp, f))
-        while p and p[0][0] <= stamp - cfg.guard_s:
+        guard = self._ns['guard_s']
+        while p and p[0][0] <= stamp - guard:
             s, v = p.popleft()
-            if s >= self._last_liftoff + cfg.guard_s:
-                alpha = 1.0 - math.exp(-self._period() / cfg.baseline_tau_s)
+            if s >= self._last_liftoff + guard:
+                self._deviations.append(v - self._baseline)
+                if len(self._deviations) % 16 == 0:
+                    self._update_noise()
+                alpha = 1.0 - math.exp(-self._period() / (cfg.baseline_tau_s * NS))
                 self._baseline += alpha * (v - self._baseline)
 
-    def _open_contact(self, partial):
+    def _open_contact(self, h, trigger, partial):
+        """A contact from history h (stamp, force) whose sample `trigger` crossed the
+        touchdown level: touchdown is the last upward edge crossing before it."""
         cfg = self.config
-        h = list(self._history)
-        start = len(h) - 1
-        while start > 0 and h[start - 1][1] - self._baseline > cfg.edge_N:
-            start -= 1
-        if start > 0:
-            start -= 1              # the baseline crossing itself is the touchdown sample
+        b = self._baseline
+        half, ringing = self._half_width()
+        td_level, lo_level = self._levels()
+        f = [v for _, v in h]
+        k, top = trigger, 2 * self._edge
+        now = _mean(f, k, half) - b
+        limit = -math.inf
+        while k > 0:
+            before = _mean(f, k - 1, half) - b
+            if before <= top < now and math.isinf(limit):
+                limit = _edge_limit(h[k - 1][0], h[k][0], before, now, self._edge, -1)
+            if before <= self._edge or (now <= top and before >= now):
+                break                      # the crossing, or the foot of the final rise
+            k, now = k - 1, before
+        if k > 0 and before <= self._edge:
+            touchdown_ns = _crossing(h[k - 1][0], h[k][0], before, now, self._edge)
         else:
-            partial = partial or len(h) == 1
-        flags = PARTIAL_START if partial else 0
+            touchdown_ns = float(h[k][0])
+        if touchdown_ns < limit:           # ringing before the rise: not part of the contact
+            touchdown_ns = limit
+            while h[k][0] < limit:
+                k += 1
+        start = k - 1 if k > 0 and h[k][0] > touchdown_ns else k
+        flags = PARTIAL_START if partial or k == 0 else 0
+        if ringing:
+            flags |= RINGING
         if (self._last_offset is not None
-                and abs(self._baseline - self._last_offset) > cfg.drift_warn_N):
+                and abs(b - self._last_offset) > cfg.drift_warn_N):
             flags |= DRIFT
-        pts = h[start:]
-        self._contact = _Contact(t=[p[0] for p in pts], f=[p[1] for p in pts],
-                                 offset=self._baseline, flags=flags)
+        c = _Contact(t=[s for s, _ in h[start:]], f=f[start:], offset=b, flags=flags,
+                     half=half, td_level=td_level, lo_level=lo_level, noise=self._noise,
+                     touchdown_ns=touchdown_ns)
+        self._contact = c
         self._history.clear()
         self._pending.clear()
 
@@ -323,38 +496,57 @@ class StanceSegmenter:
                 return None
             t0, f0 = c.t[-1], c.f[-1]
             for k in range(1, missing + 1):
-                c.t.append(t0 + k * dt / (missing + 1))
+                c.t.append(t0 + (k * dt) // (missing + 1))
                 c.f.append(f0 + (f - f0) * k / (missing + 1))
             c.flags |= GAP_REPAIRED
         c.t.append(stamp)
         c.f.append(f)
         if f >= cfg.saturation_N:
             c.flags |= SATURATED
-        above = f - c.offset
-        if stamp - c.t[0] > cfg.max_contact_s:
+        if stamp - c.t[0] > self._ns['max_contact_s']:
             self.counters['rejected_long_contact'] += 1
             self._abort(stamp)
             return None
-        if above < self._lo:
+        stance = None
+        while stance is None and len(c.smooth) + c.half < len(c.t):
+            stance = self._judge(c, len(c.smooth))
+        return stance
+
+    def _judge(self, c, j):
+        """Advance the contact's state with the moving average at sample j."""
+        above = _mean(c.f, j, c.half) - c.offset
+        c.smooth.append(above)
+        if above > c.td_level:
+            c.below, c.loaded = False, True
+        elif above < c.lo_level and c.loaded:
             c.below = True
-        elif above > self._td:
-            c.below = False
-        if above > self._lo:
+        if above > c.lo_level:
             c.end = c.low = -1             # the force came back: a dip, not a liftoff
+            c.limit_ns = math.inf
         elif c.low < 0:
-            c.low = len(c.t) - 1
-        if c.end < 0 and c.below and above <= cfg.edge_N:
-            c.end = len(c.t) - 1
-        if c.end < 0 and c.low >= 0 and stamp - c.t[c.low] >= cfg.min_flight_s:
+            c.low = j
+        if c.end < 0 and c.below and j > 1:
+            before = c.smooth[j - 1]
+            if before > 2 * self._edge >= above:
+                c.limit_ns = _edge_limit(c.t[j - 1], c.t[j], before, above, self._edge, +1)
+            if above <= self._edge:
+                c.end = j
+            elif c.t[j] >= c.limit_ns:
+                c.end, c.end_at_minimum = j, True        # ringing after the fall
+                c.liftoff_ns = c.limit_ns
+            elif before <= 2 * self._edge and above >= before and c.smooth[j - 2] > before:
+                c.end, c.end_at_minimum = j - 1, True    # the foot of the final fall
+                c.liftoff_ns = float(c.t[j - 1])
+        if c.end < 0 and c.low >= 0 and c.t[j] - c.t[c.low] >= self._ns['min_flight_s']:
             self._baseline_stepped(c)      # a flight that never reaches the old baseline
-        if c.end >= 0 and stamp - c.t[c.end] >= cfg.liftoff_confirm_s:
+        if c.end >= 0 and c.t[j] - c.t[c.end] >= self._ns['liftoff_confirm_s']:
             self._contact = None
             self._end_flight(c.t[c.end])
-            del c.t[c.end + 1:], c.f[c.end + 1:]
-            if c.t[-1] - c.t[0] < cfg.min_contact_s:
+            end = c.end
+            if c.t[end] - c.t[0] < self._ns['min_contact_s']:
                 self.counters['rejected_short_contact'] += 1
                 return None
-            return self._emit(c, c.flags)
+            return self._emit(c, c.flags, end)
         return None
 
     def _baseline_stepped(self, c):
@@ -363,8 +555,9 @@ class StanceSegmenter:
         baseline is the median of the later half of that run; liftoff is refined to it."""
         run = np.asarray(c.f[c.low:])
         new = float(np.median(run[run.size // 2:]))
-        at_edge = np.flatnonzero(run - new <= self.config.edge_N)
-        c.end = c.low + int(at_edge[0]) if at_edge.size else c.low
+        at_edge = np.flatnonzero(run - new <= self._edge)
+        c.end = max(1, c.low + int(at_edge[0]) if at_edge.size else c.low)
+        c.edge_shift = new - c.offset
         c.flags |= DRIFT
         self.counters['baseline_step_in_contact'] += 1
         self._baseline = new
@@ -374,20 +567,30 @@ class StanceSegmenter:
         self._contact = None
         self._need_flight = True
         self._end_flight(stamp)
+        self._feet_reset()
 
     def _end_flight(self, stamp):
         self._last_liftoff = stamp
         self._history.clear()
         self._pending.clear()
 
-    def _emit(self, c, flags) -> Stance:
+    def _emit(self, c, flags, end) -> Stance:
         period = self._period()
-        t = np.array(c.t)
-        f = np.array(c.f)
+        t_ns = np.array(c.t[:end + 1], dtype=np.int64)
+        f = np.array(c.f[:end + 1])
         if _flat_topped(f):
             flags |= SATURATED
-        stance = Stance(index=self._index, t=t, fz=f - c.offset, offset_N=c.offset,
-                        rate_hz=1.0 / period if period > 0 else float('nan'), flags=flags)
+        if c.end_at_minimum:
+            liftoff_ns = c.liftoff_ns
+        elif flags & PARTIAL_END or end == 0:
+            liftoff_ns = float(t_ns[-1])
+        else:
+            liftoff_ns = _crossing(c.t[end - 1], c.t[end], c.smooth[end - 1], c.smooth[end],
+                                   self._edge + c.edge_shift)
+        stance = Stance(index=self._index, t=t_ns / NS, fz=f - c.offset, offset_N=c.offset,
+                        rate_hz=NS / period if period > 0 else float('nan'), flags=flags,
+                        touchdown_s=c.touchdown_ns / NS, liftoff_s=liftoff_ns / NS,
+                        flight_noise_N=c.noise, foot=self._next_foot(c, flags))
         self._index += 1
         self._last_offset = c.offset
         self.counters['stances'] += 1
@@ -395,7 +598,55 @@ class StanceSegmenter:
             self.counters['partial_stances'] += 1
         if flags & SATURATED:
             self.counters['saturated_stances'] += 1
+        if flags & RINGING:
+            self.counters['ringing_stances'] += 1
         return stance
+
+    def _next_foot(self, c, flags) -> int:
+        """Alternate feet; a flight spanning a whole number of step periods keeps the chain."""
+        td = int(c.t[0])
+        last, self._last_td = self._last_td, td
+        if flags & PARTIAL:
+            self._foot = 0
+            return 0
+        step = td - last if last is not None else None
+        foot = 0
+        if step is not None and self._foot:
+            period = float(np.median(self._steps)) if self._steps else float(step)
+            n = step / period
+            if abs(n - round(n)) < 0.2 and round(n) >= 1:
+                foot = self._foot if round(n) % 2 == 0 else 3 - self._foot
+                if round(n) == 1:
+                    self._steps.append(step)
+        self._foot = foot or 1
+        return self._foot
+
+
+def _mean(f, j, half) -> float:
+    """Centred moving average of f at j over 2*half+1 samples (fewer at the ends)."""
+    if half == 0:
+        return f[j]
+    lo, hi = max(0, j - half), min(len(f), j + half + 1)
+    return math.fsum(f[lo:hi]) / (hi - lo)
+
+
+def _edge_limit(t0, t1, y0, y1, edge, direction) -> float:
+    """The earliest touchdown (direction -1) or latest liftoff (+1), in ns, that the crossing
+    of 2 edge between (t0, y0) and (t1, y1) allows: twice the time the local slope takes from
+    2 edge to the edge, and at least one sample. Ringing of the flight beyond it is not part
+    of the contact."""
+    top = 2 * edge
+    at = _crossing(t0, t1, y0, y1, top)
+    span = max(t1 - t0, 2 * (top - edge) / abs(y1 - y0) * (t1 - t0))
+    return at + direction * span
+
+
+def _crossing(t0, t1, y0, y1, level) -> float:
+    """Stamp (ns, float) where the segment (t0, y0)-(t1, y1) crosses level."""
+    if y1 == y0:
+        return float(t1)
+    frac = min(1.0, max(0.0, (level - y0) / (y1 - y0)))
+    return t0 + frac * (t1 - t0)
 
 
 FLAT_TOP_SAMPLES = 5

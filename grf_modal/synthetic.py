@@ -22,3 +22,82 @@ def runner_stream(model, step_frequency_hz: float, rate_hz: float, n_steps: int,
     if noise_N > 0:
         f = f + np.random.default_rng(seed).normal(0.0, noise_N, n)
     return t, f, n_steps
+
+
+def flight_baseline(t, fz, *, level_N: float = 60.0, guard_s: float = 0.015):
+    """Baseline (N) at every sample of a running recording: the median of each flight (samples
+    below level_N more than guard_s from a contact), linearly interpolated between flights."""
+    rate = 1.0 / float(np.median(np.diff(t)))
+    loaded = np.convolve(fz > level_N + np.median(fz[fz < level_N]),
+                         np.ones(2 * int(guard_s * rate) + 1), 'same') > 0
+    runs = np.flatnonzero(np.diff(np.r_[1, loaded.astype(np.int8), 1]))
+    mids, meds = [], []
+    for a, b in zip(runs[::2], runs[1::2]):
+        if b - a >= 5:
+            mids.append(t[(a + b - 1) // 2])
+            meds.append(np.median(fz[a:b]))
+    return np.interp(t, mids, meds)
+
+
+def belt_vibration(t, flight_mask, sd_N: float, *, band_hz=(20.0, 60.0), seed: int = 0,
+                   taper_s: float = 0.005):
+    """Band-limited noise (4th-order Butterworth band) of sd_N in the flights, faded in and out
+    over taper_s at the edges (a loaded belt stops ringing)."""
+    from scipy.signal import butter, sosfiltfilt
+    rate = 1.0 / float(np.median(np.diff(t)))
+    sos = butter(4, band_hz, btype='bandpass', fs=rate, output='sos')
+    noise = sosfiltfilt(sos, np.random.default_rng(seed).normal(size=t.size))
+    noise *= sd_N / noise.std()
+    n = max(1, int(round(taper_s * rate)))
+    window = np.hanning(2 * n + 1)
+    mask = np.convolve(flight_mask.astype(float), window / window.sum(), 'same')
+    return noise * np.minimum(mask, flight_mask)
+
+
+def lowpass_decimate(t, fz, cutoff_hz: float, factor: int):
+    """A lab's processing: zero-lag 4th-order Butterworth low-pass, then every factor-th sample."""
+    from scipy.signal import butter, sosfiltfilt
+    rate = 1.0 / float(np.median(np.diff(t)))
+    sos = butter(2, cutoff_hz, fs=rate, output='sos')     # 2nd order, run twice: 4th, no lag
+    return t[::factor], sosfiltfilt(sos, fz)[::factor]
+
+
+def resample(t, fz, rate_hz: float):
+    """Band-limited resampling (polyphase) to rate_hz, stamps on the new grid."""
+    from fractions import Fraction
+    from scipy.signal import resample_poly
+    rate = 1.0 / float(np.median(np.diff(t)))
+    ratio = Fraction(rate_hz / rate).limit_denominator(100)
+    out = resample_poly(fz, ratio.numerator, ratio.denominator, padtype='line')
+    return t[0] + np.arange(out.size) / rate_hz, out
+
+
+def stress_cases(t, fz, *, seed: int = 0):
+    """Stress versions of a running recording, name -> (t s, measured N, clean force above the
+    true baseline N): belt vibration of 20, 40 and 60 N SD in the flights, a 30 Hz low-pass
+    decimated to 500 Hz, baselines drifting between -60 and +20 N, resampling to 2 and 2.5 kHz,
+    and combinations. The clean reference is the recording itself, transformed alike, minus
+    its flight baseline."""
+    base = flight_baseline(t, fz)
+    above = fz - base
+    flight = above < 10.0
+    drift = -20.0 - 40.0 * np.sin(2 * np.pi * (t - t[0]) / 20.0)      # -60 .. +20 N
+    cases = {'as_recorded': (t, fz, above)}
+    for sd in (20.0, 40.0, 60.0):
+        cases[f'vibration_{sd:.0f}N'] = (t, fz + belt_vibration(t, flight, sd, seed=seed), above)
+    cases['drift'] = (t, fz + drift, above)
+    t5, f5 = lowpass_decimate(t, fz, 30.0, 2)
+    _, b5 = lowpass_decimate(t, base, 30.0, 2)
+    d5 = -20.0 - 40.0 * np.sin(2 * np.pi * (t5 - t5[0]) / 20.0)
+    cases['lowpass30_500Hz'] = (t5, f5, f5 - b5)
+    cases['lowpass30_500Hz_drift'] = (t5, f5 + d5 - 20.0, f5 - b5)
+    for rate in (2000.0, 2500.0):
+        tr, fr = resample(t, fz, rate)
+        _, br = resample(t, base, rate)
+        cases[f'resampled_{rate:.0f}Hz'] = (tr, fr, fr - br)
+    tr, fr = resample(t, fz, 2000.0)
+    _, br = resample(t, base, 2000.0)
+    vib = belt_vibration(tr, (fr - br) < 10.0, 40.0, seed=seed + 1)
+    dr = -20.0 - 40.0 * np.sin(2 * np.pi * (tr - tr[0]) / 20.0)
+    cases['resampled_2000Hz_vibration_40N_drift'] = (tr, fr + vib + dr, fr - br)
+    return cases

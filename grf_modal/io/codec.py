@@ -13,10 +13,11 @@ from grf_modal.fit_status import STATUSES
 from grf_modal.modal_model import FEATURE_NAMES
 from grf_modal.modal_model import PARAM_NAMES
 
-WINDOW_HEAD = ('index', 'touchdown_s', 'liftoff_s', 'rate_hz', 'offset_N', 'flags')
+WINDOW_HEAD = ('index', 'touchdown_s', 'liftoff_s', 'rate_hz', 'offset_N', 'flags', 'foot',
+               'flight_noise_N')
 WINDOW_ARRAYS = ('t_s', 'fz_N')
 MODES_FIELDS = ('index', 'touchdown_s', 'liftoff_s', *PARAM_NAMES, 'nrmse_pct', 'rmse_N',
-                'fit_ms', 'status', 'iterations', 'flags', *FEATURE_NAMES)
+                'fit_ms', 'status', 'iterations', 'flags', 'foot', *FEATURE_NAMES)
 COMPARISON_FIELDS = ('index', 'touchdown_s', 'lpm_nrmse_pct', 'modal_nrmse_pct')
 
 
@@ -50,7 +51,8 @@ def decode(dims, data, expected: tuple[str, ...]) -> dict:
 def window_fields(stance) -> dict:
     return {'index': stance.index, 'touchdown_s': stance.touchdown_s,
             'liftoff_s': stance.liftoff_s, 'rate_hz': stance.rate_hz,
-            'offset_N': stance.offset_N, 'flags': stance.flags, 't_s': stance.t,
+            'offset_N': stance.offset_N, 'flags': stance.flags, 'foot': stance.foot,
+            'flight_noise_N': stance.flight_noise_N, 't_s': stance.t,
             'fz_N': stance.fz}
 
 
@@ -70,14 +72,15 @@ def status_name(code: float) -> str:
     return STATUSES[i] if 0 <= i < len(STATUSES) else f'unknown({i})'
 
 
-def modes_fields(index, touchdown_s, liftoff_s, flags, fit, feats: dict | None) -> dict:
+def modes_fields(index, touchdown_s, liftoff_s, flags, fit, feats: dict | None,
+                 foot: int = 0) -> dict:
     """stance/modes fields from a FitResult (NaN parameters when the fit failed)."""
     params = fit.params.as_array() if fit.params is not None else np.full(12, np.nan)
     out = {'index': index, 'touchdown_s': touchdown_s, 'liftoff_s': liftoff_s}
     out.update(zip(PARAM_NAMES, params.tolist()))
     out.update({'nrmse_pct': fit.nrmse_pct, 'rmse_N': fit.rmse_N,
                 'fit_ms': 1e3 * fit.wall_time_s, 'status': status_code(fit.status),
-                'iterations': fit.iterations, 'flags': flags})
+                'iterations': fit.iterations, 'flags': flags, 'foot': foot})
     feats = feats or {}
     out.update({name: feats.get(name, float('nan')) for name in FEATURE_NAMES})
     return out

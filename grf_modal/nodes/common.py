@@ -30,7 +30,7 @@ from std_msgs.msg import Float64MultiArray
 from std_msgs.msg import MultiArrayDimension
 
 from grf_modal.errors import ConfigError
-from grf_modal.stamps import seconds
+from grf_modal.stamps import NS
 from grf_modal.stamps import split_ns
 
 EXIT_CONFIG = 2
@@ -251,9 +251,9 @@ def wrench(stamp_ns: int, fz: float, frame_id: str, fx: float = 0.0, fy: float =
     return msg
 
 
-def stamp_s(msg) -> float:
-    """Header stamp of msg in float seconds (grf_modal.stamps.seconds)."""
-    return seconds(msg.header.stamp.sec, msg.header.stamp.nanosec)
+def stamp_ns(msg) -> int:
+    """Header stamp of msg in integer nanoseconds."""
+    return msg.header.stamp.sec * NS + msg.header.stamp.nanosec
 
 
 def array_msg(dims_data) -> Float64MultiArray:

@@ -81,7 +81,7 @@ class Decomposer(GrfNode):
                          max_nfev=self.config.max_nfev)
         feats = features(fit.params, w['liftoff_s'] - w['touchdown_s']) if fit.ok else None
         self.modes_pub.publish(array_msg(encode(modes_fields(
-            index, w['touchdown_s'], w['liftoff_s'], flags, fit, feats))))
+            index, w['touchdown_s'], w['liftoff_s'], flags, fit, feats, int(w['foot'])))))
         self.diagnostics.count('stances_fitted' if fit.ok else 'fit_failures')
         self.diagnostics.count('fit_ms_total', 1e3 * fit.wall_time_s)
         if not fit.ok:

@@ -20,7 +20,7 @@ from grf_modal.nodes.common import array_msg
 from grf_modal.nodes.common import declare_config
 from grf_modal.nodes.common import GrfNode
 from grf_modal.nodes.common import run
-from grf_modal.nodes.common import stamp_s
+from grf_modal.nodes.common import stamp_ns
 from grf_modal.nodes.common import stream_qos
 from grf_modal.stance import flag_names
 from grf_modal.stance import SegmenterConfig
@@ -50,7 +50,13 @@ class SegmenterNodeConfig(SegmenterConfig):
 DESCRIPTIONS = {
     'touchdown': 'rise above the baseline that opens a contact (N, or BW)',
     'liftoff': 'fall below this above the baseline ends a contact (N, or BW; < touchdown)',
-    'edge_N': 'edges are refined to this level above the baseline (N)',
+    'edge': 'touchdown and liftoff are the crossings of this level above the baseline (N, or BW)',
+    'adapt_to_noise': 'levels become max(level, k * flight noise SD)',
+    'noise_k_touchdown': 'k of the touchdown level (flight noise SDs)',
+    'noise_k_liftoff': 'k of the liftoff level (flight noise SDs; < noise_k_touchdown)',
+    'noise_window': 'flight samples in the robust noise estimate (samples)',
+    'max_smooth_s': 'longest span of the moving average edges use on white noise (s)',
+    'warmup_s': 'stream start measured (baseline, noise) before a contact can open (s)',
     'threshold_unit': "'N' or 'BW' (thresholds in multiples of body_weight_N)",
     'body_weight_N': 'body weight for BW thresholds (N)',
     'min_contact_s': 'shorter contacts are rejected as taps (s)',
@@ -65,7 +71,7 @@ DESCRIPTIONS = {
     'saturation_N': 'samples at or above this are flagged saturated (N)',
     'max_abs_N': 'samples beyond +-this are dropped as impossible (N)',
     'drift_warn_N': 'baseline change between stances that flags drift (N)',
-    'initial_baseline_N': 'baseline before the first flight (N)',
+    'initial_baseline_N': 'offset assumed to judge whether the stream starts loaded (N)',
     'rate_hz': 'nominal sample rate (Hz); 0 = estimated from the stamps',
     'qos_depth': 'history depth of the wrench subscription (>= 1000 for 2.5 kHz)',
     'publish_partial': 'publish stances cut by the start or end of the stream (flagged)',
@@ -89,7 +95,7 @@ class Segmenter(GrfNode):
         self.seg.reconfigure(config.core())
 
     def _on_wrench(self, msg):
-        stance = self.seg.push(stamp_s(msg), msg.wrench.force.z)
+        stance = self.seg.push_ns(stamp_ns(msg), msg.wrench.force.z)
         self._n_msgs += 1
         if len(self.seg.counters) != self._n_keys or self._n_msgs % 64 == 0:
             self._n_keys = len(self.seg.counters)        # a new reason is logged at once
@@ -103,11 +109,13 @@ class Segmenter(GrfNode):
         self.pub.publish(array_msg(encode(window_fields(stance))))
         flags = ','.join(flag_names(stance.flags)) or 'none'
         self.get_logger().info(
-            f'stance {stance.index}: {stance.touchdown_s:.3f}-{stance.liftoff_s:.3f} s, '
-            f'{stance.t.size} samples, offset {stance.offset_N:.1f} N, flags {flags}')
+            f'stance {stance.index} (foot {stance.foot}): {stance.touchdown_s:.4f}-'
+            f'{stance.liftoff_s:.4f} s, {stance.t.size} samples, offset {stance.offset_N:.1f} N, '
+            f'flight noise {stance.flight_noise_N:.1f} N, flags {flags}')
 
     def diagnostic_values(self):
-        return {**self.seg.counters, 'baseline_N': self.seg.baseline_N}
+        return {**self.seg.counters, 'baseline_N': self.seg.baseline_N,
+                'flight_noise_N': self.seg.flight_noise_N}
 
     def close(self):
         for stance in self.seg.flush():
