@@ -1,4 +1,5 @@
 """Faults of the graph and bad parameters, with real node processes."""
+import re
 import signal
 import subprocess
 import sys
@@ -77,7 +78,7 @@ def test_recorder_killed_loses_at_most_a_second_and_repair_opens_it(tmp_path):
         g.procs['recorder'].send_signal(signal.SIGKILL)
         g.procs['recorder'].wait(timeout=10)
         last = [x for x in g.log('segmenter').splitlines() if '[segmenter]: stance ' in x][-1]
-        kill_data_s = float(last.split('-')[-1].split(' s,')[0])   # its liftoff (data time)
+        kill_data_s = float(re.search(r'stance \d+: [\d.]+-([\d.]+) s,', last).group(1))
         g.stop('player')
     finally:
         g.close()
@@ -199,7 +200,7 @@ def test_segmenter_started_mid_stream_resynchronises(tmp_path):
         # runner's last one (touchdown 0.2 + 11 x 0.5 s)
         assert len(full) >= 3
         assert all('385 samples' in x for x in full)
-        assert '5.700-6.084 s' in full[-1]
+        assert '5.7001-6.0839 s' in full[-1]           # the 20 N crossings
     finally:
         g.close()
 

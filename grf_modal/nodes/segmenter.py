@@ -109,8 +109,8 @@ class Segmenter(GrfNode):
         self.pub.publish(array_msg(encode(window_fields(stance))))
         flags = ','.join(flag_names(stance.flags)) or 'none'
         self.get_logger().info(
-            f'stance {stance.index} (foot {stance.foot}): {stance.touchdown_s:.4f}-'
-            f'{stance.liftoff_s:.4f} s, {stance.t.size} samples, offset {stance.offset_N:.1f} N, '
+            f'stance {stance.index}: {stance.touchdown_s:.4f}-{stance.liftoff_s:.4f} s, '
+            f'foot {stance.foot}, {stance.t.size} samples, offset {stance.offset_N:.1f} N, '
             f'flight noise {stance.flight_noise_N:.1f} N, flags {flags}')
 
     def diagnostic_values(self):
