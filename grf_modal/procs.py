@@ -22,6 +22,7 @@ def ros_env(tmp_path, domain_id: int | None = None) -> dict:
         'ROS_DOMAIN_ID': str(domain_id or 1 + (os.getpid() * 7 + next(_ids)) % 100),
         'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST',
         'ROS_LOG_DIR': str(tmp_path / 'ros_log'),
+        'ROS_HOME': str(tmp_path / 'ros_home'),
         'FASTDDS_BUILTIN_TRANSPORTS': 'UDPv4',
         'AMENT_PREFIX_PATH': sys.prefix,
         'PYTHONUNBUFFERED': '1',
@@ -37,11 +38,13 @@ class Graph:
         self.env = ros_env(self.tmp, domain_id)
         self.procs: dict[str, subprocess.Popen] = {}
 
-    def start(self, node: str, *params: str, name: str | None = None, script=None):
-        """Start grf_modal.nodes.<node> (or a script) with -p params; returns the process."""
+    def start(self, node: str, *params: str, name: str | None = None, script=None,
+              args=()):
+        """Start grf_modal.nodes.<node> (or a script, with its args) with -p params; returns
+        the process."""
         name = name or node
-        cmd = [sys.executable, str(script)] if script else [sys.executable, '-m',
-                                                            f'grf_modal.nodes.{node}']
+        cmd = [sys.executable, str(script), *args] if script else [
+            sys.executable, '-m', f'grf_modal.nodes.{node}']
         if params:
             cmd += ['--ros-args'] + [x for p in params for x in ('-p', p)]
         log = (self.tmp / f'{name}.log').open('w')

@@ -164,26 +164,80 @@ def test_nan_and_gaps_through_the_nodes_are_counted_and_nothing_valid_is_lost(tm
         g.close()
 
 
-def test_decomposer_restarted_mid_stream_fits_the_later_stances(tmp_path):
+def recorded_modes(bag):
+    """Stance indices of the stance/modes messages of a bag, in arrival order."""
+    store = get_typestore(Stores.ROS2_JAZZY)
+    with AnyReader([bag], default_typestore=store) as reader:
+        conns = [c for c in reader.connections if c.topic == '/stance/modes']
+        return [int(reader.deserialize(d, c.msgtype).data[0])
+                for c, _, d in reader.messages(connections=conns)]
+
+
+def test_decomposer_killed_and_restarted_fits_every_stance_once(tmp_path):
+    """SIGKILL after 3 stances, 2 s down, restarted: the new decomposer fits what the
+    segmenter's transient_local history holds, skips what its ledger says was published,
+    and the recorded stance/modes hold every stance exactly once."""
     g = Graph(tmp_path)
+    bag = tmp_path / 'modes'
     try:
+        g.start('recorder', f'output:={bag}', 'topics:=["stance/modes"]')
         g.start('segmenter')
         g.start('decomposer')
-        wait_graph(g.env, {'/force_plate/wrench': 1, '/stance/window': 1})
+        wait_graph(g.env, {'/force_plate/wrench': 1, '/stance/window': 1, '/stance/modes': 1})
         g.start('simulator', 'mode:=runner', 'n_steps:=24', 'step_frequency_hz:=2.0',
                 'wait_for_subscribers:=1')
         g.wait_for_log('decomposer', 'stance 2:', timeout=30)
         g.procs['decomposer'].send_signal(signal.SIGKILL)
         g.procs['decomposer'].wait(timeout=10)
+        time.sleep(2.0)                            # stances go by with no decomposer
         g.start('decomposer', name='decomposer2')
         assert g.wait('simulator', timeout=60) == 0
         g.wait_for_log('decomposer2', 'stance 23:', timeout=60)
-        later = [int(x.split('stance ')[1].split(':')[0])
-                 for x in g.log('decomposer2').splitlines() if 'NRMSE' in x]
-        # once back, every later stance is fitted, up to the last one
-        assert len(later) >= 5 and later == list(range(later[0], 24))
+        assert 'stances already published' in g.log('decomposer2')
+        assert g.stop('recorder', sig=signal.SIGTERM) == 0
     finally:
         g.close()
+    assert sorted(recorded_modes(bag)) == list(range(24))
+
+
+def test_decomposer_started_after_the_recording_fits_every_stance(tmp_path):
+    """The whole trial played (at 4x) before a decomposer exists: it receives the 95 windows
+    so far (the partial last one waits for the end of the stream) from the segmenter's
+    history (depth 100) and fits all 94 whole stances."""
+    g = Graph(tmp_path)
+    try:
+        g.start('segmenter')
+        wait_graph(g.env, {'/force_plate/wrench': 1})
+        g.start('player', 'wait_for_subscribers:=1', 'rate:=4.0')
+        assert g.wait('player', timeout=60) == 0
+        g.wait_for_log('segmenter', 'stance 94:', timeout=30)
+        g.start('decomposer')
+        g.wait_for_log('decomposer', 'stance 94:', timeout=120)
+        assert g.stop('decomposer') == 0
+        assert g.log('decomposer').count('NRMSE') == 94
+    finally:
+        g.close()
+
+
+def test_bag_player_delivers_a_burst_at_one_log_time_whole(tmp_path):
+    """rosbag2's split bag: 6074 messages on 8 topics, 1728 log times, replayed at full speed
+    to a subscriber of all 8 topics: every message arrives (acknowledged bursts)."""
+    topics = [f'/{x * 3}' for x in 'ABCDEFGH']
+    expected = {'/AAA': 804, '/BBB': 742, '/CCC': 742, '/DDD': 753, '/EEE': 804, '/FFF': 772,
+                '/GGG': 731, '/HHH': 726}
+    g = Graph(tmp_path)
+    try:
+        g.start('counter', script=ROOT / 'test' / 'data' / 'count_messages.py', args=topics)
+        g.wait_for_log('counter', 'subscribed')
+        g.start('bag_player', f'bag:={ROOT / "test/data/rosbag2/wbag"}', 'rate:=0.0',
+                'wait_for_subscribers:=1')
+        assert g.wait('bag_player', timeout=60) == 0, g.log('bag_player')
+        assert g.stop('counter') == 0
+        counts = {line.split()[1]: int(line.split()[2])
+                  for line in g.log('counter').splitlines() if line.startswith('count ')}
+    finally:
+        g.close()
+    assert counts == expected and sum(counts.values()) == 6074
 
 
 def test_segmenter_started_mid_stream_resynchronises(tmp_path):

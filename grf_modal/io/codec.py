@@ -13,8 +13,8 @@ from grf_modal.fit_status import STATUSES
 from grf_modal.modal_model import FEATURE_NAMES
 from grf_modal.modal_model import PARAM_NAMES
 
-WINDOW_HEAD = ('index', 'touchdown_s', 'liftoff_s', 'rate_hz', 'offset_N', 'flags', 'foot',
-               'flight_noise_N')
+WINDOW_HEAD = ('stream', 'index', 'touchdown_s', 'liftoff_s', 'rate_hz', 'offset_N', 'flags',
+               'foot', 'flight_noise_N')
 WINDOW_ARRAYS = ('t_s', 'fz_N')
 MODES_FIELDS = ('index', 'touchdown_s', 'liftoff_s', *PARAM_NAMES, 'nrmse_pct', 'rmse_N',
                 'fit_ms', 'status', 'iterations', 'flags', 'foot', *FEATURE_NAMES)
@@ -48,8 +48,9 @@ def decode(dims, data, expected: tuple[str, ...]) -> dict:
     return out
 
 
-def window_fields(stance) -> dict:
-    return {'index': stance.index, 'touchdown_s': stance.touchdown_s,
+def window_fields(stance, stream: int = 0) -> dict:
+    """stance/window fields; stream identifies the segmenter run (an integer < 2**53)."""
+    return {'stream': stream, 'index': stance.index, 'touchdown_s': stance.touchdown_s,
             'liftoff_s': stance.liftoff_s, 'rate_hz': stance.rate_hz,
             'offset_N': stance.offset_N, 'flags': stance.flags, 'foot': stance.foot,
             'flight_noise_N': stance.flight_noise_N, 't_s': stance.t,

@@ -10,6 +10,7 @@ from dataclasses import dataclass
 import sys
 import time
 
+from rclpy.duration import Duration
 from rosgraph_msgs.msg import Clock
 
 from grf_modal.errors import BagError
@@ -37,6 +38,7 @@ class BagPlayerConfig:
     wait_for_subscribers: int = 0
     wait_timeout_s: float = 15.0
     qos_depth: int = 1000
+    ack_timeout_s: float = 5.0
     exit_at_end: bool = True
 
     def validate(self) -> BagPlayerConfig:
@@ -49,6 +51,10 @@ class BagPlayerConfig:
         if self.wait_for_subscribers < 0:
             raise ConfigError(f'wait_for_subscribers must be >= 0, got '
                               f'{self.wait_for_subscribers}')
+        if self.qos_depth < 2:
+            raise ConfigError(f'qos_depth must be >= 2, got {self.qos_depth}')
+        if not self.ack_timeout_s > 0:
+            raise ConfigError(f'ack_timeout_s must be > 0, got {self.ack_timeout_s}')
         return self
 
 
@@ -59,9 +65,10 @@ DESCRIPTIONS = {
     'topics': "topics to replay; [''] = all",
     'start_offset_s': 'skip this much of the bag from its start (s)',
     'clock': 'publish /clock from the bag time (for use_sim_time nodes)',
-    'wait_for_subscribers': 'wait until the first topic has this many subscriptions',
+    'wait_for_subscribers': 'wait until every replayed topic has this many subscriptions',
     'wait_timeout_s': 'give up waiting for subscribers after this long (s)',
     'qos_depth': 'history depth of each reliable publisher',
+    'ack_timeout_s': 'longest wait for subscribers to acknowledge a burst (s)',
     'exit_at_end': 'exit when the bag has been replayed (ignored with loop)',
 }
 
@@ -105,11 +112,20 @@ class BagPlayer(GrfNode):
         self._started = time.monotonic()
 
     def _tick(self):
+        unacked: dict[str, int] = {}
         for i in self.pacer.due():
             if i >= len(self.records):
                 break
             topic, _, stamp, data = self.records[i]
-            self.pubs[topic].publish(data)
+            pub = self.pubs[topic]
+            # A burst (many messages at one log time) must not outrun the history: past half
+            # of it, wait until every subscriber acknowledged (rosbag2's --wait-for-all-acked).
+            unacked[topic] = unacked.get(topic, 0) + 1
+            if unacked[topic] > self.config.qos_depth // 2:
+                if not pub.wait_for_all_acked(Duration(seconds=self.config.ack_timeout_s)):
+                    self.diagnostics.count('ack_timeouts')
+                unacked[topic] = 1
+            pub.publish(data)
             self.diagnostics.count(f'messages_out[{topic}]')
             if self.clock_pub is not None:
                 msg = Clock()
@@ -118,7 +134,8 @@ class BagPlayer(GrfNode):
         if self.pacer.done:
             if self.config.loop:
                 self.pacer.restart()
-            elif self.config.exit_at_end:
+            elif self.config.exit_at_end and not self.finished.done():
+                self.wait_acked(list(self.pubs.values()), self.config.ack_timeout_s)
                 self.finish(f'finished: {len(self.records)} messages in '
                             f'{time.monotonic() - self._started:.2f} s')
 

@@ -18,10 +18,12 @@ import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor
 from rcl_interfaces.msg import SetParametersResult
 import rclpy
+from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.task import Future
 from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.executors import SingleThreadedExecutor
+from rclpy.qos import DurabilityPolicy
 from rclpy.qos import HistoryPolicy
 from rclpy.qos import QoSProfile
 from rclpy.qos import ReliabilityPolicy
@@ -40,6 +42,29 @@ def stream_qos(depth: int) -> QoSProfile:
     """Reliable, keep-last depth: losses come from history depth, so keep it >= 1000."""
     return QoSProfile(depth=depth, history=HistoryPolicy.KEEP_LAST,
                       reliability=ReliabilityPolicy.RELIABLE)
+
+
+STANCE_DEPTH = 100
+
+
+def stance_qos(depth: int = STANCE_DEPTH) -> QoSProfile:
+    """Per-stance topics: reliable, transient_local, keep-last depth, so that a subscriber
+    started late (a decomposer still compiling, a viewer) receives the recent stances.
+    Volatile subscribers match it too."""
+    return QoSProfile(depth=depth, history=HistoryPolicy.KEEP_LAST,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def offered_qos(node, topic: str, depth: int) -> QoSProfile:
+    """What rosbag2 does: subscribe transient_local where every publisher offers it (to get
+    their history), else volatile (which matches any publisher)."""
+    qos = stream_qos(depth)
+    infos = node.get_publishers_info_by_topic(topic)
+    if infos and all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                     for i in infos):
+        qos.durability = DurabilityPolicy.TRANSIENT_LOCAL
+    return qos
 
 
 def declare_config(node, cls, descriptions: dict[str, str]):
@@ -140,6 +165,16 @@ class GrfNode(Node):
         if got < n:
             self.get_logger().warning(f'only {got} of {n} subscribers after {timeout_s} s; '
                                       'publishing anyway')
+
+    def wait_acked(self, publishers, timeout_s: float) -> None:
+        """Block until every subscriber acknowledged every message of these reliable
+        publishers (a writer that exits at once loses what is still in flight); a timeout is
+        counted and logged."""
+        for pub in publishers:
+            if pub is not None and not pub.wait_for_all_acked(Duration(seconds=timeout_s)):
+                self.diagnostics.count('ack_timeouts')
+                self.get_logger().warning(f'{pub.topic_name}: not acknowledged by every '
+                                          f'subscriber in {timeout_s} s')
 
     def finish(self, message: str) -> None:
         """The node's job is done: log, publish the diagnostics, let main() return."""

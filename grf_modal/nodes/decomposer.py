@@ -1,11 +1,20 @@
 """decomposer: fit the modal model to every stance/window; publish stance/modes and the fitted
-curve on model/wrench (at the stance's stamps, offset added back, to overlay the raw wrench)."""
+curve on model/wrench (at the stance's stamps, offset added back, to overlay the raw wrench).
+
+It subscribes before its fit kernels load (15 s on a first run, when numba compiles them):
+windows queue in the subscription's history meanwhile. stance/window and stance/modes are
+transient_local, so a decomposer started late fits the segmenter's recent stances; a ledger of
+the (stream, index) keys it published keeps a restarted decomposer from publishing a stance
+twice.
+"""
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 import sys
 
 from geometry_msgs.msg import WrenchStamped
+from rclpy.event_handler import SubscriptionEventCallbacks
 from std_msgs.msg import Float64MultiArray
 
 from grf_modal.errors import CodecError
@@ -16,6 +25,8 @@ from grf_modal.fitting import warm_up
 from grf_modal.io.codec import decode_window
 from grf_modal.io.codec import encode
 from grf_modal.io.codec import modes_fields
+from grf_modal.ledger import default_path
+from grf_modal.ledger import Ledger
 from grf_modal.modal_model import evaluate
 from grf_modal.modal_model import features
 from grf_modal.nodes.common import array_dims
@@ -23,6 +34,7 @@ from grf_modal.nodes.common import array_msg
 from grf_modal.nodes.common import declare_config
 from grf_modal.nodes.common import GrfNode
 from grf_modal.nodes.common import run
+from grf_modal.nodes.common import stance_qos
 from grf_modal.nodes.common import stream_qos
 from grf_modal.nodes.common import wrench
 from grf_modal.stamps import to_ns
@@ -35,12 +47,16 @@ class DecomposerConfig:
     publish_model: bool = True
     frame_id: str = 'force_plate'
     max_nfev: int = 500
+    queue_depth: int = 1000
+    ledger: str = ''
 
     def validate(self) -> DecomposerConfig:
         if self.method not in METHODS:
             raise ConfigError(f"method must be one of {', '.join(METHODS)}, got {self.method!r}")
         if self.max_nfev < 10:
             raise ConfigError(f'max_nfev must be >= 10, got {self.max_nfev}')
+        if self.queue_depth < 100:
+            raise ConfigError(f'queue_depth must be >= 100, got {self.queue_depth}')
         return self
 
 
@@ -49,6 +65,9 @@ DESCRIPTIONS = {
     'publish_model': 'publish the fitted curve on model/wrench',
     'frame_id': 'header.frame_id of model/wrench',
     'max_nfev': 'evaluation budget of each least-squares run',
+    'queue_depth': 'windows the subscription holds while the fit kernels load (>= 100)',
+    'ledger': "file of the stances published ('' = $ROS_HOME/grf_modal/<node>.ledger, "
+              "'none' = memory only)",
 }
 
 
@@ -57,14 +76,31 @@ class Decomposer(GrfNode):
 
     def __init__(self):
         super().__init__('decomposer')
-        self.config = declare_config(self, DecomposerConfig, DESCRIPTIONS)
-        self.modes_pub = self.matched_publisher(Float64MultiArray, 'stance/modes', 100)
+        self.config = cfg = declare_config(self, DecomposerConfig, DESCRIPTIONS)
+        path = (None if cfg.ledger == 'none' else
+                Path(cfg.ledger) if cfg.ledger else default_path(self.get_fully_qualified_name()))
+        try:
+            self.ledger = Ledger(path)
+        except OSError as exc:
+            raise ConfigError(f'ledger: {exc}') from None
+        self.modes_pub = self.matched_publisher(Float64MultiArray, 'stance/modes', stance_qos())
         self.model_pub = self.matched_publisher(WrenchStamped, 'model/wrench', stream_qos(1000))
-        # Subscribe only once the compiled solver is loaded, so the first stance is not delayed.
+        self.subs = [self.create_subscription(
+            Float64MultiArray, 'stance/window', self._on_window, stance_qos(cfg.queue_depth),
+            event_callbacks=SubscriptionEventCallbacks(incompatible_qos=self._on_volatile))]
         self.get_logger().info(f'fit kernels ready in {warm_up():.2f} s')
-        self.sub = self.create_subscription(Float64MultiArray, 'stance/window', self._on_window,
-                                            100)
-        self.get_logger().info(f'fitting stance/window with the {self.config.method} method')
+        self.get_logger().info(f'fitting stance/window with the {cfg.method} method '
+                               f'({len(self.ledger)} stances already published, ledger '
+                               f'{path or "in memory"})')
+
+    def _on_volatile(self, _event):
+        """A volatile publisher of windows (a user's script) cannot match the transient_local
+        subscription: add a volatile one (windows that reach both are fitted once)."""
+        if len(self.subs) == 1:
+            self.get_logger().info('stance/window: a volatile publisher; subscribing volatile too')
+            self.subs.append(self.create_subscription(
+                Float64MultiArray, 'stance/window', self._on_window,
+                stream_qos(self.config.queue_depth)))
 
     def _on_window(self, msg):
         self.diagnostics.count('windows_in')
@@ -73,13 +109,18 @@ class Decomposer(GrfNode):
         except CodecError as exc:
             self.diagnostics.reject('malformed_window', str(exc))
             return
-        index, flags = int(w['index']), int(w['flags'])
+        key = (int(w['stream']), int(w['index']))
+        index, flags = key[1], int(w['flags'])
         if flags & PARTIAL:
             self.diagnostics.count('skipped_partial')
+            return
+        if key in self.ledger:
+            self.diagnostics.count('skipped_already_published')
             return
         fit = fit_stance(w['t_s'], w['fz_N'], method=self.config.method,
                          max_nfev=self.config.max_nfev)
         feats = features(fit.params, w['liftoff_s'] - w['touchdown_s']) if fit.ok else None
+        self.ledger.add(key)             # first: a kill between the two loses, never repeats
         self.modes_pub.publish(array_msg(encode(modes_fields(
             index, w['touchdown_s'], w['liftoff_s'], flags, fit, feats, int(w['foot'])))))
         self.diagnostics.count('stances_fitted' if fit.ok else 'fit_failures')
@@ -95,6 +136,11 @@ class Decomposer(GrfNode):
             curve = evaluate(fit.params, t - t[0]) + w['offset_N']
             for ti, fi in zip(t, curve):
                 self.model_pub.publish(wrench(to_ns(ti), float(fi), self.config.frame_id))
+
+
+    def close(self):
+        self.wait_acked([self.modes_pub], 2.0)
+        super().close()
 
 
 def main(args=None):

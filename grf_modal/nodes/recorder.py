@@ -17,7 +17,7 @@ from grf_modal.nodes.common import declare_config
 from grf_modal.nodes.common import GrfNode
 from grf_modal.nodes.common import message_class
 from grf_modal.nodes.common import run
-from grf_modal.nodes.common import stream_qos
+from grf_modal.nodes.common import offered_qos
 
 # the project's topics are subscribed at once (no wait for discovery); others when they appear
 KNOWN_TYPES = {'force_plate/wrench': 'geometry_msgs/msg/WrenchStamped',
@@ -95,7 +95,7 @@ class Recorder(GrfNode):
             return
         self.subs[name] = self.create_subscription(
             cls, name, lambda data, topic=name: self._on_message(topic, data),
-            stream_qos(self.config.qos_depth), raw=True)
+            offered_qos(self, name, self.config.qos_depth), raw=True)
         self.get_logger().info(f'recording {name} ({msgtype})')
 
     def _on_message(self, topic, data: bytes):

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from dataclasses import fields
+import secrets
 import sys
 
 from geometry_msgs.msg import WrenchStamped
@@ -21,6 +22,7 @@ from grf_modal.nodes.common import declare_config
 from grf_modal.nodes.common import GrfNode
 from grf_modal.nodes.common import run
 from grf_modal.nodes.common import stamp_ns
+from grf_modal.nodes.common import stance_qos
 from grf_modal.nodes.common import stream_qos
 from grf_modal.stance import flag_names
 from grf_modal.stance import SegmenterConfig
@@ -85,10 +87,11 @@ class Segmenter(GrfNode):
         super().__init__('segmenter')
         self.config = declare_config(self, SegmenterNodeConfig, DESCRIPTIONS)
         self.seg = StanceSegmenter(self.config.core(), rate_hz=self.config.rate_hz)
-        self.pub = self.matched_publisher(Float64MultiArray, 'stance/window', 100)
+        self.pub = self.matched_publisher(Float64MultiArray, 'stance/window', stance_qos())
         self.sub = self.create_subscription(WrenchStamped, 'force_plate/wrench', self._on_wrench,
                                             stream_qos(self.config.qos_depth))
         self._n_msgs, self._n_keys = 0, 0
+        self.stream = secrets.randbits(48)         # this run's id in every window
         self.get_logger().info(f'segmenting force_plate/wrench: {self.config.core()}')
 
     def on_config(self, config):
@@ -106,7 +109,7 @@ class Segmenter(GrfNode):
     def _publish(self, stance):
         if not stance.complete and not self.config.publish_partial:
             return
-        self.pub.publish(array_msg(encode(window_fields(stance))))
+        self.pub.publish(array_msg(encode(window_fields(stance, self.stream))))
         flags = ','.join(flag_names(stance.flags)) or 'none'
         self.get_logger().info(
             f'stance {stance.index}: {stance.touchdown_s:.4f}-{stance.liftoff_s:.4f} s, '
@@ -120,6 +123,7 @@ class Segmenter(GrfNode):
     def close(self):
         for stance in self.seg.flush():
             self._publish(stance)
+        self.wait_acked([self.pub], 2.0)
         super().close()
 
 

@@ -36,6 +36,7 @@ from grf_modal.nodes.common import declare_config
 from grf_modal.nodes.common import GrfNode
 from grf_modal.nodes.common import Pacer
 from grf_modal.nodes.common import run
+from grf_modal.nodes.common import stance_qos
 from grf_modal.nodes.common import stream_qos
 from grf_modal.nodes.common import wrench
 from grf_modal.stamps import to_ns
@@ -108,10 +109,13 @@ class Simulator(GrfNode):
         else:
             self.lpm_pub = self.create_publisher(WrenchStamped, 'lpm/wrench',
                                                  stream_qos(cfg.qos_depth))
-            self.cmp_pub = self.create_publisher(Float64MultiArray, 'lpm/comparison', 100)
+            self.cmp_pub = self.create_publisher(Float64MultiArray, 'lpm/comparison',
+                                                 stance_qos())
             self.windows, self.modal = {}, {}
-            self.create_subscription(Float64MultiArray, 'stance/window', self._on_window, 100)
-            self.create_subscription(Float64MultiArray, 'stance/modes', self._on_modes, 100)
+            self.create_subscription(Float64MultiArray, 'stance/window', self._on_window,
+                                     stance_qos())
+            self.create_subscription(Float64MultiArray, 'stance/modes', self._on_modes,
+                                     stance_qos())
         self.get_logger().info(f'{cfg.mode} mode with {cfg.model}')
 
     def _start_runner(self):
@@ -135,6 +139,7 @@ class Simulator(GrfNode):
             self.pub.publish(wrench(to_ns(self.t[i]), float(self.f[i]), self.config.frame_id))
             self.diagnostics.count('samples_out')
         if self.pacer.done and not self.finished.done():
+            self.wait_acked([self.pub], 5.0)
             elapsed = time.monotonic() - self._started
             self.diagnostics.counters['achieved_rate_hz'] = self.t.size / max(elapsed, 1e-9)
             self.finish(f'runner finished: {self.n_stances} stances, {self.t.size} samples in '
