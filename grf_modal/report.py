@@ -48,6 +48,18 @@ def summary(rows: list[dict]) -> dict:
     return out
 
 
+def by_foot(rows: list[dict]) -> dict:
+    """Per-foot summaries (feet 1 and 2 of the segmenter's alternation) and the symmetry index
+    of every feature, 100 (foot 1 - foot 2) / mean of both (%; Robinson et al. 1987)."""
+    feet = {foot: summary([r for r in rows if r.get('foot') == foot]) for foot in (1, 2)}
+    asymmetry = {}
+    for k in FEATURE_NAMES:
+        a, b = feet[1][k]['mean'], feet[2][k]['mean']
+        ok = a is not None and b is not None and a + b != 0
+        asymmetry[k] = 100.0 * (a - b) / (0.5 * (a + b)) if ok else None
+    return {'feet': {str(f): s for f, s in feet.items()}, 'asymmetry_pct': asymmetry}
+
+
 def write_report(path, out_dir, *, workers: int = 0, stance: int = -1,
                  method: str = 'joint', options: dict | None = None,
                  config: SegmenterConfig | None = None) -> list[Path]:
@@ -75,7 +87,7 @@ def write_report(path, out_dir, *, workers: int = 0, stance: int = -1,
                                    indent=1))
     paths[2].write_text(json.dumps({'source': str(path), 'stances': len(rows),
                                     'fitted': sum(r['status'] == 'ok' for r in rows),
-                                    'summary': summary(rows)}, indent=1))
+                                    'summary': summary(rows), **by_foot(rows)}, indent=1))
     paths += _figures(results, out, stance)
     return paths
 
@@ -134,11 +146,17 @@ def _figures(results, out: Path, chosen: int) -> list[Path]:
     fig.savefig(paths[1], dpi=110)
     plt.close(fig)
     fig, ax = plt.subplots(4, 3, figsize=(12, 9), sharex=True)
-    idx = [r.stance.index for r in fitted]
+    idx = np.array([r.stance.index for r in fitted])
+    foot = np.array([r.stance.foot for r in fitted])
     values = np.array([r.fit.params.as_array() for r in fitted])
     for k, a in enumerate(ax.ravel()):
-        a.plot(idx, values[:, k], '.', ms=3)
+        for f, color in ((1, 'C0'), (2, 'C1'), (0, '0.5')):
+            on = foot == f
+            if on.any():
+                a.plot(idx[on], values[on, k], '.', ms=3, color=color,
+                       label=f'foot {f}' if f else 'foot unknown')
         a.set_title(PARAM_NAMES[k], fontsize=9)
+    ax[0, 0].legend(fontsize=7)
     for a in ax[-1]:
         a.set_xlabel('stance index')
     fig.tight_layout()

@@ -112,8 +112,22 @@ def test_report_writes_tables_summary_and_figures_parallel_equals_serial(tmp_pat
         return [{k: v for k, v in r.items() if k != 'fit_ms'} for r in rows]
     assert without_time(one) == without_time(two)
     assert len([s for s in one if s['status'] == 'ok']) == 9
-    summary = json.loads((tmp_path / 'w1' / 'summary.json').read_text())['summary']
-    assert summary['nrmse_pct']['n'] == 9 and summary['G1']['sd'] > 0
+    doc = json.loads((tmp_path / 'w1' / 'summary.json').read_text())
+    assert doc['summary']['nrmse_pct']['n'] == 9 and doc['summary']['G1']['sd'] > 0
+
+
+def test_report_summarises_each_foot_and_their_asymmetry(tmp_path):
+    """Alternating feet: 9 stances give 5 + 4 (or 4 + 5); the symmetry index of contact time
+    is 100 (foot 1 - foot 2) / their mean, from the per-foot means it reports."""
+    from grf_modal.procs import ROOT
+    out = run('report', ROOT / 'test' / 'data' / 'treadmill_3s.csv', '--out', tmp_path)
+    assert out.returncode == 0, out.stderr
+    doc = json.loads((tmp_path / 'summary.json').read_text())
+    n = [doc['feet'][f]['contact_s']['n'] for f in ('1', '2')]
+    assert sorted(n) == [4, 5]
+    a, b = (doc['feet'][f]['contact_s']['mean'] for f in ('1', '2'))
+    assert doc['asymmetry_pct']['contact_s'] == pytest.approx(100 * (a - b) / (0.5 * (a + b)))
+    assert abs(doc['asymmetry_pct']['contact_s']) < 10          # one runner, steady speed
 
 
 def test_lpm_compare_reports_both_nrmse(tmp_path):
