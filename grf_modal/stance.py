@@ -23,11 +23,13 @@ may lie in the ringing: touchdown is then the foot of the final rise (the last l
 below 2 edge), and never earlier than the crossing of 2 edge minus twice the time the rise's
 slope there takes to fall to the edge (liftoff: alike, mirrored).
 
-Flight: the baseline b is an exponential moving average (time constant ``baseline_tau_s``) of
-the flight samples at least ``guard_s`` from either edge, so a drifting or stepping offset is
-followed from step to step. The first ``warmup_s`` of a stream measure the noise and baseline
-before any contact can open; a stream that starts above the touchdown level starts in a
-contact (flagged PARTIAL_START).
+Flight: the baseline b of a contact is the mean of the samples of the flight before it that
+lie at least ``guard_s`` from either edge (over a whole flight, the mean of a belt's 20-60 Hz
+ringing is near zero; a shorter moving average is not), so a drifting or stepping offset is
+followed from step to step. Within a flight, and where a flight has fewer than 16 such samples,
+b is their exponential moving average (time constant ``baseline_tau_s``). The first
+``warmup_s`` of a stream measure the noise and baseline before any contact can open; a stream
+that starts above the touchdown level starts in a contact (flagged PARTIAL_START).
 
 Every duration is compared in integer nanoseconds (stamps are rounded once, to the nearest ns),
 so CSV seconds, bag nanoseconds and live header stamps give the same stances.
@@ -237,6 +239,8 @@ class StanceSegmenter:
         self._deviations: deque = deque(maxlen=self.config.noise_window)
         self._noise = math.nan
         self._white = math.nan         # its white (sample-to-sample) part
+        self._n_flight = 0             # flight samples seen (the noise is re-estimated every 16)
+        self._flight: list = []        # baseline samples of the current flight
         self._last_stamp = -(1 << 62)
         self._last_liftoff = -(1 << 62)
         self._last_offset: float | None = None
@@ -441,7 +445,9 @@ class StanceSegmenter:
             s, v = p.popleft()
             if s >= self._last_liftoff + guard:
                 self._deviations.append(v - self._baseline)
-                if len(self._deviations) % 16 == 0:
+                self._flight.append(v)
+                self._n_flight += 1
+                if self._n_flight % 16 == 0:
                     self._update_noise()
                 alpha = 1.0 - math.exp(-self._period() / (cfg.baseline_tau_s * NS))
                 self._baseline += alpha * (v - self._baseline)
@@ -450,6 +456,8 @@ class StanceSegmenter:
         """A contact from history h (stamp, force) whose sample `trigger` crossed the
         touchdown level: touchdown is the last upward edge crossing before it."""
         cfg = self.config
+        if len(self._flight) >= 16:        # the whole flight's mean
+            self._baseline = float(np.mean(self._flight))
         b = self._baseline
         half, ringing = self._half_width()
         td_level, lo_level = self._levels()
@@ -573,6 +581,7 @@ class StanceSegmenter:
         self._last_liftoff = stamp
         self._history.clear()
         self._pending.clear()
+        self._flight.clear()
 
     def _emit(self, c, flags, end) -> Stance:
         period = self._period()

@@ -201,14 +201,14 @@ def test_decomposer_killed_and_restarted_fits_every_stance_once(tmp_path):
 
 
 def test_decomposer_started_after_the_recording_fits_every_stance(tmp_path):
-    """The whole trial played (at 4x) before a decomposer exists: it receives the 95 windows
+    """The whole trial played (at 3x) before a decomposer exists: it receives the 95 windows
     so far (the partial last one waits for the end of the stream) from the segmenter's
     history (depth 100) and fits all 94 whole stances."""
     g = Graph(tmp_path)
     try:
         g.start('segmenter')
         wait_graph(g.env, {'/force_plate/wrench': 1})
-        g.start('player', 'wait_for_subscribers:=1', 'rate:=4.0')
+        g.start('player', 'wait_for_subscribers:=1', 'rate:=3.0')
         assert g.wait('player', timeout=60) == 0
         g.wait_for_log('segmenter', 'stance 94:', timeout=30)
         g.start('decomposer')

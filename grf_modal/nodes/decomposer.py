@@ -137,7 +137,6 @@ class Decomposer(GrfNode):
             for ti, fi in zip(t, curve):
                 self.model_pub.publish(wrench(to_ns(ti), float(fi), self.config.frame_id))
 
-
     def close(self):
         self.wait_acked([self.modes_pub], 2.0)
         super().close()
