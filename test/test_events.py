@@ -33,12 +33,10 @@ def test_every_stance_is_found_in_every_stress_case(scores):
 
 
 def test_edges_lie_in_the_10_to_40_N_band(scores):
-    """>= 95 % of all edges, pooled over the cases, inside their band (+-2 samples or 2 ms);
-    no case below 94 % (the belt ringing at 60 N SD, three times the edge level)."""
-    pooled = np.mean([s.in_band for s in scores.values()])
-    assert pooled >= 0.95
+    """>= 95 % of the edges of every case inside their band (+-2 samples or 2 ms), the belt
+    ringing at 60 N SD (three times the edge level) included."""
     for name, s in scores.items():
-        assert s.in_band >= 0.94, name
+        assert s.in_band >= 0.95, name
 
 
 def test_contact_time_does_not_depend_on_the_plate(cases):
