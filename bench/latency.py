@@ -34,6 +34,7 @@ def write_csv(path, t, f):
 
 
 def one_run(tmp: Path, csv: Path):
+    tmp.mkdir(parents=True)
     g = Graph(tmp)
     bag = tmp / 'bag'
     try:

@@ -58,6 +58,10 @@ A3_MIN, A3_MAX = -2000.0, -10.0
 W1_MIN, W1_MAX = TWO_PI * 0.3, TWO_PI * 12.0
 W2_MIN, W2_MAX = TWO_PI * 3.0, TWO_PI * 120.0
 MIN_SAMPLES = 20
+# Fits run on at most this rate's worth of samples: above it every k-th sample is used (k the
+# whole ratio, 2 at 2-2.9 kHz). The modes lie below W2_MAX (120 Hz), so a 1 kHz grid resolves
+# them 4x over; the cost of every evaluation halves at 2 kHz. NRMSE is on all the samples.
+FIT_RATE_HZ = 1000.0
 PROBE_NFEV = 15       # evaluations each joint start gets before the best is refined
 TOL = 1e-7            # ftol, xtol and gtol of every least-squares run (MINPACK's meaning)
 
@@ -375,12 +379,17 @@ def fit_stance(t: NDArray[np.float64], f: NDArray[np.float64], *, method: str = 
     if not np.max(f) > 0:
         return failed(STATUS_NO_LOAD, f'peak force {np.max(f):.3g} N is not positive')
     t = t - t[0]
+    stride = max(1, int(t.size / (t[-1] * FIT_RATE_HZ) + 1e-6)) if t[-1] > 0 else 1
+    if stride > 1 and t.size // stride >= MIN_SAMPLES:
+        ts, fs = np.ascontiguousarray(t[::stride]), np.ascontiguousarray(f[::stride])
+    else:
+        ts, fs = t, f
     try:
-        tf, dt = _uniform(t)
-        i0 = active_region_start(t, f)
-        stage, nfev, ok = _fit_stagewise(tf, dt, f, i0, max_nfev)
+        tf, dt = _uniform(ts)
+        i0 = active_region_start(ts, fs)
+        stage, nfev, ok = _fit_stagewise(tf, dt, fs, i0, max_nfev)
         if method == 'joint':
-            params, nfev2, ok = _fit_joint(tf, dt, f, stage, max_nfev)
+            params, nfev2, ok = _fit_joint(tf, dt, fs, stage, max_nfev)
             nfev += nfev2
         else:
             params = stage
@@ -394,4 +403,4 @@ def fit_stance(t: NDArray[np.float64], f: NDArray[np.float64], *, method: str = 
                      params=params, nrmse_pct=nrmse_pct(f, model), rmse_N=rmse,
                      iterations=int(nfev), wall_time_s=time.perf_counter() - start,
                      message='' if ok else 'least squares reached its evaluation budget',
-                     active_start_s=float(t[i0]), stagewise=stage)
+                     active_start_s=float(ts[i0]), stagewise=stage)

@@ -13,7 +13,6 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray
 from diagnostic_msgs.msg import DiagnosticStatus
 from diagnostic_msgs.msg import KeyValue
-from geometry_msgs.msg import WrenchStamped
 import numpy as np
 from rcl_interfaces.msg import ParameterDescriptor
 from rcl_interfaces.msg import SetParametersResult
@@ -32,8 +31,6 @@ from std_msgs.msg import Float64MultiArray
 from std_msgs.msg import MultiArrayDimension
 
 from grf_modal.errors import ConfigError
-from grf_modal.stamps import NS
-from grf_modal.stamps import split_ns
 
 EXIT_CONFIG = 2
 
@@ -278,17 +275,23 @@ class Pacer:
         return self.next >= self.times.size
 
 
-def wrench(stamp_ns: int, fz: float, frame_id: str, fx: float = 0.0, fy: float = 0.0):
-    msg = WrenchStamped()
-    msg.header.stamp.sec, msg.header.stamp.nanosec = split_ns(stamp_ns)
-    msg.header.frame_id = frame_id
-    msg.wrench.force.x, msg.wrench.force.y, msg.wrench.force.z = fx, fy, fz
-    return msg
+def queued(sub, limit: int = 256):
+    """The messages already waiting in subscription sub (up to limit), taken at once.
 
-
-def stamp_ns(msg) -> int:
-    """Header stamp of msg in integer nanoseconds."""
-    return msg.header.stamp.sec * NS + msg.header.stamp.nanosec
+    rclpy's executors take one message per wait of their wait set, and that wait, not the
+    callback, is most of the cost of a 2.5 kHz stream (~100 us a message). A callback that
+    drains the queue pays it once per batch. This uses the take rclpy's own executor uses
+    (Subscription.handle.take_message); where that is missing nothing is drained.
+    """
+    take = getattr(sub.handle, 'take_message', None)
+    if take is None:
+        return
+    for _ in range(limit):
+        with sub.handle:
+            info = take(sub.msg_type, sub.raw)
+        if info is None:
+            return
+        yield info[0]
 
 
 def array_msg(dims_data) -> Float64MultiArray:

@@ -22,6 +22,7 @@ from grf_modal.errors import ConfigError
 from grf_modal.fitting import fit_stance
 from grf_modal.fitting import METHODS
 from grf_modal.fitting import warm_up
+from grf_modal.io.wrench_cdr import pack
 from grf_modal.io.codec import decode_window
 from grf_modal.io.codec import encode
 from grf_modal.io.codec import modes_fields
@@ -36,7 +37,6 @@ from grf_modal.nodes.common import GrfNode
 from grf_modal.nodes.common import run
 from grf_modal.nodes.common import stance_qos
 from grf_modal.nodes.common import stream_qos
-from grf_modal.nodes.common import wrench
 from grf_modal.stamps import to_ns
 from grf_modal.stance import PARTIAL
 
@@ -135,7 +135,7 @@ class Decomposer(GrfNode):
             t = w['t_s']
             curve = evaluate(fit.params, t - t[0]) + w['offset_N']
             for ti, fi in zip(t, curve):
-                self.model_pub.publish(wrench(to_ns(ti), float(fi), self.config.frame_id))
+                self.model_pub.publish(pack(to_ns(ti), float(fi), self.config.frame_id))
 
     def close(self):
         self.wait_acked([self.modes_pub], 2.0)

@@ -16,12 +16,12 @@ from grf_modal.errors import ConfigError
 from grf_modal.errors import GrfModalError
 from grf_modal.io.recording import default_recording_path
 from grf_modal.io.recording import read_recording
+from grf_modal.io.wrench_cdr import pack
 from grf_modal.nodes.common import declare_config
 from grf_modal.nodes.common import GrfNode
 from grf_modal.nodes.common import Pacer
 from grf_modal.nodes.common import run
 from grf_modal.nodes.common import stream_qos
-from grf_modal.nodes.common import wrench
 from grf_modal.stamps import to_ns
 
 TICK_S = 0.002
@@ -96,7 +96,7 @@ class Player(GrfNode):
         rec, cfg = self.rec, self.config
         offset = cfg.start_offset_s + self._lap * self._lap_s
         for i in self.pacer.due():
-            self.pub.publish(wrench(to_ns(rec.t[i] + offset), float(rec.fz[i]), cfg.frame_id))
+            self.pub.publish(pack(to_ns(rec.t[i] + offset), float(rec.fz[i]), cfg.frame_id))
             self.diagnostics.count('samples_out')
         if self.pacer.done:
             if cfg.loop:

@@ -18,6 +18,7 @@ from grf_modal.nodes.common import GrfNode
 from grf_modal.nodes.common import message_class
 from grf_modal.nodes.common import run
 from grf_modal.nodes.common import offered_qos
+from grf_modal.nodes.common import queued
 
 # the project's topics are subscribed at once (no wait for discovery); others when they appear
 KNOWN_TYPES = {'force_plate/wrench': 'geometry_msgs/msg/WrenchStamped',
@@ -96,10 +97,13 @@ class Recorder(GrfNode):
         self.subs[name] = self.create_subscription(
             cls, name, lambda data, topic=name: self._on_message(topic, data),
             offered_qos(self, name, self.config.qos_depth), raw=True)
+        self._subs_by_topic = {t: s for t, s in self.subs.items() if s is not None}
         self.get_logger().info(f'recording {name} ({msgtype})')
 
     def _on_message(self, topic, data: bytes):
         self.bag.write(topic, data, self.get_clock().now().nanoseconds)
+        for more in queued(self._subs_by_topic[topic]):
+            self.bag.write(topic, more, self.get_clock().now().nanoseconds)
 
     def diagnostic_values(self):
         return {f'messages[{k}]': v for k, v in self.bag.counts().items()}

@@ -14,14 +14,16 @@ import sys
 from geometry_msgs.msg import WrenchStamped
 from std_msgs.msg import Float64MultiArray
 
+from grf_modal.errors import CodecError
 from grf_modal.errors import ConfigError
 from grf_modal.io.codec import encode
 from grf_modal.io.codec import window_fields
+from grf_modal.io.wrench_cdr import unpack_stamp_fz
 from grf_modal.nodes.common import array_msg
 from grf_modal.nodes.common import declare_config
 from grf_modal.nodes.common import GrfNode
+from grf_modal.nodes.common import queued
 from grf_modal.nodes.common import run
-from grf_modal.nodes.common import stamp_ns
 from grf_modal.nodes.common import stance_qos
 from grf_modal.nodes.common import stream_qos
 from grf_modal.stance import flag_names
@@ -89,7 +91,7 @@ class Segmenter(GrfNode):
         self.seg = StanceSegmenter(self.config.core(), rate_hz=self.config.rate_hz)
         self.pub = self.matched_publisher(Float64MultiArray, 'stance/window', stance_qos())
         self.sub = self.create_subscription(WrenchStamped, 'force_plate/wrench', self._on_wrench,
-                                            stream_qos(self.config.qos_depth))
+                                            stream_qos(self.config.qos_depth), raw=True)
         self._n_msgs, self._n_keys = 0, 0
         self.stream = secrets.randbits(48)         # this run's id in every window
         self.get_logger().info(f'segmenting force_plate/wrench: {self.config.core()}')
@@ -97,8 +99,18 @@ class Segmenter(GrfNode):
     def on_config(self, config):
         self.seg.reconfigure(config.core())
 
-    def _on_wrench(self, msg):
-        stance = self.seg.push_ns(stamp_ns(msg), msg.wrench.force.z)
+    def _on_wrench(self, data: bytes):
+        self._sample(data)
+        for more in queued(self.sub):
+            self._sample(more)
+
+    def _sample(self, data: bytes):
+        try:
+            stamp, fz = unpack_stamp_fz(data)
+        except CodecError as exc:
+            self.diagnostics.reject('malformed_wrench', str(exc))
+            return
+        stance = self.seg.push_ns(stamp, fz)
         self._n_msgs += 1
         if len(self.seg.counters) != self._n_keys or self._n_msgs % 64 == 0:
             self._n_keys = len(self.seg.counters)        # a new reason is logged at once

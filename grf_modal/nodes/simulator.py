@@ -19,6 +19,7 @@ from std_msgs.msg import Float64MultiArray
 
 from grf_modal.errors import CodecError
 from grf_modal.errors import ConfigError
+from grf_modal.io.wrench_cdr import pack
 from grf_modal.io.codec import COMPARISON_FIELDS
 from grf_modal.io.codec import decode
 from grf_modal.io.codec import decode_window
@@ -38,7 +39,6 @@ from grf_modal.nodes.common import Pacer
 from grf_modal.nodes.common import run
 from grf_modal.nodes.common import stance_qos
 from grf_modal.nodes.common import stream_qos
-from grf_modal.nodes.common import wrench
 from grf_modal.stamps import to_ns
 from grf_modal.stance import PARTIAL
 from grf_modal.synthetic import runner_stream
@@ -136,7 +136,7 @@ class Simulator(GrfNode):
 
     def _tick(self):
         for i in self.pacer.due():
-            self.pub.publish(wrench(to_ns(self.t[i]), float(self.f[i]), self.config.frame_id))
+            self.pub.publish(pack(to_ns(self.t[i]), float(self.f[i]), self.config.frame_id))
             self.diagnostics.count('samples_out')
         if self.pacer.done and not self.finished.done():
             self.wait_acked([self.pub], 5.0)
@@ -162,7 +162,7 @@ class Simulator(GrfNode):
             tl, fl = self.model.stance(w['rate_hz'])
             lpm = np.interp(t, tl, fl, right=0.0)
         for ti, fi in zip(w['t_s'], lpm + w['offset_N']):
-            self.lpm_pub.publish(wrench(to_ns(ti), float(fi), self.config.frame_id))
+            self.lpm_pub.publish(pack(to_ns(ti), float(fi), self.config.frame_id))
         index = int(w['index'])
         self.windows[index] = (w['touchdown_s'], nrmse_pct(w['fz_N'], lpm))
         self._compare(index)

@@ -1,0 +1,59 @@
+"""Standard errors of a fitted stance: sigma^2 (J^T J)^-1 at the optimum, J the Jacobian of
+Eq. (126) with respect to its identifiable parameters, sigma^2 = RSS / (n - p).
+
+E1 and E2 enter the model only as their sum E, so 11 parameters are identifiable: the 10 of the
+modes and E. The standard error of E is reported as se_E1 (the joint fit estimates the sum and
+keeps E2 at the stagewise split), and se_E2 is NaN: E2 is not estimated, it is a convention.
+
+The residuals of a real stance are serially correlated (the model does not follow the plate's
+ringing), so these errors describe the local curvature of the fit, not the spread across
+stances; they are a lower bound on the latter.
+"""
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from grf_modal.modal_model import evaluate
+from grf_modal.modal_model import ModalParams
+from grf_modal.modal_model import PARAM_NAMES
+
+SE_NAMES = tuple(f'se_{name}' for name in PARAM_NAMES)
+_IDENTIFIABLE = ('G1', 'a1', 'w1', 'p1', 'G2', 'a2', 'w2', 'p2', 'G3', 'a3', 'E1')
+
+
+def jacobian(params: ModalParams, t: NDArray[np.float64]) -> NDArray[np.float64]:
+    """d F / d (G1 a1 w1 p1 G2 a2 w2 p2 G3 a3 E) at t (s from touchdown), shape (n, 11)."""
+    cols = []
+    for g, a, w, p in ((params.G1, params.a1, params.w1, params.p1),
+                       (params.G2, params.a2, params.w2, params.p2)):
+        e = np.exp(a * t)
+        s, c = e * np.sin(w * t + p), e * np.cos(w * t + p)
+        cols += [s, t * g * s, t * g * c, g * c]
+    e3 = np.exp(params.a3 * t)
+    cols += [e3, t * params.G3 * e3, np.ones_like(t)]
+    return np.column_stack(cols)
+
+
+def standard_errors(params: ModalParams, t: NDArray[np.float64],
+                    f: NDArray[np.float64]) -> dict[str, float]:
+    """se_<name> (same units as the parameter) of every parameter; NaN for se_E2 and for all
+    when the Jacobian is rank deficient (two terms that cannot be told apart)."""
+    t = np.asarray(t, float) - float(t[0])
+    jac = jacobian(params, t)
+    n, p = jac.shape
+    out = dict.fromkeys(SE_NAMES, float('nan'))
+    if n <= p:
+        return out
+    resid = np.asarray(f, float) - evaluate(params, t)
+    sigma2 = float(resid @ resid) / (n - p)
+    scale = np.linalg.norm(jac, axis=0)
+    scale[scale == 0] = 1.0
+    js = jac / scale
+    u, sv, vt = np.linalg.svd(js, full_matrices=False)
+    if sv[-1] <= sv[0] * 1e-12:
+        return out
+    cov = (vt.T / sv ** 2) @ vt * sigma2 / np.outer(scale, scale)
+    for name, var in zip(_IDENTIFIABLE, np.diag(cov)):
+        out[f'se_{name}'] = float(np.sqrt(var))
+    return out
