@@ -72,6 +72,13 @@ def segmenter_config(args):
     return SegmenterConfig(**changes).validate()
 
 
+def _prior_option(p) -> None:
+    p.add_argument('--prior', choices=('trial', 'running', 'none'), default='trial',
+                   help="repeatable fit: 'trial' refits each stance with a weak prior toward "
+                   "its foot's consensus over the trial (default), 'running' as the live "
+                   "decomposer does (the last 20 stances of the foot), 'none' the free fit")
+
+
 def cmd_segment(args) -> int:
     from grf_modal.io.recording import read_recording
     from grf_modal.stance import flag_names
@@ -105,13 +112,13 @@ def cmd_fit(args) -> int:
     from grf_modal.io.recording import read_recording
     rec = read_recording(args.path, **reader_options(args))
     results = analyse(rec, config=segmenter_config(args), method=args.method,
-                      workers=args.workers)
+                      workers=args.workers, prior=args.prior)
     if not any(r.fit is not None for r in results):
         raise GrfModalError(f'{args.path}: no complete stance found '
                             f'({len(results)} partial, {rec.t.size} samples)')
     rows = [r.row() for r in results]
     if args.json:
-        json.dump({'source': str(args.path), 'method': args.method,
+        json.dump({'source': str(args.path), 'method': args.method, 'prior': args.prior,
                    'stances': [{k: _finite(v) for k, v in row.items()} for row in rows]},
                   sys.stdout, indent=1)
         sys.stdout.write('\n')
@@ -212,7 +219,7 @@ def cmd_report(args) -> int:
     from grf_modal.report import write_report
     paths = write_report(args.path, args.out, workers=args.workers, stance=args.stance,
                          method=args.method, options=reader_options(args),
-                         config=segmenter_config(args))
+                         config=segmenter_config(args), prior=args.prior)
     for p in paths:
         print(p)
     return 0
@@ -239,6 +246,7 @@ def build_parser() -> argparse.ArgumentParser:
     fit.add_argument('--json', action='store_true')
     fit.add_argument('--method', choices=('joint', 'stagewise'), default='joint')
     fit.add_argument('--workers', type=int, default=1, help='processes for fitting')
+    _prior_option(fit)
     add_reader_options(fit)
     add_segmenter_options(fit)
     fit.set_defaults(func=cmd_fit)
@@ -272,6 +280,7 @@ def build_parser() -> argparse.ArgumentParser:
     report.add_argument('--stance', type=int, default=-1,
                         help='stance index of the Fig. 27 panels (-1 = median NRMSE)')
     report.add_argument('--method', choices=('joint', 'stagewise'), default='joint')
+    _prior_option(report)
     add_reader_options(report)
     add_segmenter_options(report)
     report.set_defaults(func=cmd_report)

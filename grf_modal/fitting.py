@@ -45,6 +45,7 @@ from grf_modal.fit_status import STATUS_TOO_SHORT
 from grf_modal.modal_model import evaluate
 from grf_modal.modal_model import ModalParams
 from grf_modal.modal_model import nrmse_pct
+from grf_modal.uncertainty import standard_errors
 
 METHODS = ('joint', 'stagewise')
 TWO_PI = 2.0 * np.pi
@@ -64,6 +65,35 @@ MIN_SAMPLES = 20
 FIT_RATE_HZ = 1000.0
 PROBE_NFEV = 15       # evaluations each joint start gets before the best is refined
 TOL = 1e-7            # ftol, xtol and gtol of every least-squares run (MINPACK's meaning)
+AMBIGUOUS_PTS = 0.05  # NRMSE points within which another decomposition makes a fit ambiguous
+THETA_NAMES = ('a1', 'w1', 'a2', 'w2', 'a3')     # the joint fit's nonlinear parameters
+
+
+@dataclass(frozen=True)
+class Prior:
+    """A weak Gaussian prior on the joint fit's nonlinear parameters (a1, w1, a2, w2, a3),
+    centred on a consensus (per-foot medians of earlier fits), entered as augmented residuals
+    w (theta - mu) of the variable-projection least squares.
+
+    Widths: 15 % of the consensus for w1 and w2, 20/s for a1 and a2, max(30 %, 20/s) for a3.
+    Weight: a deviation of one width costs what raising the RMSE by `weight` times 2 % of the
+    peak force would (sum of squares n (0.02 peak)^2 weight), so the prior's pull scales with
+    the stance's own data.
+    """
+
+    mu: NDArray[np.float64]
+    weight: float = 0.2
+
+    @classmethod
+    def from_params(cls, params: list[ModalParams], weight: float = 0.2) -> Prior:
+        """The consensus (median) of the nonlinear parameters of params."""
+        theta = np.array([[getattr(p, n) for n in THETA_NAMES] for p in params])
+        return cls(np.median(theta, axis=0), weight)
+
+    def weights(self, n: int, peak: float) -> NDArray[np.float64]:
+        mu = self.mu
+        width = np.array([20.0, 0.15 * mu[1], 20.0, 0.15 * mu[3], max(0.3 * abs(mu[4]), 20.0)])
+        return np.sqrt(self.weight * n) * 0.02 * peak / width
 
 
 @dataclass(frozen=True)
@@ -80,6 +110,9 @@ class FitResult:
     message: str = ''
     active_start_s: float = 0.0
     stagewise: ModalParams | None = field(default=None, repr=False)
+    se: dict = field(default_factory=dict, repr=False)   # se_<name>, grf_modal.uncertainty
+    ambiguous: bool = False       # a materially different decomposition fits within 0.05 pts
+    prior: bool = False           # fitted with a consensus prior
 
     @property
     def ok(self) -> bool:
@@ -142,42 +175,56 @@ def _inside(theta, lower, upper, margin):
     return np.clip(theta, lower + gap, upper - gap)
 
 
-def _polish(t, dt, y, kinds, theta0, lower, upper, max_nfev):
+def _polish(t, dt, y, kinds, theta0, lower, upper, max_nfev, prior=None):
     """scipy.optimize.least_squares (MINPACK LM, Kaufman Jacobian) from theta0, the final word
-    on the joint fit: returns (theta, coef, cost, nfev, converged)."""
+    on the joint fit, with the prior residuals w (theta - mu) appended: returns (theta, coef,
+    cost, nfev, converged)."""
     prob = _Projection(t, dt, y, kinds)
     box = _Bounded(lower, upper)
+    mu, w = prior or (np.zeros(lower.size), np.zeros(lower.size))
+
+    def residual(u):
+        theta = box.to_external(u)
+        return np.concatenate([prob.residual(theta), w * (theta - mu)])
+
+    def jacobian(u):
+        return np.vstack([prob.jacobian(box.to_external(u)) * box.scale(u),
+                          np.diag(w * box.scale(u))])
     # Start inside the box: on a bound the transform's slope is zero and LM cannot move.
-    sol = least_squares(lambda u: prob.residual(box.to_external(u)),
-                        box.to_internal(_inside(theta0, lower, upper, 1e-6)),
-                        jac=lambda u: prob.jacobian(box.to_external(u)) * box.scale(u),
+    sol = least_squares(residual, box.to_internal(_inside(theta0, lower, upper, 1e-6)),
+                        jac=jacobian,
                         method='lm', x_scale='jac', max_nfev=max_nfev,
                         ftol=TOL, xtol=TOL, gtol=TOL)
     theta = box.to_external(sol.x)
     return theta, prob.coefficients(theta), 2.0 * sol.cost, sol.nfev, sol.status > 0
 
 
-def _multistart(t, dt, y, kinds, starts, lower, upper, max_nfev, probe_nfev=None):
+def _lm(t, dt, y, kinds, theta0, lower, upper, budget, prior=None):
+    """One compiled VarPro LM run: ((theta, coef, cost, converged), evaluations)."""
+    prior = prior or (np.zeros(lower.size), np.zeros(lower.size))
+    th, coef, cost, nfev, ok = varpro.levenberg_marquardt(
+        t, dt, y, kinds.count('osc'), kinds.count('exp'),
+        _inside(np.asarray(theta0, float), lower, upper, 0.005), lower, upper, budget,
+        TOL, TOL, TOL, prior[0], prior[1])
+    return (th, coef, cost, ok), nfev
+
+
+def _multistart(t, dt, y, kinds, starts, lower, upper, max_nfev, probe_nfev=None,
+                prior=None):
     """Compiled VarPro LM (grf_modal.varpro) from each start; every start gets probe_nfev
     evaluations (max_nfev when None) and the best then runs on to convergence.
 
-    Returns ((theta, coef, cost, converged) of the lowest cost, evaluations of all runs).
+    Returns ((theta, coef, cost, converged) of the lowest cost, evaluations of all runs, the
+    (theta, coef, cost, converged) of every run).
     """
-    n_osc, n_exp = kinds.count('osc'), kinds.count('exp')
-
-    def run(theta0, budget):
-        th, coef, cost, nfev, ok = varpro.levenberg_marquardt(
-            t, dt, y, n_osc, n_exp, _inside(np.asarray(theta0, float), lower, upper, 0.005),
-            lower, upper, budget, TOL, TOL, TOL)
-        return (th, coef, cost, ok), nfev
-
-    runs = [run(start, probe_nfev or max_nfev) for start in starts]
+    runs = [_lm(t, dt, y, kinds, start, lower, upper, probe_nfev or max_nfev, prior)
+            for start in starts]
     nfev_total = sum(n for _, n in runs)
     best = min((r for r, _ in runs), key=lambda r: r[2])
     if probe_nfev is not None and not best[3]:
-        best, nfev = run(best[0], max_nfev)
+        best, nfev = _lm(t, dt, y, kinds, best[0], lower, upper, max_nfev, prior)
         nfev_total += nfev
-    return best, nfev_total
+    return best, nfev_total, [r for r, _ in runs]
 
 
 def _best_starts(t, dt, y, kinds, candidates, lower, upper, n_best):
@@ -248,7 +295,7 @@ def _fit_stagewise(t, dt, f, i0, max_nfev):
     lo1, hi1 = np.array([A_MIN, w_lo]), np.array([0.0, W1_MAX])
     cand1 = [_pairs([0.0, -2.0, -8.0, -25.0],
                     TWO_PI * np.linspace(w_lo / TWO_PI, 1.5 / contact, 16))]
-    (th1, coef1, _, ok1), nfev1 = _multistart(
+    (th1, coef1, _, ok1), nfev1, _ = _multistart(
         ta, dt, fa, kinds1, _best_starts(ta, dt, fa, kinds1, cand1, lo1, hi1, 1), lo1, hi1,
         max_nfev)
     g1, a1, w1, p1 = _osc_params(th1[0], th1[1], coef1[0], coef1[1])
@@ -261,7 +308,7 @@ def _fit_stagewise(t, dt, f, i0, max_nfev):
     hi2 = np.array([0.0, W2_MAX, A3_MAX])
     cand2 = [_pairs([-5.0, -25.0, -70.0, -150.0], TWO_PI * np.geomspace(4.0, 60.0, 10)),
              [-8.0, -40.0, -150.0]]
-    (th2, coef2, _, ok2), nfev2 = _multistart(
+    (th2, coef2, _, ok2), nfev2, _ = _multistart(
         t, dt, resid, kinds2, _best_starts(t, dt, resid, kinds2, cand2, lo2, hi2, 2), lo2, hi2,
         max_nfev)
     g2, a2, w2, p2 = _osc_params(th2[0], th2[1], coef2[0], coef2[1])
@@ -275,12 +322,12 @@ _JOINT_LO = np.array([A_MIN, W1_MIN, A_MIN, W2_MIN, A3_MIN])
 _JOINT_HI = np.array([0.0, W1_MAX, 0.0, W2_MAX, A3_MAX])
 
 
-def _joint_bounds(stage):
+def _joint_bounds(w1, w2):
     """Box of the joint fit: the physical bounds, with modes 1 and 2 kept apart in frequency at
-    the geometric mean of their stagewise frequencies. Two modes closer than a stance's spectral
-    resolution (~1/T) are not separable: on the bundled data they cancelled each other with
-    amplitudes of ~19 peak forces, for 0.1 points of NRMSE."""
-    split = np.sqrt(stage.w1 * stage.w2) if stage.w2 > stage.w1 else 1.3 * stage.w1
+    the geometric mean of w1 and w2 (the stagewise fit's, or a prior's consensus). Two modes
+    closer than a stance's spectral resolution (~1/T) are not separable: on the bundled data
+    they cancelled each other with amplitudes of ~19 peak forces, for 0.1 points of NRMSE."""
+    split = np.sqrt(w1 * w2) if w2 > w1 else 1.3 * w1
     lo, hi = _JOINT_LO.copy(), _JOINT_HI.copy()
     hi[1] = min(hi[1], split)
     lo[3] = max(lo[3], split)
@@ -309,19 +356,48 @@ def _joint_starts(t, dt, f, stage, lo, hi, n_best=3, n_coarse=3):
                       _best_starts(t, dt, f, _JOINT_KINDS, coarse, lo, hi, n_coarse)])
 
 
-def _fit_joint(t, dt, f, stage, max_nfev, probe_nfev=PROBE_NFEV):
+def _different(theta, other) -> bool:
+    """A materially different decomposition: mode 1's natural frequency 10 % or mode 2's 30 %
+    away (theta = a1, w1, a2, w2, a3)."""
+    fn = np.hypot(theta[[0, 2]], theta[[1, 3]])
+    fo = np.hypot(other[[0, 2]], other[[1, 3]])
+    return bool(abs(fo[0] / fn[0] - 1) > 0.1 or abs(fo[1] / fn[1] - 1) > 0.3)
+
+
+def _fit_joint(t, dt, f, stage, max_nfev, prior: Prior | None = None,
+               probe_nfev=PROBE_NFEV):
     """Two-phase multi-start (every start gets probe_nfev evaluations, the best runs on to
-    convergence: most starts lead to the same basin), then least_squares from the best."""
-    lo, hi = _joint_bounds(stage)
-    best, nfev_ms = _multistart(t, dt, f, _JOINT_KINDS, _joint_starts(t, dt, f, stage, lo, hi),
-                                lo, hi, max_nfev, probe_nfev)
-    th, coef, _, nfev, ok = _polish(t, dt, f, _JOINT_KINDS, best[0], lo, hi, max_nfev)
+    convergence: most starts lead to the same basin), then least_squares from the best.
+
+    With a prior: the frequency split comes from its consensus, which is one more start, and
+    every run minimises the augmented cost. Returns (params, evaluations, converged,
+    ambiguous): ambiguous when the best materially different run, taken to convergence
+    without the prior, fits within AMBIGUOUS_PTS of NRMSE.
+    """
+    lo, hi = _joint_bounds(*((prior.mu[1], prior.mu[3]) if prior else (stage.w1, stage.w2)))
+    starts = _joint_starts(t, dt, f, stage, lo, hi)
+    pri = None
+    if prior is not None:
+        starts = np.vstack([np.clip(prior.mu, lo, hi)[None, :], starts])
+        pri = (prior.mu, prior.weights(t.size, float(np.max(f))))
+    best, nfev_ms, runs = _multistart(t, dt, f, _JOINT_KINDS, starts, lo, hi, max_nfev,
+                                      probe_nfev, pri)
+    th, coef, _, nfev, ok = _polish(t, dt, f, _JOINT_KINDS, best[0], lo, hi, max_nfev, pri)
+    rss = float(np.sum(_Projection(t, dt, f, _JOINT_KINDS).residual(th) ** 2))
+    others = sorted((r for r in runs if _different(th, r[0])), key=lambda r: r[2])
+    ambiguous = False
+    if others:
+        (_, _, alt, _), n_alt = _lm(t, dt, f, _JOINT_KINDS, others[0][0], lo, hi, max_nfev)
+        nfev += n_alt
+        peak = float(np.max(np.abs(f)))
+        gap = 100.0 * (np.sqrt(alt / t.size) - np.sqrt(rss / t.size)) / peak
+        ambiguous = bool(gap <= AMBIGUOUS_PTS)
     g1, a1, w1, p1 = _osc_params(th[0], th[1], coef[0], coef[1])
     g2, a2, w2, p2 = _osc_params(th[2], th[3], coef[2], coef[3])
     e_sum = float(coef[5])
     params = ModalParams(g1, a1, w1, p1, e_sum - stage.E2, g2, a2, w2, p2, stage.E2,
                          float(coef[4]), float(th[4]))
-    return params, nfev_ms + nfev, ok
+    return params, nfev_ms + nfev, ok, ambiguous
 
 
 def warm_up() -> float:
@@ -344,7 +420,7 @@ def _uniform(t):
 
 
 def fit_stance(t: NDArray[np.float64], f: NDArray[np.float64], *, method: str = 'joint',
-               max_nfev: int = 500) -> FitResult:
+               max_nfev: int = 500, prior: Prior | None = None) -> FitResult:
     """Fit Eq. (126) to one stance.
 
     Parameters
@@ -353,6 +429,7 @@ def fit_stance(t: NDArray[np.float64], f: NDArray[np.float64], *, method: str = 
     f : vertical GRF (N), offset removed, one value per time.
     method : 'joint' (default) or 'stagewise'.
     max_nfev : evaluation budget of each least-squares run.
+    prior : a consensus of the trial's fits (the joint method's repeatable fit); None: free.
 
     Returns
     -------
@@ -388,8 +465,9 @@ def fit_stance(t: NDArray[np.float64], f: NDArray[np.float64], *, method: str = 
         tf, dt = _uniform(ts)
         i0 = active_region_start(ts, fs)
         stage, nfev, ok = _fit_stagewise(tf, dt, fs, i0, max_nfev)
+        ambiguous = False
         if method == 'joint':
-            params, nfev2, ok = _fit_joint(tf, dt, fs, stage, max_nfev)
+            params, nfev2, ok, ambiguous = _fit_joint(tf, dt, fs, stage, max_nfev, prior)
             nfev += nfev2
         else:
             params = stage
@@ -403,4 +481,6 @@ def fit_stance(t: NDArray[np.float64], f: NDArray[np.float64], *, method: str = 
                      params=params, nrmse_pct=nrmse_pct(f, model), rmse_N=rmse,
                      iterations=int(nfev), wall_time_s=time.perf_counter() - start,
                      message='' if ok else 'least squares reached its evaluation budget',
-                     active_start_s=float(ts[i0]), stagewise=stage)
+                     active_start_s=float(ts[i0]), stagewise=stage,
+                     se=standard_errors(params, t, f), ambiguous=ambiguous,
+                     prior=prior is not None and method == 'joint')

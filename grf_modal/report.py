@@ -23,6 +23,7 @@ from grf_modal.modal_model import modes
 from grf_modal.modal_model import PARAM_NAMES
 from grf_modal.stance import segment
 from grf_modal.stance import SegmenterConfig
+from grf_modal.uncertainty import SE_NAMES
 
 G = 9.81
 
@@ -37,14 +38,18 @@ def _progress(total: int):
 
 
 def summary(rows: list[dict]) -> dict:
-    """mean and sd over fitted stances of every parameter, feature and the NRMSE."""
+    """mean, sd and robust CV (1.4826 MAD / |median|) over fitted stances of every parameter,
+    feature and the NRMSE."""
     keys = [*PARAM_NAMES, 'nrmse_pct', *FEATURE_NAMES]
     fitted = [r for r in rows if r['status'] == 'ok']
     out = {}
     for k in keys:
         v = np.array([r[k] for r in fitted if k in r and math.isfinite(r[k])])
+        med = float(np.median(v)) if v.size else 0.0
+        cv = 1.4826 * float(np.median(np.abs(v - med))) / abs(med) if med else None
         out[k] = {'mean': float(v.mean()) if v.size else None,
-                  'sd': float(v.std(ddof=1)) if v.size > 1 else None, 'n': int(v.size)}
+                  'sd': float(v.std(ddof=1)) if v.size > 1 else None, 'robust_cv': cv,
+                  'n': int(v.size)}
     return out
 
 
@@ -62,7 +67,7 @@ def by_foot(rows: list[dict]) -> dict:
 
 def write_report(path, out_dir, *, workers: int = 0, stance: int = -1,
                  method: str = 'joint', options: dict | None = None,
-                 config: SegmenterConfig | None = None) -> list[Path]:
+                 config: SegmenterConfig | None = None, prior: str = 'trial') -> list[Path]:
     """Analyse the recording at path and write stances.csv, stances.json, summary.json and
     fig27.png, overlay.png, parameters.png into out_dir; returns the paths."""
     rec = read_recording(path, **(options or {}))
@@ -71,7 +76,7 @@ def write_report(path, out_dir, *, workers: int = 0, stance: int = -1,
     workers = workers or os.cpu_count() or 1
     n_est = max(1, int(rec.duration_s / 0.3))
     results = analyse(rec, config=config, method=method, workers=workers,
-                      progress=_progress(n_est))
+                      progress=_progress(2 * n_est), prior=prior)
     rows = [r.row() for r in results]
     cols = list(rows[0]) if rows else []
     for r in rows:
@@ -149,12 +154,14 @@ def _figures(results, out: Path, chosen: int) -> list[Path]:
     idx = np.array([r.stance.index for r in fitted])
     foot = np.array([r.stance.foot for r in fitted])
     values = np.array([r.fit.params.as_array() for r in fitted])
+    errors = np.array([[r.fit.se.get(n, np.nan) for n in SE_NAMES] for r in fitted])
     for k, a in enumerate(ax.ravel()):
         for f, color in ((1, 'C0'), (2, 'C1'), (0, '0.5')):
             on = foot == f
             if on.any():
-                a.plot(idx[on], values[on, k], '.', ms=3, color=color,
-                       label=f'foot {f}' if f else 'foot unknown')
+                a.errorbar(idx[on], values[on, k], yerr=np.nan_to_num(errors[on, k]), fmt='.',
+                           ms=3, lw=0.6, color=color,
+                           label=f'foot {f}' if f else 'foot unknown')
         a.set_title(PARAM_NAMES[k], fontsize=9)
     ax[0, 0].legend(fontsize=7)
     for a in ax[-1]:

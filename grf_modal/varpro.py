@@ -168,10 +168,22 @@ def residual_jacobian(t, dt, y, theta, n_osc, n_exp):
 
 
 @_jit
-def levenberg_marquardt(t, dt, y, n_osc, n_exp, theta0, lo, hi, max_nfev, ftol, xtol, gtol):
-    """Bounded VarPro least squares from theta0 (strictly inside [lo, hi]).
+def _with_prior(jtj, grad, cost, theta, slope, mu, w):
+    """Add the prior residuals w (theta - mu) to (J^T J, J^T r, |r|^2); slope = d theta / d u."""
+    jp = w * slope
+    rp = w * (theta - mu)
+    for i in range(theta.size):
+        jtj[i, i] += jp[i] * jp[i]
+    return jtj, grad + jp * rp, cost + np.sum(rp * rp)
 
-    Returns (theta, coef, cost, nfev, converged); cost is the residual sum of squares (N^2).
+
+@_jit
+def levenberg_marquardt(t, dt, y, n_osc, n_exp, theta0, lo, hi, max_nfev, ftol, xtol, gtol,
+                        mu_prior, w_prior):
+    """Bounded VarPro least squares from theta0 (strictly inside [lo, hi]), with the prior
+    residuals w_prior (theta - mu_prior) appended (w_prior = 0: none).
+
+    Returns (theta, coef, cost, nfev, converged); cost is the augmented sum of squares (N^2).
     """
     p, m = theta0.size, 2 * n_osc + n_exp + 1
     half = 0.5 * (hi - lo)
@@ -183,6 +195,7 @@ def levenberg_marquardt(t, dt, y, n_osc, n_exp, theta0, lo, hi, max_nfev, ftol, 
     if not ok:
         return theta, coef, np.inf, nfev, False
     jtj, grad = _normal_equations(t, phi, coef, low, d, n_osc, n_exp, r, half * np.cos(u))
+    jtj, grad, cost = _with_prior(jtj, grad, cost, theta, half * np.cos(u), mu_prior, w_prior)
     diag = np.sqrt(np.maximum(np.diag(jtj), 1e-300))
     mu = 1e-3                   # Marquardt damping, relative to the scaling diag**2
     nu = 2.0
@@ -205,6 +218,7 @@ def levenberg_marquardt(t, dt, y, n_osc, n_exp, theta0, lo, hi, max_nfev, ftol, 
         theta_new = lo + half * (np.sin(u_new) + 1.0)
         r_new, cost_new, coef_new, low_new, d_new, ok_new = _evaluate(
             t, dt, y, theta_new, n_osc, n_exp, phi)
+        cost_new += np.sum((w_prior * (theta_new - mu_prior)) ** 2)
         nfev += 1
         # Reductions of |r|^2, relative to it: actual, and predicted by the linear model.
         pred = -np.sum(step * grad) + mu * np.sum((diag * step) ** 2)
@@ -217,6 +231,8 @@ def levenberg_marquardt(t, dt, y, n_osc, n_exp, theta0, lo, hi, max_nfev, ftol, 
             u, theta, r, cost, coef = u_new, theta_new, r_new, cost_new, coef_new
             jtj, grad = _normal_equations(t, phi, coef, low_new, d_new, n_osc, n_exp, r,
                                           half * np.cos(u))
+            jtj, grad, _ = _with_prior(jtj, grad, 0.0, theta, half * np.cos(u), mu_prior,
+                                       w_prior)
             diag = np.maximum(diag, np.sqrt(np.maximum(np.diag(jtj), 1e-300)))
             mu *= max(1.0 / 3.0, 1.0 - (2.0 * ratio - 1.0) ** 3)
             nu = 2.0

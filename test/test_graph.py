@@ -10,12 +10,12 @@ import pytest
 
 from grf_modal.batch import analyse
 from grf_modal.io.codec import MODES_FIELDS
-from grf_modal.io.recording import Recording
+from grf_modal.io.csv_reader import read_csv
 from grf_modal.modal_model import PARAM_NAMES
 from grf_modal.procs import Graph
 from grf_modal.procs import ROOT
 from grf_modal.procs import wait_graph
-from grf_modal.stamps import roundtrip
+from grf_modal.synthetic import resample
 
 PIPE_TOPICS = {'/force_plate/wrench': 2, '/stance/window': 2, '/stance/modes': 1,
                '/model/wrench': 1}
@@ -70,28 +70,45 @@ def run_pipeline(tmp_path, source: list[str], source_node: str, bag: Path, last_
 
 
 @pytest.fixture(scope='module')
-def live_bag(tmp_path_factory):
-    """The bundled real data played at 2x (2 kHz) through player -> segmenter -> decomposer,
-    recorded; the bag keeps that timing (replay at rate 1 is 2 kHz again)."""
+def trial_2k(tmp_path_factory, treadmill):
+    """The bundled real trial resampled to 2 kHz, as a CSV (the stamps as a lab writes them)."""
+    t, f = resample(treadmill.t, treadmill.fz, 2000.0)
+    path = tmp_path_factory.mktemp('trial') / 'trial_2000Hz.csv'
+    np.savetxt(path, np.column_stack([t, f]), delimiter=',', header='time_s,fz_N',
+               comments='', fmt=['%.4f', '%.6f'])
+    return path
+
+
+@pytest.fixture(scope='module')
+def live_bag(tmp_path_factory, trial_2k):
+    """The 2 kHz trial played in real time through player -> segmenter -> decomposer,
+    recorded."""
     tmp = tmp_path_factory.mktemp('live')
     bag = tmp / 'bag'
-    g = run_pipeline(tmp, ['wait_for_subscribers:=2', 'rate:=2.0'], 'player', bag,
+    g = run_pipeline(tmp, ['wait_for_subscribers:=2', f'file:={trial_2k}'], 'player', bag,
                      'stance 94:')
     return bag, g
 
 
-def test_every_stance_arrives_and_fits_equal_the_offline_core(live_bag, treadmill):
+def test_every_stance_arrives_and_fits_equal_grf_modal_fit(live_bag, trial_2k):
+    """The live graph gives what `grf-modal fit --prior running` gives on the same CSV, to
+    1e-9: the same stances (edges compared in ns) and the same running-consensus fits."""
     bag, _ = live_bag
     msgs = read_bag(bag)
-    assert len(msgs['/force_plate/wrench']) == treadmill.t.size
-    # offline: the same samples, with the stamps as they travel (ns rounding)
-    rec = Recording(t=np.array([roundtrip(t) for t in treadmill.t]), fz=treadmill.fz)
-    offline = {r.stance.index: r.fit.params.as_array() for r in analyse(rec) if r.fit}
+    rec = read_csv(trial_2k)
+    assert len(msgs['/force_plate/wrench']) == rec.t.size
+    offline = {r.stance.index: r for r in analyse(rec, prior='running') if r.fit}
     online = modes_of(msgs['/stance/modes'])
     assert sorted(online) == sorted(offline)
     assert len(online) == 94
-    for index, params in offline.items():
-        np.testing.assert_allclose(online[index], params, rtol=1e-9, atol=1e-9)
+    for index, r in offline.items():
+        np.testing.assert_allclose(online[index], r.fit.params.as_array(), rtol=1e-9,
+                                   atol=1e-9)
+    windows = {int(m.data[1]): m for m in msgs['/stance/window']}
+    for index, r in offline.items():
+        field = {d.label: windows[index].data[d.stride] for d in windows[index].layout.dim}
+        assert (field['touchdown_s'], field['liftoff_s']) == (r.stance.touchdown_s,
+                                                              r.stance.liftoff_s)
     assert len(msgs['/stance/window']) == 96          # 94 + 2 partial, flagged
 
 

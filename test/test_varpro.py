@@ -7,6 +7,7 @@ from grf_modal import varpro
 RATE = 1000.0
 THETA = np.array([-2.0, 2 * np.pi * 3.5, -40.0, 2 * np.pi * 17.0, -60.0])   # a1 w1 a2 w2 a3
 COEF = np.array([900.0, -300.0, 250.0, 120.0, 400.0, 800.0])              # A1 B1 A2 B2 C3 E
+NONE = np.zeros(5)                                                          # no prior
 
 
 def basis(t, theta):
@@ -80,10 +81,28 @@ def test_levenberg_marquardt_recovers_theta_from_a_perturbed_start():
     hi = np.array([0.0, 75.0, 0.0, 750.0, -1.0])
     start = THETA * np.array([1.5, 0.9, 0.8, 1.06, 1.3])
     theta, coef, cost, nfev, ok = varpro.levenberg_marquardt(
-        t, 1.0 / RATE, y, 2, 1, start, lo, hi, 500, 1e-10, 1e-10, 1e-10)
+        t, 1.0 / RATE, y, 2, 1, start, lo, hi, 500, 1e-10, 1e-10, 1e-10, NONE, NONE)
     assert ok
     np.testing.assert_allclose(theta, THETA, rtol=1e-6)
     np.testing.assert_allclose(coef, COEF, rtol=1e-5)
+
+
+def test_prior_residuals_pull_theta_to_the_consensus_in_proportion_to_their_weight():
+    """Clean data at THETA, prior centred 10 % away: no weight gives THETA back, a dominant
+    weight gives the prior's centre, and the returned cost includes the prior's residuals."""
+    t, y = stance()
+    lo = np.array([-400.0, 2.0, -400.0, 20.0, -2000.0])
+    hi = np.array([0.0, 75.0, 0.0, 750.0, -1.0])
+    mu = THETA * 1.1
+
+    def fit(w):
+        return varpro.levenberg_marquardt(t, 1.0 / RATE, y, 2, 1, THETA.copy(), lo, hi, 500,
+                                          1e-12, 1e-12, 1e-12, mu, np.full(5, w))
+    free, strong = fit(0.0), fit(1e7)
+    np.testing.assert_allclose(free[0], THETA, rtol=1e-6)
+    np.testing.assert_allclose(strong[0], mu, rtol=1e-4)
+    r, _, _ = varpro.residual_jacobian(t, 1.0 / RATE, y, strong[0], 2, 1)
+    assert strong[2] == pytest.approx(r @ r + np.sum((1e7 * (strong[0] - mu)) ** 2), rel=1e-9)
 
 
 def test_levenberg_marquardt_stays_inside_its_bounds():
@@ -93,6 +112,7 @@ def test_levenberg_marquardt_stays_inside_its_bounds():
     y = 1000.0 * np.exp(3.0 * t) * np.sin(15.0 * t + 0.3) + 500.0
     lo, hi = np.array([-400.0, 2.0]), np.array([0.0, 75.0])
     theta, _, _, _, _ = varpro.levenberg_marquardt(
-        t, 1.0 / RATE, y, 1, 0, np.array([-5.0, 12.0]), lo, hi, 500, 1e-8, 1e-8, 1e-8)
+        t, 1.0 / RATE, y, 1, 0, np.array([-5.0, 12.0]), lo, hi, 500, 1e-8, 1e-8, 1e-8,
+        np.zeros(2), np.zeros(2))
     assert lo[0] <= theta[0] <= hi[0]
     assert theta[0] > -0.05

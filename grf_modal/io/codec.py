@@ -12,12 +12,14 @@ from grf_modal.errors import CodecError
 from grf_modal.fit_status import STATUSES
 from grf_modal.modal_model import FEATURE_NAMES
 from grf_modal.modal_model import PARAM_NAMES
+from grf_modal.uncertainty import SE_NAMES
 
 WINDOW_HEAD = ('stream', 'index', 'touchdown_s', 'liftoff_s', 'rate_hz', 'offset_N', 'flags',
                'foot', 'flight_noise_N')
 WINDOW_ARRAYS = ('t_s', 'fz_N')
 MODES_FIELDS = ('index', 'touchdown_s', 'liftoff_s', *PARAM_NAMES, 'nrmse_pct', 'rmse_N',
-                'fit_ms', 'status', 'iterations', 'flags', 'foot', *FEATURE_NAMES)
+                'fit_ms', 'status', 'iterations', 'flags', 'foot', *FEATURE_NAMES, *SE_NAMES,
+                'ambiguous', 'prior')
 COMPARISON_FIELDS = ('index', 'touchdown_s', 'lpm_nrmse_pct', 'modal_nrmse_pct')
 
 
@@ -84,4 +86,6 @@ def modes_fields(index, touchdown_s, liftoff_s, flags, fit, feats: dict | None,
                 'iterations': fit.iterations, 'flags': flags, 'foot': foot})
     feats = feats or {}
     out.update({name: feats.get(name, float('nan')) for name in FEATURE_NAMES})
+    out.update({name: fit.se.get(name, float('nan')) for name in SE_NAMES})
+    out.update({'ambiguous': float(fit.ambiguous), 'prior': float(fit.prior)})
     return out

@@ -19,7 +19,9 @@ from std_msgs.msg import Float64MultiArray
 
 from grf_modal.errors import CodecError
 from grf_modal.errors import ConfigError
+from grf_modal.consensus import RunningConsensus
 from grf_modal.fitting import fit_stance
+from grf_modal.fitting import Prior
 from grf_modal.fitting import METHODS
 from grf_modal.fitting import warm_up
 from grf_modal.io.wrench_cdr import pack
@@ -49,6 +51,10 @@ class DecomposerConfig:
     max_nfev: int = 500
     queue_depth: int = 1000
     ledger: str = ''
+    prior: str = 'running'
+    prior_window: int = 20
+    prior_min_stances: int = 5
+    prior_weight: float = Prior.weight
 
     def validate(self) -> DecomposerConfig:
         if self.method not in METHODS:
@@ -57,6 +63,15 @@ class DecomposerConfig:
             raise ConfigError(f'max_nfev must be >= 10, got {self.max_nfev}')
         if self.queue_depth < 100:
             raise ConfigError(f'queue_depth must be >= 100, got {self.queue_depth}')
+        if self.prior not in ('running', 'none'):
+            raise ConfigError(f"prior must be 'running' or 'none', got {self.prior!r}")
+        if self.prior_window < 1:
+            raise ConfigError(f'prior_window must be >= 1, got {self.prior_window}')
+        if not 1 <= self.prior_min_stances <= self.prior_window:
+            raise ConfigError(f'prior_min_stances must be >= 1 and <= prior_window, got '
+                              f'{self.prior_min_stances}')
+        if not self.prior_weight > 0:
+            raise ConfigError(f'prior_weight must be > 0, got {self.prior_weight}')
         return self
 
 
@@ -68,6 +83,10 @@ DESCRIPTIONS = {
     'queue_depth': 'windows the subscription holds while the fit kernels load (>= 100)',
     'ledger': "file of the stances published ('' = $ROS_HOME/grf_modal/<node>.ledger, "
               "'none' = memory only)",
+    'prior': "'running' (a weak prior toward each foot's consensus) or 'none' (free fit)",
+    'prior_window': 'stances of a foot in its running consensus',
+    'prior_min_stances': 'a foot is fitted free until it has this many stances',
+    'prior_weight': 'pull of the prior (1 width costs weight x (2 % of peak)^2 per sample)',
 }
 
 
@@ -83,6 +102,8 @@ class Decomposer(GrfNode):
             self.ledger = Ledger(path)
         except OSError as exc:
             raise ConfigError(f'ledger: {exc}') from None
+        self.consensus = RunningConsensus(cfg.prior_window, cfg.prior_min_stances,
+                                          cfg.prior_weight)
         self.modes_pub = self.matched_publisher(Float64MultiArray, 'stance/modes', stance_qos())
         self.model_pub = self.matched_publisher(WrenchStamped, 'model/wrench', stream_qos(1000))
         self.subs = [self.create_subscription(
@@ -92,6 +113,10 @@ class Decomposer(GrfNode):
         self.get_logger().info(f'fitting stance/window with the {cfg.method} method '
                                f'({len(self.ledger)} stances already published, ledger '
                                f'{path or "in memory"})')
+
+    def on_config(self, config):
+        self.consensus.reconfigure(config.prior_window, config.prior_min_stances,
+                                   config.prior_weight)
 
     def _on_volatile(self, _event):
         """A volatile publisher of windows (a user's script) cannot match the transient_local
@@ -117,12 +142,15 @@ class Decomposer(GrfNode):
         if key in self.ledger:
             self.diagnostics.count('skipped_already_published')
             return
+        foot = int(w['foot'])
+        prior = self.consensus.prior(foot) if self.config.prior == 'running' else None
         fit = fit_stance(w['t_s'], w['fz_N'], method=self.config.method,
-                         max_nfev=self.config.max_nfev)
+                         max_nfev=self.config.max_nfev, prior=prior)
+        self.consensus.add(foot, fit)
         feats = features(fit.params, w['liftoff_s'] - w['touchdown_s']) if fit.ok else None
         self.ledger.add(key)             # first: a kill between the two loses, never repeats
         self.modes_pub.publish(array_msg(encode(modes_fields(
-            index, w['touchdown_s'], w['liftoff_s'], flags, fit, feats, int(w['foot'])))))
+            index, w['touchdown_s'], w['liftoff_s'], flags, fit, feats, foot))))
         self.diagnostics.count('stances_fitted' if fit.ok else 'fit_failures')
         self.diagnostics.count('fit_ms_total', 1e3 * fit.wall_time_s)
         if not fit.ok:

@@ -1,0 +1,55 @@
+"""Consensus priors that make the modal decomposition repeatable from stance to stance.
+
+The free 12-parameter fit is ill-conditioned: nearly equivalent decompositions lie within a
+few hundredths of a point of NRMSE, and the optimum jumps between them from one stance to the
+next. Each foot of one runner at one speed has its own modes, so the fits of a foot's earlier
+stances say where its modes are; a weak prior toward their consensus (grf_modal.fitting.Prior)
+picks the decomposition that agrees with them where the data cannot tell.
+
+* ``trial_priors`` (offline, two passes): the per-foot consensus of a whole trial's free fits.
+* ``RunningConsensus`` (online): the per-foot consensus of the last ``window`` fits; a foot's
+  first ``min_stances`` stances are fitted free.
+"""
+from __future__ import annotations
+
+from collections import deque
+
+from grf_modal.fitting import FitResult
+from grf_modal.fitting import Prior
+
+PRIOR_MODES = ('trial', 'running', 'none')
+
+
+def trial_priors(feet: list[int], fits: list[FitResult | None], *,
+                 weight: float = Prior.weight) -> dict[int, Prior]:
+    """foot -> Prior from the fitted stances of that foot (feet without a fit get none)."""
+    out = {}
+    for foot in sorted(set(feet)):
+        params = [f.params for f, ft in zip(fits, feet) if ft == foot and f is not None and f.ok]
+        if params:
+            out[foot] = Prior.from_params(params, weight)
+    return out
+
+
+class RunningConsensus:
+    """Per-foot consensus of the last `window` fits (foot 0, unknown, has none)."""
+
+    def __init__(self, window: int = 20, min_stances: int = 5, weight: float = Prior.weight):
+        self.window, self.min_stances, self.weight = window, min_stances, weight
+        self._fits: dict[int, deque] = {}
+
+    def reconfigure(self, window: int, min_stances: int, weight: float) -> None:
+        """New settings; the most recent fits are kept."""
+        self.window, self.min_stances, self.weight = window, min_stances, weight
+        self._fits = {f: deque(q, maxlen=window) for f, q in self._fits.items()}
+
+    def prior(self, foot: int) -> Prior | None:
+        """The prior for the next stance of foot, None while it has too few fits."""
+        fits = self._fits.get(foot, ())
+        if foot == 0 or len(fits) < self.min_stances:
+            return None
+        return Prior.from_params(list(fits), self.weight)
+
+    def add(self, foot: int, fit: FitResult) -> None:
+        if foot and fit.ok:
+            self._fits.setdefault(foot, deque(maxlen=self.window)).append(fit.params)

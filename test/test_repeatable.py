@@ -1,0 +1,136 @@
+"""Repeatable modes: standard errors, the ambiguity flag, the consensus prior, and the same
+runner's modes stance after stance (per foot) on the bundled trial and its stress cases."""
+import numpy as np
+import pytest
+
+from grf_modal.batch import analyse
+from grf_modal.consensus import RunningConsensus
+from grf_modal.fitting import fit_stance
+from grf_modal.fitting import Prior
+from grf_modal.io.recording import Recording
+from grf_modal.modal_model import damped_mode_properties
+from grf_modal.modal_model import evaluate
+from grf_modal.reference import THESIS_STANCES
+from grf_modal.reference import thesis_params
+from grf_modal.reference import thesis_stance
+from grf_modal.synthetic import stress_cases
+from grf_modal.uncertainty import SE_NAMES
+
+
+def robust_cv(x):
+    x = np.asarray(x)
+    med = np.median(x)
+    return 1.4826 * np.median(np.abs(x - med)) / med
+
+
+def per_foot(results, foot):
+    fits = [r.fit for r in results if r.fit is not None and r.stance.foot == foot]
+    fn1 = [damped_mode_properties(f.params.a1, f.params.w1)[0] for f in fits]
+    fn2 = [damped_mode_properties(f.params.a2, f.params.w2)[0] for f in fits]
+    return np.array(fn1), np.array(fn2), np.array([f.nrmse_pct for f in fits])
+
+
+@pytest.mark.parametrize('name', THESIS_STANCES)
+def test_clean_thesis_curves_give_back_their_own_frequencies_and_decays(name):
+    """The fit of a Table 15-20 curve recovers its omegas and decay rates to 1e-3 relative
+    (a decay rate of zero to 1e-3 /s); where the table has no third mode (G3 = 0, Wojtusch)
+    a3 has no meaning and G3 is below 0.1 % of the peak instead."""
+    t, f, _ = thesis_stance(name)
+    got, want = fit_stance(t, f).params, thesis_params(name)
+    keys = ('w1', 'w2', 'a1', 'a2') + (('a3',) if want.G3 else ())
+    for key in keys:
+        assert getattr(got, key) == pytest.approx(getattr(want, key), rel=1e-3, abs=1e-3), key
+    if not want.G3:
+        assert abs(got.G3) <= 1e-3 * f.max()
+
+
+@pytest.mark.parametrize('name', ['tongen_wunderlich_avg10', 'derrick_2000'])
+def test_standard_errors_cover_the_truth_and_scale_with_the_noise(name):
+    """1 % and 0.25 % white noise on a thesis curve: every nonlinear parameter has a finite
+    standard error and the truth lies within 4 of them; se_E2 is NaN (E2 is the stagewise
+    split, not estimated: se_E1 is the error of E1 + E2). Where the problem is well
+    conditioned (Tongen & Wunderlich), a quarter of the noise gives a quarter of the error
+    (+-30 %); Derrick's mode 1 (1.1 Hz, decaying as fast as it turns) is barely identified
+    at 1 % noise (se(w1) > w1), which is the point of reporting it."""
+    t, f, _ = thesis_stance(name)
+    noise = np.random.default_rng(7).normal(0, 0.01 * f.max(), f.size)
+    big, small = fit_stance(t, f + noise), fit_stance(t, f + noise / 4)
+    truth = thesis_params(name)
+    assert np.isnan(big.se['se_E2'])
+    for key in ('w1', 'a1', 'w2', 'a2', 'a3'):
+        se_big, se_small = big.se[f'se_{key}'], small.se[f'se_{key}']
+        assert np.isfinite(se_big) and se_big > 0
+        assert abs(getattr(big.params, key) - getattr(truth, key)) <= 4 * se_big, key
+        assert abs(getattr(small.params, key) - getattr(truth, key)) <= 4 * se_small, key
+        if name == 'tongen_wunderlich_avg10':
+            assert se_small / se_big == pytest.approx(0.25, rel=0.3), key
+    e_sum = truth.E1 + truth.E2
+    assert abs(big.params.E1 + big.params.E2 - e_sum) <= 4 * big.se['se_E1']
+
+
+def test_a_stance_with_two_equivalent_decompositions_is_flagged_ambiguous():
+    """The sum of two fitted real-like decompositions is not ambiguous when clean; an exactly
+    degenerate case -- two mode-2 frequencies that fit equally (a pure mode-1 stance, where
+    mode 2 fits only noise) -- is."""
+    t = np.arange(0, 0.25, 0.001)
+    clean = evaluate(thesis_params('wojtusch_female_4mps'), t)
+    assert not fit_stance(t, clean).ambiguous
+    one_mode = 1800 * np.sin(np.pi * t / 0.25) + np.random.default_rng(3).normal(0, 20, t.size)
+    assert fit_stance(t, one_mode).ambiguous
+
+
+@pytest.fixture(scope='module')
+def bundled(treadmill):
+    return {prior: analyse(treadmill, prior=prior, workers=2) for prior in ('none', 'trial')}
+
+
+def test_repeatable_fit_keeps_each_foots_modes_steady(bundled):
+    """Bundled trial, within each foot: robust CV of f_n1 <= 0.05 and of f_n2 <= 0.10, >= 95 %
+    of f_n2 within +-30 % of the foot's median; the median NRMSE rises <= 0.10 points over
+    the free fit; every stance has standard errors."""
+    free_nrmse = np.median([r.fit.nrmse_pct for r in bundled['none'] if r.fit])
+    for foot in (1, 2):
+        fn1, fn2, nrmse = per_foot(bundled['trial'], foot)
+        assert robust_cv(fn1) <= 0.05 and robust_cv(fn2) <= 0.10, foot
+        assert np.mean(np.abs(fn2 / np.median(fn2) - 1) <= 0.3) >= 0.95
+    trial = [r.fit for r in bundled['trial'] if r.fit]
+    assert np.median([f.nrmse_pct for f in trial]) <= free_nrmse + 0.10
+    assert all(f.prior and np.isfinite(f.se['se_w2']) for f in trial)
+
+
+def test_free_fit_is_what_prior_none_gives(bundled, treadmill):
+    free = [r.fit for r in bundled['none'] if r.fit]
+    assert not any(f.prior for f in free)
+    s = next(r.stance for r in bundled['none'] if r.fit)
+    assert fit_stance(s.t, s.fz).params == free[0].params
+
+
+@pytest.mark.parametrize('case', ['lowpass30_500Hz_drift', 'resampled_2000Hz_vibration_40N_drift'])
+def test_stress_cases_do_not_split_mode_2_into_families(treadmill, case):
+    t, f, _ = stress_cases(treadmill.t, treadmill.fz)[case]
+    rec = Recording(t=t, fz=f)
+    free = np.median([r.fit.nrmse_pct for r in analyse(rec, prior='none', workers=2) if r.fit])
+    results = analyse(rec, workers=2)
+    for foot in (1, 2):
+        fn1, fn2, _ = per_foot(results, foot)
+        assert robust_cv(fn1) <= 0.05 and robust_cv(fn2) <= 0.10, foot
+        assert np.mean(np.abs(fn2 / np.median(fn2) - 1) <= 0.3) >= 0.95
+    assert np.median([r.fit.nrmse_pct for r in results if r.fit]) <= free + 0.10
+
+
+def test_running_consensus_fits_a_foots_first_stances_free():
+    consensus = RunningConsensus(window=3, min_stances=2)
+    t, f, _ = thesis_stance('derrick_2000')
+    fit = fit_stance(t, f)
+    assert consensus.prior(1) is None
+    consensus.add(1, fit)
+    consensus.add(2, fit)
+    assert consensus.prior(1) is None
+    consensus.add(1, fit)
+    prior = consensus.prior(1)
+    assert isinstance(prior, Prior) and prior.mu[1] == pytest.approx(fit.params.w1)
+    assert consensus.prior(0) is None and consensus.prior(2) is None
+
+
+def test_se_names_cover_every_parameter():
+    assert len(SE_NAMES) == 12 and SE_NAMES[0] == 'se_G1'
