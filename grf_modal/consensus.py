@@ -7,7 +7,8 @@ stances say where its modes are; a weak prior toward their consensus (grf_modal.
 picks the decomposition that agrees with them where the data cannot tell.
 
 * ``trial_priors`` (offline, two passes): the per-foot consensus of a whole trial's free fits.
-* ``RunningConsensus`` (online): the per-foot consensus of the last ``window`` fits; a foot's
+* ``RunningConsensus`` (online): the per-foot consensus of the last ``window`` free fits (every
+  prior fit carries its free one: a consensus of prior fits would reinforce itself); a foot's
   first ``min_stances`` stances are fitted free.
 """
 from __future__ import annotations
@@ -25,7 +26,7 @@ def trial_priors(feet: list[int], fits: list[FitResult | None], *,
     """foot -> Prior from the fitted stances of that foot (feet without a fit get none)."""
     out = {}
     for foot in sorted(set(feet)):
-        params = [f.params for f, ft in zip(fits, feet) if ft == foot and f is not None and f.ok]
+        params = [f.free for f, ft in zip(fits, feet) if ft == foot and f is not None and f.ok]
         if params:
             out[foot] = Prior.from_params(params, weight)
     return out
@@ -52,4 +53,4 @@ class RunningConsensus:
 
     def add(self, foot: int, fit: FitResult) -> None:
         if foot and fit.ok:
-            self._fits.setdefault(foot, deque(maxlen=self.window)).append(fit.params)
+            self._fits.setdefault(foot, deque(maxlen=self.window)).append(fit.free)

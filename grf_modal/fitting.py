@@ -76,24 +76,31 @@ class Prior:
     w (theta - mu) of the variable-projection least squares.
 
     Widths: 15 % of the consensus for w1 and w2, 20/s for a1 and a2, max(30 %, 20/s) for a3.
-    Weight: a deviation of one width costs what raising the RMSE by `weight` times 2 % of the
-    peak force would (sum of squares n (0.02 peak)^2 weight), so the prior's pull scales with
-    the stance's own data.
+    Weight: a deviation of one width costs `weight` times the free fit's own sum of squares
+    (n rmse_free^2 weight), so the prior pulls as hard on a clean low-passed stance as on a
+    raw one: it decides only between decompositions the data cannot tell apart.
     """
 
     mu: NDArray[np.float64]
-    weight: float = 0.2
+    weight: float = 0.25
 
     @classmethod
-    def from_params(cls, params: list[ModalParams], weight: float = 0.2) -> Prior:
-        """The consensus (median) of the nonlinear parameters of params."""
+    def from_params(cls, params: list[ModalParams], weight: float = 0.25) -> Prior:
+        """The consensus of params: the median of the nonlinear parameters over the largest
+        family, the fits whose mode-2 natural frequency lies within 30 % of the value that has
+        the most others within 30 % (free fits of one foot can split into two families of
+        nearly equivalent decompositions; a median across both would lie in neither)."""
         theta = np.array([[getattr(p, n) for n in THETA_NAMES] for p in params])
-        return cls(np.median(theta, axis=0), weight)
+        fn2 = np.hypot(theta[:, 2], theta[:, 3])
+        near = np.abs(fn2[None, :] / fn2[:, None] - 1.0) <= 0.3
+        family = near[int(np.argmax(near.sum(axis=1)))]
+        return cls(np.median(theta[family], axis=0), weight)
 
-    def weights(self, n: int, peak: float) -> NDArray[np.float64]:
+    def weights(self, rss_free: float) -> NDArray[np.float64]:
+        """w of the prior residuals w (theta - mu), given the free fit's sum of squares."""
         mu = self.mu
         width = np.array([20.0, 0.15 * mu[1], 20.0, 0.15 * mu[3], max(0.3 * abs(mu[4]), 20.0)])
-        return np.sqrt(self.weight * n) * 0.02 * peak / width
+        return np.sqrt(self.weight * rss_free) / width
 
 
 @dataclass(frozen=True)
@@ -113,6 +120,7 @@ class FitResult:
     se: dict = field(default_factory=dict, repr=False)   # se_<name>, grf_modal.uncertainty
     ambiguous: bool = False       # a materially different decomposition fits within 0.05 pts
     prior: bool = False           # fitted with a consensus prior
+    free: ModalParams | None = field(default=None, repr=False)   # the fit without the prior
 
     @property
     def ok(self) -> bool:
@@ -364,40 +372,49 @@ def _different(theta, other) -> bool:
     return bool(abs(fo[0] / fn[0] - 1) > 0.1 or abs(fo[1] / fn[1] - 1) > 0.3)
 
 
+def _params(th, coef, e2) -> ModalParams:
+    """ModalParams of a joint solution (theta, coef), E2 kept at e2 (E1 = E - e2)."""
+    g1, a1, w1, p1 = _osc_params(th[0], th[1], coef[0], coef[1])
+    g2, a2, w2, p2 = _osc_params(th[2], th[3], coef[2], coef[3])
+    return ModalParams(g1, a1, w1, p1, float(coef[5]) - e2, g2, a2, w2, p2, e2,
+                       float(coef[4]), float(th[4]))
+
+
 def _fit_joint(t, dt, f, stage, max_nfev, prior: Prior | None = None,
                probe_nfev=PROBE_NFEV):
     """Two-phase multi-start (every start gets probe_nfev evaluations, the best runs on to
-    convergence: most starts lead to the same basin), then least_squares from the best.
+    convergence: most starts lead to the same basin), then least_squares from the best: the
+    free fit. With a prior, a second multi-start minimises the augmented cost from the free
+    fit, the consensus and the two best materially different free runs, in the box split at
+    the consensus frequencies, and least_squares polishes it.
 
-    With a prior: the frequency split comes from its consensus, which is one more start, and
-    every run minimises the augmented cost. Returns (params, evaluations, converged,
-    ambiguous): ambiguous when the best materially different run, taken to convergence
-    without the prior, fits within AMBIGUOUS_PTS of NRMSE.
+    Returns (params, free params, evaluations, converged, ambiguous): ambiguous when the best
+    materially different free run, taken to convergence, fits within AMBIGUOUS_PTS of the
+    free fit's NRMSE.
     """
-    lo, hi = _joint_bounds(*((prior.mu[1], prior.mu[3]) if prior else (stage.w1, stage.w2)))
-    starts = _joint_starts(t, dt, f, stage, lo, hi)
-    pri = None
-    if prior is not None:
-        starts = np.vstack([np.clip(prior.mu, lo, hi)[None, :], starts])
-        pri = (prior.mu, prior.weights(t.size, float(np.max(f))))
-    best, nfev_ms, runs = _multistart(t, dt, f, _JOINT_KINDS, starts, lo, hi, max_nfev,
-                                      probe_nfev, pri)
-    th, coef, _, nfev, ok = _polish(t, dt, f, _JOINT_KINDS, best[0], lo, hi, max_nfev, pri)
-    rss = float(np.sum(_Projection(t, dt, f, _JOINT_KINDS).residual(th) ** 2))
+    lo, hi = _joint_bounds(stage.w1, stage.w2)
+    best, nfev, runs = _multistart(t, dt, f, _JOINT_KINDS,
+                                   _joint_starts(t, dt, f, stage, lo, hi), lo, hi, max_nfev,
+                                   probe_nfev)
+    th, coef, rss, n, ok = _polish(t, dt, f, _JOINT_KINDS, best[0], lo, hi, max_nfev)
+    nfev += n
+    free = _params(th, coef, stage.E2)
     others = sorted((r for r in runs if _different(th, r[0])), key=lambda r: r[2])
     ambiguous = False
     if others:
-        (_, _, alt, _), n_alt = _lm(t, dt, f, _JOINT_KINDS, others[0][0], lo, hi, max_nfev)
-        nfev += n_alt
-        peak = float(np.max(np.abs(f)))
-        gap = 100.0 * (np.sqrt(alt / t.size) - np.sqrt(rss / t.size)) / peak
+        (_, _, alt, _), n = _lm(t, dt, f, _JOINT_KINDS, others[0][0], lo, hi, max_nfev)
+        nfev += n
+        gap = 100.0 * (np.sqrt(alt / t.size) - np.sqrt(rss / t.size)) / float(np.max(f))
         ambiguous = bool(gap <= AMBIGUOUS_PTS)
-    g1, a1, w1, p1 = _osc_params(th[0], th[1], coef[0], coef[1])
-    g2, a2, w2, p2 = _osc_params(th[2], th[3], coef[2], coef[3])
-    e_sum = float(coef[5])
-    params = ModalParams(g1, a1, w1, p1, e_sum - stage.E2, g2, a2, w2, p2, stage.E2,
-                         float(coef[4]), float(th[4]))
-    return params, nfev_ms + nfev, ok, ambiguous
+    if prior is None:
+        return free, free, nfev, ok, ambiguous
+    lo, hi = _joint_bounds(prior.mu[1], prior.mu[3])
+    pri = (prior.mu, prior.weights(rss))
+    starts = np.vstack([th, prior.mu] + [r[0] for r in others[:2]])
+    best, n, _ = _multistart(t, dt, f, _JOINT_KINDS, np.clip(starts, lo, hi), lo, hi,
+                             max_nfev, probe_nfev, pri)
+    th, coef, _, n2, ok = _polish(t, dt, f, _JOINT_KINDS, best[0], lo, hi, max_nfev, pri)
+    return _params(th, coef, stage.E2), free, nfev + n + n2, ok, ambiguous
 
 
 def warm_up() -> float:
@@ -465,9 +482,10 @@ def fit_stance(t: NDArray[np.float64], f: NDArray[np.float64], *, method: str = 
         tf, dt = _uniform(ts)
         i0 = active_region_start(ts, fs)
         stage, nfev, ok = _fit_stagewise(tf, dt, fs, i0, max_nfev)
-        ambiguous = False
+        ambiguous, free = False, None
         if method == 'joint':
-            params, nfev2, ok, ambiguous = _fit_joint(tf, dt, fs, stage, max_nfev, prior)
+            params, free, nfev2, ok, ambiguous = _fit_joint(tf, dt, fs, stage, max_nfev,
+                                                            prior)
             nfev += nfev2
         else:
             params = stage
@@ -483,4 +501,4 @@ def fit_stance(t: NDArray[np.float64], f: NDArray[np.float64], *, method: str = 
                      message='' if ok else 'least squares reached its evaluation budget',
                      active_start_s=float(ts[i0]), stagewise=stage,
                      se=standard_errors(params, t, f), ambiguous=ambiguous,
-                     prior=prior is not None and method == 'joint')
+                     prior=prior is not None and method == 'joint', free=free or params)
