@@ -2,8 +2,9 @@
 
 1. the highest sample rate the runner -> segmenter link sustains with zero loss, against a
    plain rclpy subscriber with a trivial callback (the baseline) in the same run;
-2. latency from a stance's liftoff sample to its stance/modes message (p50/p99);
-3. recorder loss at 2.5 kHz.
+2. recorder loss at 2.5 kHz.
+
+(The latency from a liftoff to its stance/modes message is bench/latency.py.)
 
     python bench/stream.py [--rates 1000,2500,5000]
 """
@@ -15,7 +16,6 @@ import sys
 import tempfile
 import time
 
-import numpy as np
 
 from grf_modal.procs import Graph
 from grf_modal.procs import ROOT
@@ -56,29 +56,6 @@ def loss(tmp, rate_hz, node):
     return 1.0 - got / sent, achieved
 
 
-def latency(tmp):
-    g = Graph(tmp / 'latency')
-    g.tmp.mkdir(parents=True, exist_ok=True)
-    try:
-        g.start('segmenter')
-        g.start('decomposer')
-        g.start('probe', script=BENCH / 'latency_probe.py')
-        wait_graph(g.env, {'/force_plate/wrench': 2, '/stance/window': 1, '/stance/modes': 1})
-        runner(g, 1000, n_steps=40)
-        deadline = time.monotonic() + 60.0        # until all 40 are fitted and probed
-        while time.monotonic() < deadline:
-            fitted = g.log('decomposer').count('NRMSE')
-            if fitted >= 40 and g.log('probe').count('latency_ms') >= fitted:
-                break
-            time.sleep(0.05)
-        g.stop('probe')
-        vals = [float(x) for x in re.findall(r'latency_ms=([0-9.]+)', g.log('probe'))]
-        fits = [float(x) for x in re.findall(r'fit_ms=([0-9.]+)', g.log('probe'))]
-    finally:
-        g.close()
-    return np.array(vals), np.array(fits)
-
-
 def recorder_loss(tmp, rate_hz=2500):
     g = Graph(tmp / 'recorder')
     g.tmp.mkdir(parents=True, exist_ok=True)
@@ -87,7 +64,6 @@ def recorder_loss(tmp, rate_hz=2500):
         g.start('recorder', f'output:={bag}', 'topics:=["force_plate/wrench"]')
         wait_graph(g.env, {'/force_plate/wrench': 1})
         sent, _ = runner(g, rate_hz, n_steps=20)
-        import time
         time.sleep(1.0)
         g.stop('recorder', sig=signal.SIGTERM)
         got = counter(g.log('recorder'), 'messages[/force_plate/wrench]')
@@ -117,13 +93,8 @@ def main():
     ratio = best['segmenter'] / best['trivial'] if best['trivial'] else float('nan')
     print(f'   highest zero-loss rate: segmenter {best["segmenter"]} Hz, trivial subscriber '
           f'{best["trivial"]} Hz (ratio {ratio:.2f})')
-    lat, fits = latency(tmp)
-    print(f'2. liftoff sample -> stance/modes latency over {lat.size} stances: '
-          f'p50 {np.percentile(lat, 50):.1f} ms, p99 {np.percentile(lat, 99):.1f} ms '
-          f'(fit alone p50 {np.percentile(fits, 50):.1f} ms; includes the 10 ms liftoff '
-          'confirmation)')
     sent, got = recorder_loss(tmp)
-    print(f'3. recorder at 2500 Hz: {int(got)} of {int(sent)} recorded, loss '
+    print(f'2. recorder at 2500 Hz: {int(got)} of {int(sent)} recorded, loss '
           f'{100 * (1 - got / sent):.3f} %')
     return 0
 

@@ -103,9 +103,9 @@ class Player(GrfNode):
                 self._lap += 1
                 self.pacer.restart()
             elif cfg.exit_at_end and not self.finished.done():
-                self.wait_acked([self.pub], 5.0)
                 elapsed = time.monotonic() - self._started
                 self.diagnostics.counters['achieved_rate_hz'] = rec.t.size / max(elapsed, 1e-9)
+                self.wait_acked([self.pub], 5.0)
                 self.finish(f'finished: {rec.t.size} samples in {elapsed:.2f} s')
 
 

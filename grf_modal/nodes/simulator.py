@@ -139,9 +139,9 @@ class Simulator(GrfNode):
             self.pub.publish(pack(to_ns(self.t[i]), float(self.f[i]), self.config.frame_id))
             self.diagnostics.count('samples_out')
         if self.pacer.done and not self.finished.done():
-            self.wait_acked([self.pub], 5.0)
             elapsed = time.monotonic() - self._started
             self.diagnostics.counters['achieved_rate_hz'] = self.t.size / max(elapsed, 1e-9)
+            self.wait_acked([self.pub], 5.0)
             self.finish(f'runner finished: {self.n_stances} stances, {self.t.size} samples in '
                         f'{elapsed:.3f} s')
 
