@@ -43,6 +43,8 @@ class StanceFit:
         row['nrmse_pct'] = f.nrmse_pct if f is not None else float('nan')
         row['ambiguous'] = bool(f is not None and f.ambiguous)
         row['prior'] = bool(f is not None and f.prior)
+        row['modes_used'] = f.modes_used if f is not None else 0
+        row['bic_margin'] = f.bic_margin if f is not None else float('nan')
         row['fit_ms'] = 1e3 * f.wall_time_s if f is not None else 0.0
         row['status'] = f.status if f is not None else STATUS_PARTIAL
         row['flags'] = ','.join(flag_names(s.flags))
@@ -54,8 +56,8 @@ class StanceFit:
 
 
 def _fit(args):
-    t, fz, method, prior = args
-    return fit_stance(t, fz, method=method, prior=prior)
+    t, fz, method, prior, modes = args
+    return fit_stance(t, fz, method=method, prior=prior, modes=modes)
 
 
 def _fit_all(jobs, workers, progress, done=0, total=None):
@@ -77,12 +79,13 @@ def _fit_all(jobs, workers, progress, done=0, total=None):
 
 def analyse(rec: Recording, *, config: SegmenterConfig | None = None, method: str = 'joint',
             workers: int = 1, progress=None, prior: str = 'trial',
-            prior_weight: float = Prior.weight) -> list[StanceFit]:
+            prior_weight: float = Prior.weight, modes: str = 'auto') -> list[StanceFit]:
     """Segment rec and fit each complete stance; partial stances are kept unfitted.
 
     prior: 'trial' (default) free fits, then each stance again with a prior toward its foot's
     consensus; 'running' the live decomposer's running consensus (the same fits it gives);
-    'none' the free fit. workers > 1 fits in that many processes; progress(n_done, n_total)
+    'none' the free fit. modes: 'auto' (with or without the overdamped mode, by BIC) or '3'.
+    workers > 1 fits in that many processes; progress(n_done, n_total)
     is called as fits end.
     """
     if prior not in PRIOR_MODES:
@@ -92,17 +95,18 @@ def analyse(rec: Recording, *, config: SegmenterConfig | None = None, method: st
     if prior == 'running':
         consensus, fits = RunningConsensus(weight=prior_weight), []
         for k, s in enumerate(todo, start=1):
-            fits.append(fit_stance(s.t, s.fz, method=method, prior=consensus.prior(s.foot)))
+            fits.append(fit_stance(s.t, s.fz, method=method, prior=consensus.prior(s.foot),
+                                   modes=modes))
             consensus.add(s.foot, fits[-1])
             if progress:
                 progress(k, len(todo))
     else:
         passes = 2 if prior == 'trial' and method == 'joint' else 1
-        fits = _fit_all([(s.t, s.fz, method, None) for s in todo], workers, progress,
+        fits = _fit_all([(s.t, s.fz, method, None, modes) for s in todo], workers, progress,
                         total=passes * len(todo))
         if passes == 2:
             priors = trial_priors([s.foot for s in todo], fits, weight=prior_weight)
-            fits = _fit_all([(s.t, s.fz, method, priors.get(s.foot)) for s in todo], workers,
-                            progress, done=len(todo), total=2 * len(todo))
+            fits = _fit_all([(s.t, s.fz, method, priors.get(s.foot), modes) for s in todo],
+                            workers, progress, done=len(todo), total=2 * len(todo))
     by_index = {s.index: f for s, f in zip(todo, fits)}
     return [StanceFit(s, by_index.get(s.index)) for s in stances]

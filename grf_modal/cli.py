@@ -77,6 +77,9 @@ def _prior_option(p) -> None:
                    help="repeatable fit: 'trial' refits each stance with a weak prior toward "
                    "its foot's consensus over the trial (default), 'running' as the live "
                    "decomposer does (the last 20 stances of the foot), 'none' the free fit")
+    p.add_argument('--modes', choices=('auto', '3'), default='auto',
+                   help="'auto': each stance with or without the overdamped mode, whichever "
+                   "has the lower BIC (default); '3': always three modes")
 
 
 def cmd_segment(args) -> int:
@@ -112,7 +115,7 @@ def cmd_fit(args) -> int:
     from grf_modal.io.recording import read_recording
     rec = read_recording(args.path, **reader_options(args))
     results = analyse(rec, config=segmenter_config(args), method=args.method,
-                      workers=args.workers, prior=args.prior)
+                      workers=args.workers, prior=args.prior, modes=args.modes)
     if not any(r.fit is not None for r in results):
         raise GrfModalError(f'{args.path}: no complete stance found '
                             f'({len(results)} partial, {rec.t.size} samples)')
@@ -219,7 +222,7 @@ def cmd_report(args) -> int:
     from grf_modal.report import write_report
     paths = write_report(args.path, args.out, workers=args.workers, stance=args.stance,
                          method=args.method, options=reader_options(args),
-                         config=segmenter_config(args), prior=args.prior)
+                         config=segmenter_config(args), prior=args.prior, modes=args.modes)
     for p in paths:
         print(p)
     return 0

@@ -48,6 +48,7 @@ from grf_modal.modal_model import nrmse_pct
 from grf_modal.uncertainty import standard_errors
 
 METHODS = ('joint', 'stagewise')
+MODES = ('auto', '3')
 TWO_PI = 2.0 * np.pi
 
 # Physical bounds of the nonlinear parameters (1/s for a, rad/s for w).
@@ -121,6 +122,8 @@ class FitResult:
     ambiguous: bool = False       # a materially different decomposition fits within 0.05 pts
     prior: bool = False           # fitted with a consensus prior
     free: ModalParams | None = field(default=None, repr=False)   # the fit without the prior
+    modes_used: int = 3           # 2: no overdamped mode (G3 = a3 = 0), chosen by BIC
+    bic_margin: float = float('nan')   # BIC(2 modes) - BIC(3 modes); > 0 favours 3
 
     @property
     def ok(self) -> bool:
@@ -417,6 +420,45 @@ def _fit_joint(t, dt, f, stage, max_nfev, prior: Prior | None = None,
     return _params(th, coef, stage.E2), free, nfev + n + n2, ok, ambiguous
 
 
+_TWO_KINDS = ('osc', 'osc')
+
+
+def _fit_two(t, dt, f, stage, three, max_nfev, prior: Prior | None = None,
+             rss_free: float = 0.0, probe_nfev=PROBE_NFEV):
+    """Modes 1 and 2 without the overdamped one (G3 = a3 = 0, as thesis Tables 16-19 print),
+    from the three-mode fit, the stagewise fit and the two-mode screens; with the prior's
+    first four components when given. Returns (params, residual sum of squares, evaluations,
+    converged)."""
+    w1, w2 = (prior.mu[1], prior.mu[3]) if prior else (stage.w1, stage.w2)
+    lo, hi = (b[:4] for b in _joint_bounds(w1, w2))
+    contact = t[-1]
+    screen = [np.array([[stage.a1, stage.w1], [three.a1, three.w1]]),
+              _pairs([-1.0, -6.0, -20.0, -60.0],
+                     TWO_PI * np.arange(W2_MIN / TWO_PI, 70.0, 0.4 / contact))]
+    starts = np.vstack([[three.a1, three.w1, three.a2, three.w2],
+                        [stage.a1, stage.w1, stage.a2, stage.w2],
+                        _best_starts(t, dt, f, _TWO_KINDS, screen, lo, hi, 3)])
+    pri = None
+    if prior is not None:
+        starts = np.vstack([prior.mu[:4], starts])
+        pri = (prior.mu[:4], prior.weights(rss_free)[:4])
+    best, nfev, _ = _multistart(t, dt, f, _TWO_KINDS, np.clip(starts, lo, hi), lo, hi,
+                                max_nfev, probe_nfev, pri)
+    th, coef, _, n, ok = _polish(t, dt, f, _TWO_KINDS, best[0], lo, hi, max_nfev, pri)
+    rss = float(np.sum(_Projection(t, dt, f, _TWO_KINDS).residual(th) ** 2))
+    g1, a1, w1, p1 = _osc_params(th[0], th[1], coef[0], coef[1])
+    g2, a2, w2, p2 = _osc_params(th[2], th[3], coef[2], coef[3])
+    params = ModalParams(g1, a1, w1, p1, float(coef[4]) - stage.E2, g2, a2, w2, p2, stage.E2,
+                         0.0, 0.0)
+    return params, rss, nfev + n, ok
+
+
+def bic(rss: float, n: int, k: int) -> float:
+    """Bayesian information criterion of a least-squares fit with k parameters (Gaussian
+    residuals): n ln(RSS / n) + k ln n."""
+    return n * np.log(rss / n) + k * np.log(n)
+
+
 def warm_up() -> float:
     """Compile (first run on a machine, ~15 s) or load from numba's cache (~0.2 s) the solver
     kernels, by fitting a synthetic stance; returns the seconds it took."""
@@ -437,7 +479,8 @@ def _uniform(t):
 
 
 def fit_stance(t: NDArray[np.float64], f: NDArray[np.float64], *, method: str = 'joint',
-               max_nfev: int = 500, prior: Prior | None = None) -> FitResult:
+               max_nfev: int = 500, prior: Prior | None = None,
+               modes: str = 'auto') -> FitResult:
     """Fit Eq. (126) to one stance.
 
     Parameters
@@ -447,6 +490,7 @@ def fit_stance(t: NDArray[np.float64], f: NDArray[np.float64], *, method: str = 
     method : 'joint' (default) or 'stagewise'.
     max_nfev : evaluation budget of each least-squares run.
     prior : a consensus of the trial's fits (the joint method's repeatable fit); None: free.
+    modes : 'auto' (joint method: with or without the overdamped mode, by BIC) or '3'.
 
     Returns
     -------
@@ -455,6 +499,8 @@ def fit_stance(t: NDArray[np.float64], f: NDArray[np.float64], *, method: str = 
     start = time.perf_counter()
     if method not in METHODS:
         raise ValueError(f'method must be one of {METHODS}, got {method!r}')
+    if modes not in MODES:
+        raise ValueError(f'modes must be one of {MODES}, got {modes!r}')
     t = np.asarray(t, dtype=float).ravel()
     f = np.asarray(f, dtype=float).ravel()
 
@@ -482,11 +528,20 @@ def fit_stance(t: NDArray[np.float64], f: NDArray[np.float64], *, method: str = 
         tf, dt = _uniform(ts)
         i0 = active_region_start(ts, fs)
         stage, nfev, ok = _fit_stagewise(tf, dt, fs, i0, max_nfev)
-        ambiguous, free = False, None
+        ambiguous, free, used, margin = False, None, 3, float('nan')
         if method == 'joint':
             params, free, nfev2, ok, ambiguous = _fit_joint(tf, dt, fs, stage, max_nfev,
                                                             prior)
             nfev += nfev2
+            if modes == 'auto':
+                rss3 = float(np.sum((fs - evaluate(params, ts)) ** 2))
+                rss_free = float(np.sum((fs - evaluate(free, ts)) ** 2))
+                two, rss2, nfev2, ok2 = _fit_two(tf, dt, fs, stage, params, max_nfev, prior,
+                                                 rss_free)
+                nfev += nfev2
+                margin = bic(rss2, fs.size, 9) - bic(rss3, fs.size, 11)
+                if margin <= 0:
+                    params, ok, used = two, ok2, 2
         else:
             params = stage
     except (np.linalg.LinAlgError, ValueError, FloatingPointError) as exc:
@@ -500,5 +555,6 @@ def fit_stance(t: NDArray[np.float64], f: NDArray[np.float64], *, method: str = 
                      iterations=int(nfev), wall_time_s=time.perf_counter() - start,
                      message='' if ok else 'least squares reached its evaluation budget',
                      active_start_s=float(ts[i0]), stagewise=stage,
-                     se=standard_errors(params, t, f), ambiguous=ambiguous,
-                     prior=prior is not None and method == 'joint', free=free or params)
+                     se=standard_errors(params, t, f, modes=used), ambiguous=ambiguous,
+                     prior=prior is not None and method == 'joint', free=free or params,
+                     modes_used=used, bic_margin=float(margin))

@@ -65,9 +65,26 @@ def by_foot(rows: list[dict]) -> dict:
     return {'feet': {str(f): s for f, s in feet.items()}, 'asymmetry_pct': asymmetry}
 
 
+def mode_selection(rows: list[dict]) -> dict:
+    """Share of fitted stances that need no overdamped mode, and the Spearman correlation of
+    the BIC margin (favouring three modes) with the loading rate (thesis sec. 6.2: faster
+    loading, smoother impact-to-active transitions need no third mode)."""
+    fitted = [r for r in rows if r['status'] == 'ok' and math.isfinite(r['bic_margin'])]
+    out = {'two_mode_share': (sum(r['modes_used'] == 2 for r in fitted) / len(fitted))
+           if fitted else None, 'bic_margin_vs_loading_rate_spearman': None}
+    pairs = np.array([(r['bic_margin'], r['loading_rate_N_per_s']) for r in fitted
+                      if math.isfinite(r.get('loading_rate_N_per_s', math.nan))])
+    if len(pairs) > 2:
+        from scipy.stats import spearmanr
+        out['bic_margin_vs_loading_rate_spearman'] = float(spearmanr(pairs[:, 0],
+                                                                     pairs[:, 1])[0])
+    return {'mode_selection': out}
+
+
 def write_report(path, out_dir, *, workers: int = 0, stance: int = -1,
                  method: str = 'joint', options: dict | None = None,
-                 config: SegmenterConfig | None = None, prior: str = 'trial') -> list[Path]:
+                 config: SegmenterConfig | None = None, prior: str = 'trial',
+                 modes: str = 'auto') -> list[Path]:
     """Analyse the recording at path and write stances.csv, stances.json, summary.json and
     fig27.png, overlay.png, parameters.png into out_dir; returns the paths."""
     rec = read_recording(path, **(options or {}))
@@ -76,7 +93,7 @@ def write_report(path, out_dir, *, workers: int = 0, stance: int = -1,
     workers = workers or os.cpu_count() or 1
     n_est = max(1, int(rec.duration_s / 0.3))
     results = analyse(rec, config=config, method=method, workers=workers,
-                      progress=_progress(2 * n_est), prior=prior)
+                      progress=_progress(2 * n_est), prior=prior, modes=modes)
     rows = [r.row() for r in results]
     cols = list(rows[0]) if rows else []
     for r in rows:
@@ -92,7 +109,8 @@ def write_report(path, out_dir, *, workers: int = 0, stance: int = -1,
                                    indent=1))
     paths[2].write_text(json.dumps({'source': str(path), 'stances': len(rows),
                                     'fitted': sum(r['status'] == 'ok' for r in rows),
-                                    'summary': summary(rows), **by_foot(rows)}, indent=1))
+                                    'summary': summary(rows), **by_foot(rows),
+                                    **mode_selection(rows)}, indent=1))
     paths += _figures(results, out, stance)
     return paths
 

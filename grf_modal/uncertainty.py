@@ -22,25 +22,29 @@ SE_NAMES = tuple(f'se_{name}' for name in PARAM_NAMES)
 _IDENTIFIABLE = ('G1', 'a1', 'w1', 'p1', 'G2', 'a2', 'w2', 'p2', 'G3', 'a3', 'E1')
 
 
-def jacobian(params: ModalParams, t: NDArray[np.float64]) -> NDArray[np.float64]:
-    """d F / d (G1 a1 w1 p1 G2 a2 w2 p2 G3 a3 E) at t (s from touchdown), shape (n, 11)."""
+def jacobian(params: ModalParams, t: NDArray[np.float64], modes: int = 3
+             ) -> NDArray[np.float64]:
+    """d F / d (G1 a1 w1 p1 G2 a2 w2 p2 [G3 a3] E) at t (s from touchdown), shape (n, 11), or
+    (n, 9) for a two-mode fit."""
     cols = []
     for g, a, w, p in ((params.G1, params.a1, params.w1, params.p1),
                        (params.G2, params.a2, params.w2, params.p2)):
         e = np.exp(a * t)
         s, c = e * np.sin(w * t + p), e * np.cos(w * t + p)
         cols += [s, t * g * s, t * g * c, g * c]
-    e3 = np.exp(params.a3 * t)
-    cols += [e3, t * params.G3 * e3, np.ones_like(t)]
-    return np.column_stack(cols)
+    if modes == 3:
+        e3 = np.exp(params.a3 * t)
+        cols += [e3, t * params.G3 * e3]
+    return np.column_stack(cols + [np.ones_like(t)])
 
 
-def standard_errors(params: ModalParams, t: NDArray[np.float64],
-                    f: NDArray[np.float64]) -> dict[str, float]:
-    """se_<name> (same units as the parameter) of every parameter; NaN for se_E2 and for all
-    when the Jacobian is rank deficient (two terms that cannot be told apart)."""
+def standard_errors(params: ModalParams, t: NDArray[np.float64], f: NDArray[np.float64],
+                    modes: int = 3) -> dict[str, float]:
+    """se_<name> (same units as the parameter) of every parameter; NaN for se_E2, for se_G3
+    and se_a3 of a two-mode fit, and for all when the Jacobian is rank deficient (two terms
+    that cannot be told apart)."""
     t = np.asarray(t, float) - float(t[0])
-    jac = jacobian(params, t)
+    jac = jacobian(params, t, modes)
     n, p = jac.shape
     out = dict.fromkeys(SE_NAMES, float('nan'))
     if n <= p:
@@ -54,6 +58,8 @@ def standard_errors(params: ModalParams, t: NDArray[np.float64],
     if sv[-1] <= sv[0] * 1e-12:
         return out
     cov = (vt.T / sv ** 2) @ vt * sigma2 / np.outer(scale, scale)
-    for name, var in zip(_IDENTIFIABLE, np.diag(cov)):
+    names = _IDENTIFIABLE if modes == 3 else tuple(n for n in _IDENTIFIABLE
+                                                   if n not in ('G3', 'a3'))
+    for name, var in zip(names, np.diag(cov)):
         out[f'se_{name}'] = float(np.sqrt(var))
     return out

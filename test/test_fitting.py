@@ -48,9 +48,11 @@ def test_joint_keeps_the_stagewise_split_of_the_offsets():
     assert np.sqrt(np.mean((model - f) ** 2)) == pytest.approx(res.rmse_N)
 
 
-def test_overdamped_mode_stays_decaying():
+def test_overdamped_mode_stays_decaying_and_a_two_mode_fit_has_none():
     t, f, _ = thesis_stance('wojtusch_male_4mps')
-    assert fit_stance(t, f).params.a3 < 0
+    assert fit_stance(t, f, modes='3').params.a3 < 0
+    two = fit_stance(t, f)
+    assert two.modes_used == 2 and (two.params.G3, two.params.a3) == (0.0, 0.0)
 
 
 def test_active_region_starts_at_the_dip_after_an_impact_peak():
@@ -83,12 +85,13 @@ def test_unknown_method_is_refused():
 
 
 def test_every_real_stance_converges_and_joint_beats_stagewise(treadmill):
-    """Bundled treadmill data: all full stances fit, joint <= stagewise, median near 2.2 %."""
+    """Bundled treadmill data: all full stances fit, the three-mode joint fit <= stagewise,
+    median near 2.2 %."""
     stances = [s for s in segment(treadmill.t, treadmill.fz) if s.complete]
     assert len(stances) >= 90
     joint, stage = [], []
     for s in stances:
-        j = fit_stance(s.t, s.fz)
+        j = fit_stance(s.t, s.fz, modes='3')
         st = fit_stance(s.t, s.fz, method='stagewise')
         assert j.status == 'ok' and st.status == 'ok'
         joint.append(j.nrmse_pct)

@@ -19,7 +19,7 @@ WINDOW_HEAD = ('stream', 'index', 'touchdown_s', 'liftoff_s', 'rate_hz', 'offset
 WINDOW_ARRAYS = ('t_s', 'fz_N')
 MODES_FIELDS = ('index', 'touchdown_s', 'liftoff_s', *PARAM_NAMES, 'nrmse_pct', 'rmse_N',
                 'fit_ms', 'status', 'iterations', 'flags', 'foot', *FEATURE_NAMES, *SE_NAMES,
-                'ambiguous', 'prior')
+                'ambiguous', 'prior', 'modes_used', 'bic_margin')
 COMPARISON_FIELDS = ('index', 'touchdown_s', 'lpm_nrmse_pct', 'modal_nrmse_pct')
 
 
@@ -87,5 +87,6 @@ def modes_fields(index, touchdown_s, liftoff_s, flags, fit, feats: dict | None,
     feats = feats or {}
     out.update({name: feats.get(name, float('nan')) for name in FEATURE_NAMES})
     out.update({name: fit.se.get(name, float('nan')) for name in SE_NAMES})
-    out.update({'ambiguous': float(fit.ambiguous), 'prior': float(fit.prior)})
+    out.update({'ambiguous': float(fit.ambiguous), 'prior': float(fit.prior),
+                'modes_used': float(fit.modes_used), 'bic_margin': fit.bic_margin})
     return out

@@ -23,6 +23,7 @@ from grf_modal.consensus import RunningConsensus
 from grf_modal.fitting import fit_stance
 from grf_modal.fitting import Prior
 from grf_modal.fitting import METHODS
+from grf_modal.fitting import MODES
 from grf_modal.fitting import warm_up
 from grf_modal.io.wrench_cdr import pack
 from grf_modal.io.codec import decode_window
@@ -55,6 +56,7 @@ class DecomposerConfig:
     prior_window: int = 20
     prior_min_stances: int = 5
     prior_weight: float = Prior.weight
+    modes: str = 'auto'
 
     def validate(self) -> DecomposerConfig:
         if self.method not in METHODS:
@@ -70,6 +72,8 @@ class DecomposerConfig:
         if not 1 <= self.prior_min_stances <= self.prior_window:
             raise ConfigError(f'prior_min_stances must be >= 1 and <= prior_window, got '
                               f'{self.prior_min_stances}')
+        if self.modes not in MODES:
+            raise ConfigError(f"modes must be one of {', '.join(MODES)}, got {self.modes!r}")
         if not self.prior_weight > 0:
             raise ConfigError(f'prior_weight must be > 0, got {self.prior_weight}')
         return self
@@ -86,7 +90,8 @@ DESCRIPTIONS = {
     'prior': "'running' (a weak prior toward each foot's consensus) or 'none' (free fit)",
     'prior_window': 'stances of a foot in its running consensus',
     'prior_min_stances': 'a foot is fitted free until it has this many stances',
-    'prior_weight': 'pull of the prior (1 width costs weight x (2 % of peak)^2 per sample)',
+    'prior_weight': "pull of the prior (one width costs weight x the free fit's sum of squares)",
+    'modes': "'auto' (with or without the overdamped mode, by BIC) or '3' (always three)",
 }
 
 
@@ -145,7 +150,7 @@ class Decomposer(GrfNode):
         foot = int(w['foot'])
         prior = self.consensus.prior(foot) if self.config.prior == 'running' else None
         fit = fit_stance(w['t_s'], w['fz_N'], method=self.config.method,
-                         max_nfev=self.config.max_nfev, prior=prior)
+                         max_nfev=self.config.max_nfev, prior=prior, modes=self.config.modes)
         self.consensus.add(foot, fit)
         feats = features(fit.params, w['liftoff_s'] - w['touchdown_s']) if fit.ok else None
         self.ledger.add(key)             # first: a kill between the two loses, never repeats

@@ -1,0 +1,48 @@
+"""When a stance needs the third (overdamped) mode: two modes or three, chosen per stance by
+BIC (thesis sec. 6.2-6.3)."""
+import zlib
+
+import numpy as np
+import pytest
+
+from grf_modal.fitting import bic
+from grf_modal.fitting import fit_stance
+from grf_modal.reference import thesis_stance
+
+NEEDS_THIRD = {'tongen_wunderlich_avg10': 3, 'derrick_2000': 3, 'wojtusch_female_2mps': 2,
+               'wojtusch_female_4mps': 2, 'wojtusch_male_2mps': 2, 'wojtusch_male_4mps': 2}
+
+
+@pytest.mark.parametrize('name', sorted(NEEDS_THIRD))
+def test_thesis_stances_with_one_percent_noise_choose_their_number_of_modes(name):
+    """Tables 16-19 (Wojtusch) print no third mode: 2; Tables 15 and 20: 3. A two-mode fit
+    carries G3 = a3 = 0 and no standard errors for them."""
+    t, f, _ = thesis_stance(name)
+    fit = fit_stance(t, f + np.random.default_rng(2021).normal(0, 0.01 * f.max(), f.size))
+    assert fit.modes_used == NEEDS_THIRD[name]
+    assert (fit.bic_margin > 0) == (fit.modes_used == 3)
+    if fit.modes_used == 2:
+        assert (fit.params.G3, fit.params.a3) == (0.0, 0.0)
+        assert np.isnan(fit.se['se_G3']) and np.isfinite(fit.se['se_w2'])
+
+
+@pytest.mark.parametrize('name', sorted(NEEDS_THIRD))
+def test_the_right_number_of_modes_over_200_noisy_curves(name):
+    """200 seeded curves per case, white noise of 1-3 % of the peak: >= 95 % right."""
+    t, f, _ = thesis_stance(name)
+    rng = np.random.default_rng(zlib.crc32(name.encode()))
+    right = 0
+    for _ in range(200):
+        noisy = f + rng.normal(0, rng.uniform(0.01, 0.03) * f.max(), f.size)
+        right += fit_stance(t, noisy).modes_used == NEEDS_THIRD[name]
+    assert right >= 190
+
+
+def test_modes_3_forces_the_overdamped_mode():
+    t, f, _ = thesis_stance('wojtusch_female_4mps')
+    fit = fit_stance(t, f, modes='3')
+    assert fit.modes_used == 3 and np.isnan(fit.bic_margin)
+
+
+def test_bic_penalises_each_parameter_by_ln_n():
+    assert bic(100.0, 200, 11) - bic(100.0, 200, 9) == pytest.approx(2 * np.log(200))
