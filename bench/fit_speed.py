@@ -69,22 +69,26 @@ def main():
         os.sched_setaffinity(0, {0})                 # one core
     rec = read_recording(default_recording_path())
     stances = [s for s in segment(rec.t, rec.fz) if s.complete][: args.stances]
-    rows = {'joint': [], 'stagewise': [], 'DE stagewise (baseline)': []}
+    variants = {'joint, modes auto (default)': {},
+                'joint, 3 modes': {'modes': '3'},
+                'stagewise': {'method': 'stagewise', 'modes': '3'}}
+    rows = {name: [] for name in variants}
+    rows['DE stagewise (baseline)'] = []
     for s in stances:
-        for method in ('joint', 'stagewise'):
-            dt, res = timed(lambda: fit_stance(s.t, s.fz, method=method), args.repeats)
-            rows[method].append((dt, res.nrmse_pct))
+        for name, kw in variants.items():
+            dt, res = timed(lambda: fit_stance(s.t, s.fz, **kw), args.repeats)
+            rows[name].append((dt, res.nrmse_pct))
         rows['DE stagewise (baseline)'].append(timed(lambda: de_stagewise(s.t, s.fz),
                                                      args.repeats))
     base = np.median([r[0] for r in rows['DE stagewise (baseline)']])
     print(f'{len(stances)} real stances of {rec.source} (1 core, fastest of {args.repeats} '
           'runs per stance)')
-    print(f'{"method":26} {"median ms":>10} {"p90 ms":>8} {"median NRMSE %":>15} '
+    print(f'{"method":30} {"median ms":>10} {"p90 ms":>8} {"median NRMSE %":>15} '
           f'{"speed-up vs baseline":>21}')
     for name, r in rows.items():
         t = np.array([x[0] for x in r]) * 1e3
         e = np.array([x[1] for x in r])
-        print(f'{name:26} {np.median(t):>10.1f} {np.percentile(t, 90):>8.1f} '
+        print(f'{name:30} {np.median(t):>10.1f} {np.percentile(t, 90):>8.1f} '
               f'{np.median(e):>15.3f} {base * 1e3 / np.median(t):>20.1f}x')
 
 
