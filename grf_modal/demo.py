@@ -13,9 +13,11 @@ import sys
 import tempfile
 import time
 
-from grf_modal.procs import Graph
-from grf_modal.procs import ROOT
-from grf_modal.procs import wait_graph
+import numpy as np
+
+from grf_modal.ros.procs import Graph
+from grf_modal.ros.procs import ROOT
+from grf_modal.ros.procs import wait_graph
 
 TOPICS = ['force_plate/wrench', 'stance/window', 'stance/modes', 'model/wrench', 'lpm/wrench',
           'lpm/comparison']
@@ -62,6 +64,7 @@ def main(argv=None) -> int:
             time.sleep(0.2)
         time.sleep(0.5)
         _show(g, shown)
+        _summary(g)
         for name in ('print_modes', 'simulator', 'segmenter', 'decomposer'):
             g.stop(name)
         g.stop('recorder', sig=signal.SIGTERM)
@@ -74,8 +77,14 @@ def main(argv=None) -> int:
         g.close()
 
 
+def _rows(g) -> list[str]:
+    """The printer's header and rows (examples/print_modes.py), without the ROS log lines."""
+    return [x for x in g.log('print_modes').splitlines()
+            if x.split() and (x.split()[0].isdigit() or x.split()[:2] == ['stance', 'foot'])]
+
+
 def _show(g, shown: int) -> int:
-    lines = [x for x in g.log('print_modes').splitlines() if x.startswith('stance ')]
+    lines = _rows(g)
     for line in lines[shown:]:
         print(line, flush=True)
     return len(lines)
@@ -85,8 +94,28 @@ def _all_fitted(g) -> bool:
     """Every full stance the segmenter published has been fitted and printed."""
     full = [x for x in g.log('segmenter').splitlines()
             if '[segmenter]: stance ' in x and 'partial' not in x]
-    printed = [x for x in g.log('print_modes').splitlines() if x.startswith('stance ')]
-    return len(printed) >= len(full)
+    return len(_rows(g)) - 1 >= len(full)
+
+
+SUMMARY = ('contact_ms', 'impact_N', 'active_N', 'fn1_hz', 'fn2_hz', 'zeta2', 'nrmse_pct')
+
+
+def _summary(g) -> None:
+    """Mean +- sd per foot of the printed columns."""
+    lines = _rows(g)
+    if len(lines) < 2:
+        return
+    header = lines[0].split()
+    rows = [dict(zip(header, x.split())) for x in lines[1:]]
+    print('per foot (mean +- sd): ' + '  '.join(SUMMARY))
+    for foot in sorted({r['foot'] for r in rows}):
+        mine = [r for r in rows if r['foot'] == foot]
+        cells = []
+        for key in SUMMARY:
+            v = np.array([float(r[key]) for r in mine])
+            v = v[np.isfinite(v)]
+            cells.append(f'{v.mean():.3g}+-{v.std():.2g}' if v.size else 'nan')
+        print(f'foot {foot} ({len(mine)} stances): ' + '  '.join(cells), flush=True)
 
 
 if __name__ == '__main__':

@@ -12,9 +12,9 @@ from grf_modal.batch import analyse
 from grf_modal.io.codec import MODES_FIELDS
 from grf_modal.io.csv_reader import read_csv
 from grf_modal.modal_model import PARAM_NAMES
-from grf_modal.procs import Graph
-from grf_modal.procs import ROOT
-from grf_modal.procs import wait_graph
+from grf_modal.ros.procs import Graph
+from grf_modal.ros.procs import ROOT
+from grf_modal.ros.procs import wait_graph
 from grf_modal.synthetic import resample
 
 PIPE_TOPICS = {'/force_plate/wrench': 2, '/stance/window': 2, '/stance/modes': 1,
@@ -156,11 +156,13 @@ def test_runner_mode_feeds_the_graph_and_a_user_script_prints_modes(tmp_path):
                 'step_frequency_hz:=2.0', 'noise_N:=5.0', 'rate:=2.0', 'wait_for_subscribers:=1')
         assert g.wait('simulator', timeout=60) == 0, g.log('simulator')
         g.wait_for_log('decomposer', 'stance 7:', timeout=60)
-        out = g.log('print_modes')
-        lines = [line for line in out.splitlines() if line.startswith('stance ')]
-        assert len(lines) == 8, out
-        assert all('G1=' in line and 'a3=' in line for line in lines)
-        nrmse = [float(line.split('nrmse=')[1].split('%')[0]) for line in lines]
-        assert max(nrmse) < 2.0
+        out = g.log('print_modes').splitlines()
+        header = next(line.split() for line in out if line.split()[:2] == ['stance', 'foot'])
+        rows = [dict(zip(header, line.split())) for line in out
+                if line.split() and line.split()[0].isdigit()]
+        assert len(rows) == 8, out
+        assert [int(r['foot']) for r in rows] == [1, 2] * 4
+        assert max(float(r['nrmse_pct']) for r in rows) < 2.0
+        assert all(float(r['fn1_hz']) > 0 and int(r['modes']) in (2, 3) for r in rows)
     finally:
         g.close()
