@@ -23,7 +23,6 @@ import sys
 import numpy as np
 
 from grf_modal.errors import GrfModalError
-from grf_modal.modal_model import PARAM_NAMES
 
 EXIT_BAD_INPUT = 2
 
@@ -35,7 +34,10 @@ def _finite(v):
 def reader_options(args) -> dict:
     """The reader options given on the command line (--column, --units, --plate, ...)."""
     names = ('column', 'units', 'plate', 'vertical_sign')
-    return {n: getattr(args, n) for n in names if getattr(args, n, None) is not None}
+    out = {n: getattr(args, n) for n in names if getattr(args, n, None) is not None}
+    if getattr(args, 'strict', False):
+        out['strict'] = True
+    return out
 
 
 def add_reader_options(p) -> None:
@@ -44,6 +46,8 @@ def add_reader_options(p) -> None:
     p.add_argument('--plate', type=int, help='.c3d: plate index (0-based; default: sum all)')
     p.add_argument('--vertical-sign', type=int, choices=(1, -1),
                    help='.c3d: +1 if loading reads positive, -1 if negative')
+    p.add_argument('--strict', action='store_true',
+                   help='.csv: refuse a file with a bad row (default: skip it and say so)')
 
 
 def add_segmenter_options(p) -> None:
@@ -87,6 +91,8 @@ def cmd_segment(args) -> int:
     from grf_modal.stance import flag_names
     from grf_modal.stance import StanceSegmenter
     rec = read_recording(args.path, **reader_options(args))
+    for warning in rec.warnings:
+        print(f'warning: {warning}', file=sys.stderr)
     seg = StanceSegmenter(segmenter_config(args))
     stances = seg.feed(rec.t, rec.fz) + seg.flush()
     rows = [{'index': s.index, 'foot': s.foot, 'touchdown_s': s.touchdown_s,
@@ -114,6 +120,8 @@ def cmd_fit(args) -> int:
     from grf_modal.batch import analyse
     from grf_modal.io.recording import read_recording
     rec = read_recording(args.path, **reader_options(args))
+    for warning in rec.warnings:
+        print(f'warning: {warning}', file=sys.stderr)
     results = analyse(rec, config=segmenter_config(args), method=args.method,
                       workers=args.workers, prior=args.prior, modes=args.modes)
     if not any(r.fit is not None for r in results):
@@ -126,11 +134,18 @@ def cmd_fit(args) -> int:
                   sys.stdout, indent=1)
         sys.stdout.write('\n')
         return 0
-    cols = ['index', 'touchdown_s', 'liftoff_s', *PARAM_NAMES, 'nrmse_pct', 'fit_ms', 'status']
-    print(' '.join(f'{c:>10}' for c in cols))
+    # A table to read; the 12 raw parameters are in --json (and the report's stances.csv).
+    cols = [('index', 'index', '{:>5}'), ('foot', 'foot', '{:>4}'),
+            ('touchdown_s', 'touchdown_s', '{:>11.3f}'), ('contact_ms', 'contact_s', '{:>10.1f}'),
+            ('impact_N', 'impact_peak_N', '{:>8.0f}'), ('active_N', 'active_peak_N', '{:>8.0f}'),
+            ('fn1_hz', 'fn1_hz', '{:>6.2f}'), ('fn2_hz', 'fn2_hz', '{:>6.1f}'),
+            ('zeta2', 'zeta2', '{:>5.2f}'), ('modes', 'modes_used', '{:>5}'),
+            ('nrmse_pct', 'nrmse_pct', '{:>9.2f}'), ('fit_ms', 'fit_ms', '{:>6.1f}'),
+            ('status', 'status', '{:>13}')]
+    print(' '.join(f'{h:>{len(fmt.format(0))}}' for h, _, fmt in cols))
     for row in rows:
-        print(' '.join(f'{row[c]:>10}' if isinstance(row[c], (int, str))
-                       else f'{row[c]:>10.4g}' for c in cols))
+        scaled = {**row, 'contact_s': 1e3 * (row['liftoff_s'] - row['touchdown_s'])}
+        print(' '.join(fmt.format(scaled.get(key, float('nan'))) for _, key, fmt in cols))
     return 0
 
 

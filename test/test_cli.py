@@ -34,7 +34,9 @@ def test_fit_prints_a_row_per_stance_of_the_bundled_data(treadmill):
     out = run('fit', treadmill.source)
     assert out.returncode == 0
     lines = out.stdout.strip().splitlines()
-    assert lines[0].split()[:3] == ['index', 'touchdown_s', 'liftoff_s']
+    assert lines[0].split() == ['index', 'foot', 'touchdown_s', 'contact_ms', 'impact_N',
+                                'active_N', 'fn1_hz', 'fn2_hz', 'zeta2', 'modes', 'nrmse_pct',
+                                'fit_ms', 'status']
     assert len(lines) - 1 == 96                  # 94 full + 2 partial (flagged, not fitted)
     assert sum(' partial' in line for line in lines) == 2
 
@@ -95,8 +97,21 @@ def test_missing_column_non_csv_and_no_stance(tmp_path):
     assert out.returncode == 2 and 'no complete stance' in out.stderr
 
 
+def test_a_bad_csv_row_is_one_warning_line_and_strict_refuses_the_file(tmp_path):
+    from grf_modal.ros.procs import ROOT
+    lines = (ROOT / 'test' / 'data' / 'treadmill_3s.csv').read_text().splitlines()
+    lines[203] = 'oops,not-a-number'
+    src = tmp_path / 'one_bad.csv'
+    src.write_text('\n'.join(lines) + '\n')
+    out = run('fit', src)
+    assert out.returncode == 0
+    assert out.stderr.strip() == f'warning: {src}: skipped 1 bad row (line 204)'
+    strict = run('fit', src, '--strict')
+    assert strict.returncode == 2 and f'{src.name}:204: bad row' in strict.stderr
+
+
 def test_report_writes_tables_summary_and_figures_parallel_equals_serial(tmp_path):
-    from grf_modal.procs import ROOT
+    from grf_modal.ros.procs import ROOT
     src = ROOT / 'test' / 'data' / 'treadmill_3s.csv'
     for workers in (1, 2):
         out = run('report', src, '--out', tmp_path / f'w{workers}', '--workers', workers)
@@ -119,7 +134,7 @@ def test_report_writes_tables_summary_and_figures_parallel_equals_serial(tmp_pat
 def test_report_summarises_each_foot_and_their_asymmetry(tmp_path):
     """Alternating feet: 9 stances give 5 + 4 (or 4 + 5); the symmetry index of contact time
     is 100 (foot 1 - foot 2) / their mean, from the per-foot means it reports."""
-    from grf_modal.procs import ROOT
+    from grf_modal.ros.procs import ROOT
     out = run('report', ROOT / 'test' / 'data' / 'treadmill_3s.csv', '--out', tmp_path)
     assert out.returncode == 0, out.stderr
     doc = json.loads((tmp_path / 'summary.json').read_text())
@@ -131,7 +146,7 @@ def test_report_summarises_each_foot_and_their_asymmetry(tmp_path):
 
 
 def test_lpm_compare_reports_both_nrmse(tmp_path):
-    from grf_modal.procs import ROOT
+    from grf_modal.ros.procs import ROOT
     out = run('lpm-compare', ROOT / 'test' / 'data' / 'treadmill_3s.csv', '--model', 'lpm3_soft')
     assert out.returncode == 0, out.stderr
     last = out.stdout.strip().splitlines()[-1]
