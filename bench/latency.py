@@ -19,8 +19,8 @@ from mcap_ros2.decoder import DecoderFactory
 import numpy as np
 
 from grf_modal.io.csv_reader import read_csv
-from grf_modal.procs import Graph
-from grf_modal.procs import wait_graph
+from grf_modal.ros.procs import Graph
+from grf_modal.ros.procs import wait_graph
 from grf_modal.stance import SegmenterConfig
 from grf_modal.synthetic import resample
 

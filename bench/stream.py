@@ -17,9 +17,9 @@ import tempfile
 import time
 
 
-from grf_modal.procs import Graph
-from grf_modal.procs import ROOT
-from grf_modal.procs import wait_graph
+from grf_modal.ros.procs import Graph
+from grf_modal.ros.procs import ROOT
+from grf_modal.ros.procs import wait_graph
 
 BENCH = ROOT / 'bench'
 

@@ -88,6 +88,8 @@ def write_report(path, out_dir, *, workers: int = 0, stance: int = -1,
     """Analyse the recording at path and write stances.csv, stances.json, summary.json and
     fig27.png, overlay.png, parameters.png into out_dir; returns the paths."""
     rec = read_recording(path, **(options or {}))
+    for warning in rec.warnings:
+        print(f'warning: {warning}', file=sys.stderr)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     workers = workers or os.cpu_count() or 1

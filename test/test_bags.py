@@ -16,7 +16,7 @@ from grf_modal.io.bag_reader import read_raw
 from grf_modal.io.bag_reader import read_wrench_bag
 from grf_modal.io.bag_repair import repair_bag
 from grf_modal.io.bag_writer import BagWriter
-from grf_modal.procs import ROOT
+from grf_modal.ros.procs import ROOT
 
 STORE = get_typestore(Stores.ROS2_JAZZY)
 ROSBAG2 = ROOT / 'test' / 'data' / 'rosbag2'

@@ -14,8 +14,8 @@ from grf_modal.io.codec import modes_fields
 from grf_modal.io.codec import MODES_FIELDS
 from grf_modal.io.codec import status_name
 from grf_modal.io.codec import window_fields
-from grf_modal.procs import Graph
-from grf_modal.procs import wait_graph
+from grf_modal.ros.procs import Graph
+from grf_modal.ros.procs import wait_graph
 from grf_modal.reference import thesis_stance
 from grf_modal.stance import Stance
 

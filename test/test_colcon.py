@@ -6,8 +6,8 @@ import shutil
 import subprocess
 import sys
 
-from grf_modal.procs import ROOT
-from grf_modal.procs import ros_env
+from grf_modal.ros.procs import ROOT
+from grf_modal.ros.procs import ros_env
 
 NODES = ('player', 'segmenter', 'decomposer', 'simulator', 'recorder', 'bag_player')
 

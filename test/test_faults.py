@@ -11,10 +11,10 @@ from rosbags.typesys import get_typestore
 from rosbags.typesys import Stores
 
 from grf_modal.io.bag_repair import repair_bag
-from grf_modal.procs import Graph
-from grf_modal.procs import ROOT
-from grf_modal.procs import ros_env
-from grf_modal.procs import wait_graph
+from grf_modal.ros.procs import Graph
+from grf_modal.ros.procs import ROOT
+from grf_modal.ros.procs import ros_env
+from grf_modal.ros.procs import wait_graph
 
 
 def run_node(tmp_path, node, *args):
@@ -50,7 +50,7 @@ def test_run_time_set_is_validated_and_the_old_value_kept(tmp_path):
         g.wait_for_log('segmenter', 'segmenting')
 
         def set_param(name, value):
-            return subprocess.run([sys.executable, '-m', 'grf_modal.param_set', '/segmenter',
+            return subprocess.run([sys.executable, '-m', 'grf_modal.ros.param_set', '/segmenter',
                                    name, value], env=g.env, capture_output=True, text=True,
                                   timeout=30)
         bad = set_param('touchdown', '-3.0')

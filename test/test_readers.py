@@ -21,11 +21,29 @@ def test_csv_kn_column_is_converted(tmp_path):
     assert read_recording(p).fz == pytest.approx([1500.0, 1600.0])
 
 
-def test_csv_bad_row_names_the_line(tmp_path):
+def test_csv_bad_row_is_refused_with_its_line_when_strict(tmp_path):
     p = tmp_path / 'bad.csv'
     p.write_text('time_s,fz_N\n0.0,1\n0.001,abc\n')
     with pytest.raises(DataError, match=r'bad.csv:3: bad row'):
-        read_recording(p)
+        read_recording(p, strict=True)
+
+
+def test_csv_bad_row_is_skipped_and_the_stances_around_it_are_kept(tmp_path, treadmill):
+    """One corrupt line in the middle of a stance of the bundled trial: skipped, reported in
+    one line with its line number, and the same stances are found (the lost sample is a
+    repaired one-sample gap)."""
+    from grf_modal.stance import segment
+    lines = open(treadmill.source).read().splitlines()
+    lines[1001] = 'oops,not-a-number'                     # file line 1002, t = 1.000 s
+    p = tmp_path / 'one_bad_row.csv'
+    p.write_text('\n'.join(lines) + '\n')
+    rec = read_recording(p)
+    assert rec.warnings == (f'{p}: skipped 1 bad row (line 1002)',)
+    assert rec.t.size == treadmill.t.size - 1
+    clean, skipped = segment(treadmill.t, treadmill.fz), segment(rec.t, rec.fz)
+    assert len(skipped) == len(clean)
+    np.testing.assert_allclose([(s.touchdown_s, s.liftoff_s) for s in skipped],
+                               [(s.touchdown_s, s.liftoff_s) for s in clean], atol=1e-3)
 
 
 def test_csv_time_must_increase(tmp_path):
@@ -69,7 +87,7 @@ def test_unknown_suffix_is_refused(tmp_path):
 
 def test_our_mcap_bag_reads_as_a_recording():
     """bags/sample_treadmill_3s was recorded by the pipeline from test/data/treadmill_3s.csv."""
-    from grf_modal.procs import ROOT
+    from grf_modal.ros.procs import ROOT
     from grf_modal.stamps import roundtrip
     bag = read_recording(ROOT / 'bags' / 'sample_treadmill_3s')
     csv = read_recording(ROOT / 'test' / 'data' / 'treadmill_3s.csv')
@@ -78,7 +96,7 @@ def test_our_mcap_bag_reads_as_a_recording():
 
 
 def test_bag_without_the_wrench_topic_names_the_topics():
-    from grf_modal.procs import ROOT
+    from grf_modal.ros.procs import ROOT
     with pytest.raises(DataError, match='no topic'):
         read_recording(ROOT / 'test' / 'data' / 'rosbag2' / 'wbag')
 

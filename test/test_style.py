@@ -3,7 +3,7 @@ science core imports no rclpy."""
 import subprocess
 import sys
 
-from grf_modal.procs import ROOT
+from grf_modal.ros.procs import ROOT
 
 
 def test_flake8():
@@ -13,8 +13,10 @@ def test_flake8():
 
 
 def test_core_modules_import_no_rclpy():
+    """The rule is per folder: everything under grf_modal/ but nodes/ and ros/ is science."""
     core = [p for p in (ROOT / 'grf_modal').rglob('*.py')
-            if 'nodes' not in p.parts and p.name not in ('graph_wait.py', 'param_set.py')]
+            if not {'nodes', 'ros'} & set(p.relative_to(ROOT / 'grf_modal').parts[:-1])]
+    assert len(core) > 20
     offenders = [str(p.relative_to(ROOT)) for p in core
                  if 'import rclpy' in p.read_text() or 'from rclpy' in p.read_text()]
     assert offenders == []

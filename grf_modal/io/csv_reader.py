@@ -23,8 +23,10 @@ def _column(header, axis):
     return None, 1.0
 
 
-def read_csv(path, *, vertical: str = 'fz') -> Recording:
-    """Read a project CSV; DataError names a missing column or the first bad row."""
+def read_csv(path, *, vertical: str = 'fz', strict: bool = False) -> Recording:
+    """Read a project CSV; DataError names a missing column. A row that does not parse (a
+    corrupt line, a missing value) is skipped and reported in Recording.warnings, one line for
+    all of them (`skipped 1 bad row (line 203)`); strict=True refuses the file at the first."""
     path = Path(path)
     try:
         with path.open(newline='') as fh:
@@ -41,7 +43,7 @@ def read_csv(path, *, vertical: str = 'fz') -> Recording:
         raise DataError(f'{path}: missing column {vertical}_N (header: {",".join(header)})')
     i_t = header.index('time_s')
     extra = {axis: _column(header, axis) for axis in ('fx', 'fy') if axis != vertical}
-    data = []
+    data, bad = [], []
     for lineno, row in enumerate(rows[1:], start=2):
         if not row or all(not c.strip() for c in row):
             continue
@@ -50,7 +52,10 @@ def read_csv(path, *, vertical: str = 'fz') -> Recording:
             values += [float(row[i]) * s if i is not None else np.nan
                        for i, s in extra.values()]
         except (ValueError, IndexError):
-            raise DataError(f'{path}:{lineno}: bad row {",".join(row)!r}') from None
+            if strict:
+                raise DataError(f'{path}:{lineno}: bad row {",".join(row)!r}') from None
+            bad.append(lineno)
+            continue
         data.append(values)
     if not data:
         raise DataError(f'{path}: no data rows')
@@ -60,7 +65,13 @@ def read_csv(path, *, vertical: str = 'fz') -> Recording:
         i = int(np.argmax(np.diff(t) <= 0))
         raise DataError(f'{path}:{i + 3}: time_s does not increase ({t[i]} then {t[i + 1]})')
     cols = {axis: arr[:, 2 + k] for k, axis in enumerate(extra)}
-    return Recording(t=t, fz=arr[:, 1], source=str(path),
+    warnings = ()
+    if bad:
+        where = ', '.join(map(str, bad[:5])) + (f', ... ({len(bad) - 5} more)' if len(bad) > 5
+                                                else '')
+        warnings = (f'{path}: skipped {len(bad)} bad row{"s" if len(bad) > 1 else ""} '
+                    f'(line{"s" if len(bad) > 1 else ""} {where})',)
+    return Recording(t=t, fz=arr[:, 1], source=str(path), warnings=warnings,
                      fx=cols.get('fx') if extra.get('fx', (None,))[0] is not None else None,
                      fy=cols.get('fy') if extra.get('fy', (None,))[0] is not None else None)
 

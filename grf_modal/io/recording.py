@@ -40,6 +40,7 @@ class Recording:
     source: str = ''
     fx: NDArray[np.float64] | None = field(default=None, repr=False)
     fy: NDArray[np.float64] | None = field(default=None, repr=False)
+    warnings: tuple[str, ...] = ()     # one line each: what the reader skipped, and where
 
     @property
     def rate_hz(self) -> float:

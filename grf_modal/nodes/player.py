@@ -80,6 +80,9 @@ class Player(GrfNode):
             self.rec = read_recording(path)
         except GrfModalError as exc:
             raise ConfigError(f'file: {exc}') from None
+        for warning in self.rec.warnings:
+            self.diagnostics.count('reader_warnings')
+            self.get_logger().warning(warning)
         self.pub = self.create_publisher(WrenchStamped, 'force_plate/wrench',
                                          stream_qos(cfg.qos_depth))
         self.get_logger().info(

@@ -1,6 +1,6 @@
 """Set one parameter of a running node (what `ros2 param set` does), printing the outcome:
 
-    python -m grf_modal.param_set /segmenter touchdown 80.0
+    python -m grf_modal.ros.param_set /segmenter touchdown 80.0
 
 Exit code 0 when the node accepted the value, 1 when it refused (its reason is printed),
 2 when the node's parameter service did not answer within 10 s.

@@ -11,7 +11,7 @@ import sys
 import time
 
 _ids = itertools.count()
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def ros_env(tmp_path, domain_id: int | None = None) -> dict:
@@ -87,6 +87,6 @@ class Graph:
 def wait_graph(env, counts: dict[str, int]) -> None:
     """Block until each topic has the given number of subscriptions (15 s deadline)."""
     args = [f'{t}={n}' for t, n in counts.items()]
-    out = subprocess.run([sys.executable, '-m', 'grf_modal.graph_wait', *args],
+    out = subprocess.run([sys.executable, '-m', 'grf_modal.ros.graph_wait', *args],
                          env=env, capture_output=True, text=True, timeout=30)
     assert out.returncode == 0, f'graph not matched: {out.stderr}'

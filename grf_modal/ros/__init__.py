@@ -1,0 +1,3 @@
+"""ROS-side tooling beside the nodes: isolated process graphs for the demo, tests and benches
+(procs), graph waits and a parameter setter (what `ros2 param set` does). The science core
+(everything in grf_modal/ outside nodes/ and ros/) imports no rclpy."""
