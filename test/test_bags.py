@@ -138,3 +138,12 @@ def test_metadata_that_disagrees_with_the_mcap_gives_a_warning_not_silence(tmp_p
     assert list(iter_raw(tmp_path / 'q')) == []          # what rosbags alone does
     records, warnings = read_raw(tmp_path / 'q')
     assert len(records) == 120 and 'disagree' in warnings[0]
+
+
+def test_a_reader_error_holding_a_schema_becomes_a_one_line_warning():
+    from grf_modal.io.bag_reader import one_line
+    schema = 'could not parse msgdef\n' + '\n'.join(f'float64 field_{i}' for i in range(300))
+    text = one_line(schema)
+    assert '\n' not in text and len(text) <= 160
+    assert text.startswith('could not parse msgdef') and '(+300 more lines)' in text
+    assert one_line('x' * 500).endswith('...') and len(one_line('x' * 500)) == 160

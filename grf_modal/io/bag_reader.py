@@ -44,6 +44,14 @@ def iter_raw(path, topics=None):
         reader.close()
 
 
+def one_line(text: str, limit: int = 160) -> str:
+    """The first line of a library's message, at most limit characters: a reader's error can
+    hold a whole message schema, a warning is one line."""
+    lines = [x.strip() for x in str(text).splitlines() if x.strip()] or ['']
+    first = lines[0] + (f' (+{len(lines) - 1} more lines)' if len(lines) > 1 else '')
+    return first if len(first) <= limit else first[:limit - 3] + '...'
+
+
 def read_raw(path, topics=None) -> tuple[list, list[str]]:
     """(records as iter_raw gives them, warnings). Where rosbags cannot open the bag (no
     metadata.yaml yet: a recorder still writing it or killed; a truncated file) or reads nothing
@@ -59,7 +67,7 @@ def read_raw(path, topics=None) -> tuple[list, list[str]]:
     except BagError as exc:
         if not files:
             raise
-        problem = str(exc).replace(f'{_bag_dir(path)}: ', '', 1)
+        problem = one_line(str(exc).replace(f'{_bag_dir(path)}: ', '', 1))
     records, truncated = [], False
     for f in files:
         schemas, channels, messages, cut = salvage_mcap(f)
