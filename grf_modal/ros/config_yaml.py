@@ -1,0 +1,45 @@
+"""config/<node>.yaml from each node's config dataclass and descriptions, so that the three
+never disagree (test_config.py checks the files; `python -m grf_modal.ros.config_yaml`
+rewrites them)."""
+from __future__ import annotations
+
+from dataclasses import fields
+import importlib
+from pathlib import Path
+import sys
+
+NODES = {'player': 'PlayerConfig', 'segmenter': 'SegmenterNodeConfig',
+         'decomposer': 'DecomposerConfig', 'simulator': 'SimulatorConfig',
+         'recorder': 'RecorderConfig', 'bag_player': 'BagPlayerConfig'}
+CONFIG_DIR = Path(__file__).resolve().parents[2] / 'config'
+
+
+def _value(v) -> str:
+    if isinstance(v, bool):
+        return 'true' if v else 'false'
+    if isinstance(v, (list, tuple)):
+        return repr(list(v))
+    return repr(v)
+
+
+def render(node: str) -> str:
+    """The parameter file of node: every field, its default and its description."""
+    module = importlib.import_module(f'grf_modal.nodes.{node}')
+    cls, descriptions = getattr(module, NODES[node]), module.DESCRIPTIONS
+    defaults = cls()
+    lines = [f'# Parameters of the {node} node (ros2 run grf_modal {node} --ros-args '
+             f'--params-file config/{node}.yaml)', f'{node}:', '  ros__parameters:']
+    lines += [f'    {f.name}: {_value(getattr(defaults, f.name))}  # {descriptions[f.name]}'
+              for f in fields(cls)]
+    return '\n'.join(lines) + '\n'
+
+
+def main() -> int:
+    for node in NODES:
+        (CONFIG_DIR / f'{node}.yaml').write_text(render(node))
+        print(CONFIG_DIR / f'{node}.yaml')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
