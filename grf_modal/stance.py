@@ -57,6 +57,7 @@ from numpy.typing import NDArray
 
 from grf_modal.errors import ConfigError
 from grf_modal.stamps import NS
+from grf_modal.stamps import to_ns
 
 # Quality flags (bit mask) of a stance.
 PARTIAL_START = 1        # the stream started inside this contact
@@ -78,10 +79,6 @@ MAD_TO_SD = 1.4826
 def flag_names(flags: int) -> list[str]:
     """Names of the bits set in a stance's flags."""
     return [name for bit, name in FLAG_NAMES.items() if flags & bit]
-
-
-def _ns(seconds: float) -> int:
-    return int(round(seconds * NS))
 
 
 @dataclass(frozen=True)
@@ -225,7 +222,7 @@ class StanceSegmenter:
         self.config = config.validate()
         self._td, self._lo, self._edge = config.levels_N()
         c = config
-        self._ns = {name: _ns(getattr(c, name)) for name in (
+        self._ns = {name: to_ns(getattr(c, name)) for name in (
             'max_smooth_s', 'warmup_s', 'min_contact_s', 'max_contact_s', 'min_flight_s',
             'liftoff_confirm_s', 'guard_s', 'pretrigger_s', 'restart_jump_s')}
 
@@ -274,7 +271,7 @@ class StanceSegmenter:
         """Nominal sample period (ns): from rate_hz, else the median of the last 50 intervals
         (re-estimated every 64 samples; a gap does not move it, a new rate does)."""
         if self.rate_hz > 0:
-            return _ns(1.0 / self.rate_hz)
+            return to_ns(1.0 / self.rate_hz)
         if self._n % 64 == 1 or not self._period_cache:
             self._period_cache = int(np.median(self._dts)) if self._dts else 0
         return self._period_cache
@@ -623,9 +620,10 @@ class StanceSegmenter:
         if step is not None and self._foot:
             period = float(np.median(self._steps)) if self._steps else float(step)
             n = step / period
-            if abs(n - round(n)) < 0.2 and round(n) >= 1:
-                foot = self._foot if round(n) % 2 == 0 else 3 - self._foot
-                if round(n) == 1:
+            steps = round(n)                   # whole step periods since the last touchdown
+            if abs(n - steps) < 0.2 and steps >= 1:
+                foot = self._foot if steps % 2 == 0 else 3 - self._foot
+                if steps == 1:
                     self._steps.append(step)
         self._foot = foot or 1
         return self._foot
