@@ -376,11 +376,12 @@ def _different(theta, other) -> bool:
 
 
 def _params(th, coef, e2) -> ModalParams:
-    """ModalParams of a joint solution (theta, coef), E2 kept at e2 (E1 = E - e2)."""
+    """ModalParams of a joint solution (theta, coef) with three modes, or two (theta of 4:
+    G3 = a3 = 0); E2 kept at e2 (E1 = E - e2)."""
     g1, a1, w1, p1 = _osc_params(th[0], th[1], coef[0], coef[1])
     g2, a2, w2, p2 = _osc_params(th[2], th[3], coef[2], coef[3])
-    return ModalParams(g1, a1, w1, p1, float(coef[5]) - e2, g2, a2, w2, p2, e2,
-                       float(coef[4]), float(th[4]))
+    g3, a3 = (float(coef[4]), float(th[4])) if th.size == 5 else (0.0, 0.0)
+    return ModalParams(g1, a1, w1, p1, float(coef[-1]) - e2, g2, a2, w2, p2, e2, g3, a3)
 
 
 def _fit_joint(t, dt, f, stage, max_nfev, prior: Prior | None = None,
@@ -391,9 +392,9 @@ def _fit_joint(t, dt, f, stage, max_nfev, prior: Prior | None = None,
     fit, the consensus and the two best materially different free runs, in the box split at
     the consensus frequencies, and least_squares polishes it.
 
-    Returns (params, free params, evaluations, converged, ambiguous): ambiguous when the best
-    materially different free run, taken to convergence, fits within AMBIGUOUS_PTS of the
-    free fit's NRMSE.
+    Returns (params, free params, the free fit's residual sum of squares, evaluations,
+    converged, ambiguous): ambiguous when the best materially different free run, taken to
+    convergence, fits within AMBIGUOUS_PTS of the free fit's NRMSE.
     """
     lo, hi = _joint_bounds(stage.w1, stage.w2)
     best, nfev, runs = _multistart(t, dt, f, _JOINT_KINDS,
@@ -410,14 +411,14 @@ def _fit_joint(t, dt, f, stage, max_nfev, prior: Prior | None = None,
         gap = 100.0 * (np.sqrt(alt / t.size) - np.sqrt(rss / t.size)) / float(np.max(f))
         ambiguous = bool(gap <= AMBIGUOUS_PTS)
     if prior is None:
-        return free, free, nfev, ok, ambiguous
+        return free, free, rss, nfev, ok, ambiguous
     lo, hi = _joint_bounds(prior.mu[1], prior.mu[3])
     pri = (prior.mu, prior.weights(rss))
     starts = np.vstack([th, prior.mu] + [r[0] for r in others[:2]])
     best, n, _ = _multistart(t, dt, f, _JOINT_KINDS, np.clip(starts, lo, hi), lo, hi,
                              max_nfev, probe_nfev, pri)
     th, coef, _, n2, ok = _polish(t, dt, f, _JOINT_KINDS, best[0], lo, hi, max_nfev, pri)
-    return _params(th, coef, stage.E2), free, nfev + n + n2, ok, ambiguous
+    return _params(th, coef, stage.E2), free, rss, nfev + n + n2, ok, ambiguous
 
 
 _TWO_KINDS = ('osc', 'osc')
@@ -446,11 +447,7 @@ def _fit_two(t, dt, f, stage, three, max_nfev, prior: Prior | None = None,
                                 max_nfev, probe_nfev, pri)
     th, coef, _, n, ok = _polish(t, dt, f, _TWO_KINDS, best[0], lo, hi, max_nfev, pri)
     rss = float(np.sum(_Projection(t, dt, f, _TWO_KINDS).residual(th) ** 2))
-    g1, a1, w1, p1 = _osc_params(th[0], th[1], coef[0], coef[1])
-    g2, a2, w2, p2 = _osc_params(th[2], th[3], coef[2], coef[3])
-    params = ModalParams(g1, a1, w1, p1, float(coef[4]) - stage.E2, g2, a2, w2, p2, stage.E2,
-                         0.0, 0.0)
-    return params, rss, nfev + n, ok
+    return _params(th, coef, stage.E2), rss, nfev + n, ok
 
 
 def bic(rss: float, n: int, k: int) -> float:
@@ -530,12 +527,12 @@ def fit_stance(t: NDArray[np.float64], f: NDArray[np.float64], *, method: str = 
         stage, nfev, ok = _fit_stagewise(tf, dt, fs, i0, max_nfev)
         ambiguous, free, used, margin = False, None, 3, float('nan')
         if method == 'joint':
-            params, free, nfev2, ok, ambiguous = _fit_joint(tf, dt, fs, stage, max_nfev,
-                                                            prior)
+            params, free, rss_free, nfev2, ok, ambiguous = _fit_joint(tf, dt, fs, stage,
+                                                                      max_nfev, prior)
             nfev += nfev2
             if modes == 'auto':
-                rss3 = float(np.sum((fs - evaluate(params, ts)) ** 2))
-                rss_free = float(np.sum((fs - evaluate(free, ts)) ** 2))
+                rss3 = rss_free if prior is None else float(
+                    np.sum((fs - evaluate(params, ts)) ** 2))
                 two, rss2, nfev2, ok2 = _fit_two(tf, dt, fs, stage, params, max_nfev, prior,
                                                  rss_free)
                 nfev += nfev2
