@@ -95,9 +95,7 @@ def analyse(rec: Recording, *, config: SegmenterConfig | None = None, method: st
     if prior == 'running':
         consensus, fits = RunningConsensus(weight=prior_weight), []
         for k, s in enumerate(todo, start=1):
-            fits.append(fit_stance(s.t, s.fz, method=method, prior=consensus.prior(s.foot),
-                                   modes=modes))
-            consensus.add(s.foot, fits[-1])
+            fits.append(consensus.fit(s.t, s.fz, s.foot, method=method, modes=modes))
             if progress:
                 progress(k, len(todo))
     else:

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 from collections import deque
 
+from grf_modal.fitting import fit_stance
 from grf_modal.fitting import FitResult
 from grf_modal.fitting import Prior
 
@@ -54,3 +55,11 @@ class RunningConsensus:
     def add(self, foot: int, fit: FitResult) -> None:
         if foot and fit.ok:
             self._fits.setdefault(foot, deque(maxlen=self.window)).append(fit.free)
+
+    def fit(self, t, f, foot: int, *, use_prior: bool = True, **options) -> FitResult:
+        """fit_stance with this foot's prior (none when use_prior is False), then the fit
+        joins the consensus: the one path of the live decomposer and of
+        `analyse(prior='running')`."""
+        result = fit_stance(t, f, prior=self.prior(foot) if use_prior else None, **options)
+        self.add(foot, result)
+        return result

@@ -20,7 +20,6 @@ from std_msgs.msg import Float64MultiArray
 from grf_modal.errors import CodecError
 from grf_modal.errors import ConfigError
 from grf_modal.consensus import RunningConsensus
-from grf_modal.fitting import fit_stance
 from grf_modal.fitting import Prior
 from grf_modal.fitting import METHODS
 from grf_modal.fitting import MODES
@@ -148,10 +147,10 @@ class Decomposer(GrfNode):
             self.diagnostics.count('skipped_already_published')
             return
         foot = int(w['foot'])
-        prior = self.consensus.prior(foot) if self.config.prior == 'running' else None
-        fit = fit_stance(w['t_s'], w['fz_N'], method=self.config.method,
-                         max_nfev=self.config.max_nfev, prior=prior, modes=self.config.modes)
-        self.consensus.add(foot, fit)
+        fit = self.consensus.fit(w['t_s'], w['fz_N'], foot,
+                                 use_prior=self.config.prior == 'running',
+                                 method=self.config.method, max_nfev=self.config.max_nfev,
+                                 modes=self.config.modes)
         feats = features(fit.params, w['liftoff_s'] - w['touchdown_s']) if fit.ok else None
         self.ledger.add(key)             # first: a kill between the two loses, never repeats
         self.modes_pub.publish(array_msg(encode(modes_fields(
