@@ -97,12 +97,11 @@ class Recorder(GrfNode):
         self.subs[name] = self.create_subscription(
             cls, name, lambda data, topic=name: self._on_message(topic, data),
             offered_qos(self, name, self.config.qos_depth), raw=True)
-        self._subs_by_topic = {t: s for t, s in self.subs.items() if s is not None}
         self.get_logger().info(f'recording {name} ({msgtype})')
 
     def _on_message(self, topic, data: bytes):
         self.bag.write(topic, data, self.get_clock().now().nanoseconds)
-        for more in queued(self._subs_by_topic[topic]):
+        for more in queued(self.subs[topic]):
             self.bag.write(topic, more, self.get_clock().now().nanoseconds)
 
     def diagnostic_values(self):
