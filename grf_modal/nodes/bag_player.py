@@ -10,7 +10,6 @@ from dataclasses import dataclass
 import sys
 import time
 
-from rclpy.duration import Duration
 from rosgraph_msgs.msg import Clock
 
 from grf_modal.errors import BagError
@@ -122,8 +121,7 @@ class BagPlayer(GrfNode):
             # of it, wait until every subscriber acknowledged (rosbag2's --wait-for-all-acked).
             unacked[topic] = unacked.get(topic, 0) + 1
             if unacked[topic] > self.config.qos_depth // 2:
-                if not pub.wait_for_all_acked(Duration(seconds=self.config.ack_timeout_s)):
-                    self.diagnostics.count('ack_timeouts')
+                self.wait_acked([pub], self.config.ack_timeout_s)
                 unacked[topic] = 1
             pub.publish(data)
             self.diagnostics.count(f'messages_out[{topic}]')
