@@ -72,6 +72,11 @@ def resample(t, fz, rate_hz: float):
     return t[0] + np.arange(out.size) / rate_hz, out
 
 
+def _drift(t):
+    """A plate offset drifting between -60 and +20 N over 20 s."""
+    return -20.0 - 40.0 * np.sin(2 * np.pi * (t - t[0]) / 20.0)
+
+
 def stress_cases(t, fz, *, seed: int = 0):
     """Stress versions of a running recording, name -> (t s, measured N, clean force above the
     true baseline N): belt vibration of 20, 40 and 60 N SD in the flights, a 30 Hz low-pass
@@ -81,23 +86,19 @@ def stress_cases(t, fz, *, seed: int = 0):
     base = flight_baseline(t, fz)
     above = fz - base
     flight = above < 10.0
-    drift = -20.0 - 40.0 * np.sin(2 * np.pi * (t - t[0]) / 20.0)      # -60 .. +20 N
     cases = {'as_recorded': (t, fz, above)}
     for sd in (20.0, 40.0, 60.0):
         cases[f'vibration_{sd:.0f}N'] = (t, fz + belt_vibration(t, flight, sd, seed=seed), above)
-    cases['drift'] = (t, fz + drift, above)
+    cases['drift'] = (t, fz + _drift(t), above)
     t5, f5 = lowpass_decimate(t, fz, 30.0, 2)
     _, b5 = lowpass_decimate(t, base, 30.0, 2)
-    d5 = -20.0 - 40.0 * np.sin(2 * np.pi * (t5 - t5[0]) / 20.0)
     cases['lowpass30_500Hz'] = (t5, f5, f5 - b5)
-    cases['lowpass30_500Hz_drift'] = (t5, f5 + d5 - 20.0, f5 - b5)
+    cases['lowpass30_500Hz_drift'] = (t5, f5 + _drift(t5) - 20.0, f5 - b5)
     for rate in (2000.0, 2500.0):
         tr, fr = resample(t, fz, rate)
         _, br = resample(t, base, rate)
         cases[f'resampled_{rate:.0f}Hz'] = (tr, fr, fr - br)
-    tr, fr = resample(t, fz, 2000.0)
-    _, br = resample(t, base, 2000.0)
-    vib = belt_vibration(tr, (fr - br) < 10.0, 40.0, seed=seed + 1)
-    dr = -20.0 - 40.0 * np.sin(2 * np.pi * (tr - tr[0]) / 20.0)
-    cases['resampled_2000Hz_vibration_40N_drift'] = (tr, fr + vib + dr, fr - br)
+    tr, fr, clean = cases['resampled_2000Hz']
+    vib = belt_vibration(tr, clean < 10.0, 40.0, seed=seed + 1)
+    cases['resampled_2000Hz_vibration_40N_drift'] = (tr, fr + vib + _drift(tr), clean)
     return cases
