@@ -86,13 +86,19 @@ def _prior_option(p) -> None:
                    "has the lower BIC (default); '3': always three modes")
 
 
-def cmd_segment(args) -> int:
+def read_input(args):
+    """The recording named on the command line, its reader's warnings printed one a line."""
     from grf_modal.io.recording import read_recording
-    from grf_modal.stance import flag_names
-    from grf_modal.stance import StanceSegmenter
     rec = read_recording(args.path, **reader_options(args))
     for warning in rec.warnings:
         print(f'warning: {warning}', file=sys.stderr)
+    return rec
+
+
+def cmd_segment(args) -> int:
+    from grf_modal.stance import flag_names
+    from grf_modal.stance import StanceSegmenter
+    rec = read_input(args)
     seg = StanceSegmenter(segmenter_config(args))
     stances = seg.feed(rec.t, rec.fz) + seg.flush()
     rows = [{'index': s.index, 'foot': s.foot, 'touchdown_s': s.touchdown_s,
@@ -118,10 +124,7 @@ def cmd_segment(args) -> int:
 
 def cmd_fit(args) -> int:
     from grf_modal.batch import analyse
-    from grf_modal.io.recording import read_recording
-    rec = read_recording(args.path, **reader_options(args))
-    for warning in rec.warnings:
-        print(f'warning: {warning}', file=sys.stderr)
+    rec = read_input(args)
     results = analyse(rec, config=segmenter_config(args), method=args.method,
                       workers=args.workers, prior=args.prior, modes=args.modes)
     if not any(r.fit is not None for r in results):
