@@ -15,15 +15,11 @@ from grf_modal.batch import analyse
 from grf_modal.io.csv_reader import read_csv
 from grf_modal.io.recording import Recording
 from grf_modal.modal_model import damped_mode_properties
+from grf_modal.report import robust_cv
 from grf_modal.synthetic import stress_cases
 
 DATA = Path(__file__).resolve().parents[1] / 'data' / 'dryft_treadmill' / \
     'dryft_treadmill_run_1000Hz.csv'
-
-
-def robust_cv(x):
-    med = np.median(x)
-    return 1.4826 * np.median(np.abs(x - med)) / med
 
 
 def main():

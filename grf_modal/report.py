@@ -21,6 +21,7 @@ from grf_modal.modal_model import evaluate
 from grf_modal.modal_model import FEATURE_NAMES
 from grf_modal.modal_model import modes
 from grf_modal.modal_model import PARAM_NAMES
+from grf_modal.stance import MAD_TO_SD
 from grf_modal.stance import segment
 from grf_modal.stance import SegmenterConfig
 from grf_modal.uncertainty import SE_NAMES
@@ -37,6 +38,13 @@ def _progress(total: int):
     return lambda done, _total: bar.update(done - bar.n)
 
 
+def robust_cv(values) -> float | None:
+    """1.4826 MAD / |median| (a robust coefficient of variation); None when the median is 0."""
+    v = np.asarray(values, dtype=float)
+    med = float(np.median(v)) if v.size else 0.0
+    return MAD_TO_SD * float(np.median(np.abs(v - med))) / abs(med) if med else None
+
+
 def summary(rows: list[dict]) -> dict:
     """mean, sd and robust CV (1.4826 MAD / |median|) over fitted stances of every parameter,
     feature and the NRMSE."""
@@ -45,10 +53,8 @@ def summary(rows: list[dict]) -> dict:
     out = {}
     for k in keys:
         v = np.array([r[k] for r in fitted if k in r and math.isfinite(r[k])])
-        med = float(np.median(v)) if v.size else 0.0
-        cv = 1.4826 * float(np.median(np.abs(v - med))) / abs(med) if med else None
         out[k] = {'mean': float(v.mean()) if v.size else None,
-                  'sd': float(v.std(ddof=1)) if v.size > 1 else None, 'robust_cv': cv,
+                  'sd': float(v.std(ddof=1)) if v.size > 1 else None, 'robust_cv': robust_cv(v),
                   'n': int(v.size)}
     return out
 
