@@ -19,6 +19,7 @@ from mcap_ros2.decoder import DecoderFactory
 import numpy as np
 
 from grf_modal.io.csv_reader import read_csv
+from grf_modal.io.csv_reader import write_csv
 from grf_modal.ros.procs import Graph
 from grf_modal.ros.procs import wait_graph
 from grf_modal.stance import SegmenterConfig
@@ -26,11 +27,6 @@ from grf_modal.synthetic import resample
 
 DATA = Path(__file__).resolve().parents[1] / 'data' / 'dryft_treadmill' / \
     'dryft_treadmill_run_1000Hz.csv'
-
-
-def write_csv(path, t, f):
-    np.savetxt(path, np.column_stack([t, f]), delimiter=',', header='time_s,fz_N',
-               comments='', fmt=['%.6f', '%.4f'])
 
 
 def one_run(tmp: Path, csv: Path):

@@ -11,6 +11,7 @@ import pytest
 from grf_modal.batch import analyse
 from grf_modal.io.codec import MODES_FIELDS
 from grf_modal.io.csv_reader import read_csv
+from grf_modal.io.csv_reader import write_csv
 from grf_modal.modal_model import PARAM_NAMES
 from grf_modal.ros.procs import Graph
 from grf_modal.ros.procs import ROOT
@@ -74,8 +75,7 @@ def trial_2k(tmp_path_factory, treadmill):
     """The bundled real trial resampled to 2 kHz, as a CSV (the stamps as a lab writes them)."""
     t, f = resample(treadmill.t, treadmill.fz, 2000.0)
     path = tmp_path_factory.mktemp('trial') / 'trial_2000Hz.csv'
-    np.savetxt(path, np.column_stack([t, f]), delimiter=',', header='time_s,fz_N',
-               comments='', fmt=['%.4f', '%.6f'])
+    write_csv(path, t, f)
     return path
 
 
