@@ -1,27 +1,33 @@
-"""Offline analysis of a whole recording: segment, then fit every complete stance
-(optionally over several processes, with results identical to serial), by default in two
-passes: free fits, then every stance again with a prior toward its foot's consensus
-(grf_modal.consensus)."""
+"""Offline analysis of a recording of any length: the online segmenter fed block by block,
+each stance fitted as it completes (optionally over several processes, with results identical
+to serial), by default in two passes: free fits, then every stance again with a prior toward
+its foot's consensus (grf_modal.consensus). Memory is bounded whatever the length."""
 from __future__ import annotations
 
+from collections import Counter
+from collections import deque
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
+from typing import Iterator
 
 import numpy as np
 
 from grf_modal.consensus import PRIOR_MODES
 from grf_modal.consensus import RunningConsensus
-from grf_modal.consensus import trial_priors
+from grf_modal.consensus import TrialConsensus
 from grf_modal.fitting import fit_stance
-from grf_modal.fitting import Prior
 from grf_modal.fitting import FitResult
+from grf_modal.fitting import Prior
+from grf_modal.io.recording import Block
 from grf_modal.io.recording import Recording
+from grf_modal.modal_model import FEATURE_NAMES
 from grf_modal.modal_model import features
 from grf_modal.modal_model import PARAM_NAMES
+from grf_modal.spool import Spool
 from grf_modal.stance import flag_names
-from grf_modal.stance import segment
 from grf_modal.stance import SegmenterConfig
 from grf_modal.stance import Stance
+from grf_modal.stance import StanceSegmenter
 from grf_modal.uncertainty import SE_NAMES
 
 STATUS_PARTIAL = 'partial'
@@ -55,56 +61,127 @@ class StanceFit:
         return row
 
 
-def _fit(args):
-    t, fz, method, prior, modes = args
-    return fit_stance(t, fz, method=method, prior=prior, modes=modes)
+ROW_COLUMNS = ('index', 'foot', 'touchdown_s', 'liftoff_s', *PARAM_NAMES, *SE_NAMES,
+               'nrmse_pct', 'ambiguous', 'prior', 'modes_used', 'bic_margin', 'fit_ms',
+               'status', 'flags', 'offset_N', 'flight_noise_N', *FEATURE_NAMES)
+CHUNK = 4              # stances per task sent to a worker process
+IN_FLIGHT = 4          # tasks queued per worker: bounds the stances held in memory
 
 
-def _fit_all(jobs, workers, progress, done=0, total=None):
-    total = total or len(jobs)
-    fits: list[FitResult] = []
-    if workers > 1 and len(jobs) > 1:
-        with ProcessPoolExecutor(max_workers=workers) as pool:
-            for k, res in enumerate(pool.map(_fit, jobs, chunksize=4), start=1):
-                fits.append(res)
-                if progress:
-                    progress(done + k, total)
-    else:
-        for k, job in enumerate(jobs, start=1):
-            fits.append(_fit(job))
-            if progress:
-                progress(done + k, total)
-    return fits
+def stances_of(blocks, segmenter: StanceSegmenter) -> Iterator[Stance]:
+    """The stances of a stream of Blocks, as the segmenter completes them (then its flush)."""
+    for b in blocks:
+        yield from segmenter.feed(b.t, b.fz)
+    yield from segmenter.flush()
 
 
-def analyse(rec: Recording, *, config: SegmenterConfig | None = None, method: str = 'joint',
-            workers: int = 1, progress=None, prior: str = 'trial',
-            prior_weight: float = Prior.weight, modes: str = 'auto') -> list[StanceFit]:
-    """Segment rec and fit each complete stance; partial stances are kept unfitted.
+def _fit_chunk(jobs):
+    return [fit_stance(t, fz, method=method, prior=prior, modes=modes) if t is not None
+            else None for t, fz, method, prior, modes in jobs]
+
+
+def _in_order(items, job, workers: int) -> Iterator[tuple]:
+    """(item, job(item)'s fit or None) in the order of items, fitted in workers processes with
+    a bounded queue (items are consumed as the fits keep up, never all at once)."""
+    if workers <= 1:
+        for item in items:
+            args = job(item)
+            yield item, _fit_chunk([args])[0] if args is not None else None
+        return
+    pending: deque = deque()
+    with ProcessPoolExecutor(max_workers=workers) as pool:
+        chunk: list = []
+
+        def submit():
+            jobs = [job(x) or (None,) * 5 for x in chunk]
+            pending.append((list(chunk), pool.submit(_fit_chunk, jobs)))
+            chunk.clear()
+
+        for item in items:
+            chunk.append(item)
+            if len(chunk) == CHUNK:
+                submit()
+            while len(pending) > IN_FLIGHT * workers:
+                done, future = pending.popleft()
+                yield from zip(done, future.result())
+        if chunk:
+            submit()
+        while pending:
+            done, future = pending.popleft()
+            yield from zip(done, future.result())
+
+
+def analyse_stream(blocks, *, config: SegmenterConfig | None = None, method: str = 'joint',
+                   workers: int = 1, progress=None, prior: str = 'trial',
+                   prior_weight: float = Prior.weight, modes: str = 'auto',
+                   segmenter: StanceSegmenter | None = None) -> Iterator[StanceFit]:
+    """StanceFits of a stream of Blocks, in stance order, as they are fitted: memory does not
+    grow with the recording. Partial stances come unfitted.
 
     prior: 'trial' (default) free fits, then each stance again with a prior toward its foot's
-    consensus; 'running' the live decomposer's running consensus (the same fits it gives);
-    'none' the free fit. modes: 'auto' (with or without the overdamped mode, by BIC) or '3'.
-    workers > 1 fits in that many processes; progress(n_done, n_total)
-    is called as fits end.
+    consensus (the stances wait on disk in between); 'running' the live decomposer's running
+    consensus (the same fits it gives); 'none' the free fit. modes: 'auto' (with or without
+    the overdamped mode, by BIC) or '3'. workers > 1 fits in that many processes, with
+    results identical to one. progress(found, fitted, total) is called as fits end; total is
+    the number of fits to make once known, else None.
     """
     if prior not in PRIOR_MODES:
         raise ValueError(f"prior must be one of {', '.join(PRIOR_MODES)}, got {prior!r}")
-    stances = segment(rec.t, rec.fz, config=config or SegmenterConfig())
-    todo = [s for s in stances if s.complete]
+    seg = segmenter or StanceSegmenter(config or SegmenterConfig())
+    stances = stances_of(blocks, seg)
+    count = Counter()
+
+    def report(total=None):
+        if progress:
+            progress(count['found'], count['fitted'], total)
+
+    def found(items):
+        for s in items:
+            count['found'] += 1
+            yield s
+
+    def job(free: bool):
+        def make(s):
+            if not s.complete:
+                return None
+            p = None if free else priors.get(s.foot)
+            return (s.t, s.fz, method, p, modes)
+        return make
+
+    priors: dict = {}
     if prior == 'running':
-        consensus, fits = RunningConsensus(weight=prior_weight), []
-        for k, s in enumerate(todo, start=1):
-            fits.append(consensus.fit(s.t, s.fz, s.foot, method=method, modes=modes))
-            if progress:
-                progress(k, len(todo))
-    else:
-        passes = 2 if prior == 'trial' and method == 'joint' else 1
-        fits = _fit_all([(s.t, s.fz, method, None, modes) for s in todo], workers, progress,
-                        total=passes * len(todo))
-        if passes == 2:
-            priors = trial_priors([s.foot for s in todo], fits, weight=prior_weight)
-            fits = _fit_all([(s.t, s.fz, method, priors.get(s.foot), modes) for s in todo],
-                            workers, progress, done=len(todo), total=2 * len(todo))
-    by_index = {s.index: f for s, f in zip(todo, fits)}
-    return [StanceFit(s, by_index.get(s.index)) for s in stances]
+        consensus = RunningConsensus(weight=prior_weight)
+        for s in found(stances):
+            fit = consensus.fit(s.t, s.fz, s.foot, method=method, modes=modes) \
+                if s.complete else None
+            count['fitted'] += fit is not None
+            report()
+            yield StanceFit(s, fit)
+        return
+    if prior == 'none' or method != 'joint':
+        for s, fit in _in_order(found(stances), job(True), workers):
+            count['fitted'] += fit is not None
+            report()
+            yield StanceFit(s, fit)
+        return
+    trial = TrialConsensus()
+    with Spool() as spool:
+        def spooled(items):
+            for s in items:
+                spool.append(s)
+                yield s
+        for s, fit in _in_order(spooled(found(stances)), job(True), workers):
+            count['fitted'] += fit is not None
+            trial.add(s.foot, fit)
+            report()
+        priors = trial.priors(prior_weight)
+        total = 2 * count['fitted']
+        for s, fit in _in_order(iter(spool), job(False), workers):
+            count['fitted'] += fit is not None
+            report(total)
+            yield StanceFit(s, fit)
+
+
+def analyse(rec: Recording, **options) -> list[StanceFit]:
+    """analyse_stream of a whole recording, as a list."""
+    return list(analyse_stream([Block(rec.t, rec.fz)], **options))

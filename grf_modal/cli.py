@@ -25,6 +25,7 @@ import numpy as np
 from grf_modal.errors import GrfModalError
 
 EXIT_BAD_INPUT = 2
+EXIT_INTERRUPTED = 130           # 128 + SIGINT, as a shell reports it
 
 
 def _finite(v):
@@ -86,69 +87,161 @@ def _prior_option(p) -> None:
                    "has the lower BIC (default); '3': always three modes")
 
 
-def read_input(args):
-    """The recording named on the command line, its reader's warnings printed one a line."""
-    from grf_modal.io.recording import read_recording
-    rec = read_recording(args.path, **reader_options(args))
-    for warning in rec.warnings:
+def open_input(args):
+    """The recording named on the command line, as a stream of blocks."""
+    from grf_modal.io.recording import open_recording
+    return open_recording(args.path, **reader_options(args))
+
+
+def print_warnings(stream) -> None:
+    """The reader's warnings, one a line on stderr (known once the stream is read)."""
+    for warning in stream.warnings:
         print(f'warning: {warning}', file=sys.stderr)
-    return rec
+
+
+class Output:
+    """Rows to stdout as they come: a JSON object (head, rows, then the tail) or a table.
+    close() ends the JSON validly after an error or Ctrl-C too, saying which in the tail."""
+
+    def __init__(self, as_json: bool, head: dict, columns):
+        from grf_modal.io.results import JsonRows
+        self.json = JsonRows(sys.stdout, head) if as_json else None
+        self.columns = columns
+        if not as_json:
+            print(' '.join(f'{h:>{len(fmt.format(0))}}' for h, _, fmt in columns))
+
+    def write(self, row: dict) -> None:
+        if self.json is not None:
+            self.json.write(row)
+            return
+        print(' '.join(fmt.format(row.get(key, float('nan'))) for _, key, fmt in self.columns))
+
+    def close(self, **tail) -> None:
+        if self.json is not None:
+            self.json.close(**tail)
+            sys.stdout.write('\n')
+        sys.stdout.flush()
+
+
+def stream_rows(rows, output_for, *, empty_error=None, keep=None):
+    """Write each row of rows through output_for() (made at the first row that keep(row)
+    accepts: rows before it wait, so a run with none writes nothing and raises empty_error()).
+    On an error or Ctrl-C the output is closed validly, saying so, and the error re-raised."""
+    out, waiting = None, []
+    try:
+        for row in rows:
+            if out is None and (keep is None or keep(row)):
+                out = output_for()
+                for w in waiting:
+                    out.write(w)
+                waiting = []
+            if out is None:
+                waiting.append(row)
+            else:
+                out.write(row)
+    except KeyboardInterrupt:
+        if out is not None:
+            out.close(interrupted=True)
+        raise
+    except Exception as exc:
+        if out is not None:
+            out.close(error=str(exc))
+        raise
+    if out is None:
+        if empty_error is not None:
+            raise empty_error()
+        out = output_for()
+        for w in waiting:
+            out.write(w)
+    out.close()
+
+
+SEGMENT_COLUMNS = [('index', 'index', '{:>5}'), ('foot', 'foot', '{:>4}'),
+                   ('touchdown_s', 'touchdown_s', '{:>11.4f}'),
+                   ('liftoff_s', 'liftoff_s', '{:>10.4f}'),
+                   ('contact_s', 'contact_s', '{:>9.4f}'), ('samples', 'samples', '{:>7}'),
+                   ('peak_N', 'peak_N', '{:>8.1f}'), ('offset_N', 'offset_N', '{:>8.1f}'),
+                   ('noise_N', 'flight_noise_N', '{:>7.1f}'), (' flags', 'flags_text', ' {:<5}')]
+FIT_COLUMNS = [('index', 'index', '{:>5}'), ('foot', 'foot', '{:>4}'),
+               ('touchdown_s', 'touchdown_s', '{:>11.3f}'),
+               ('contact_ms', 'contact_ms', '{:>10.1f}'),
+               ('impact_N', 'impact_peak_N', '{:>8.0f}'),
+               ('active_N', 'active_peak_N', '{:>8.0f}'),
+               ('fn1_hz', 'fn1_hz', '{:>6.2f}'), ('fn2_hz', 'fn2_hz', '{:>6.1f}'),
+               ('zeta2', 'zeta2', '{:>5.2f}'), ('modes', 'modes_used', '{:>5}'),
+               ('nrmse_pct', 'nrmse_pct', '{:>9.2f}'), ('fit_ms', 'fit_ms', '{:>6.1f}'),
+               ('status', 'status', '{:>13}')]
 
 
 def cmd_segment(args) -> int:
+    from grf_modal.batch import stances_of
+    from grf_modal.progress import progress_for
     from grf_modal.stance import flag_names
     from grf_modal.stance import StanceSegmenter
-    rec = read_input(args)
+    stream = open_input(args)
     seg = StanceSegmenter(segmenter_config(args))
-    stances = seg.feed(rec.t, rec.fz) + seg.flush()
-    rows = [{'index': s.index, 'foot': s.foot, 'touchdown_s': s.touchdown_s,
-             'liftoff_s': s.liftoff_s, 'contact_s': s.contact_s, 'samples': int(s.t.size),
-             'peak_N': float(s.fz.max()), 'offset_N': s.offset_N,
-             'flight_noise_N': s.flight_noise_N, 'complete': s.complete,
-             'flags': ','.join(flag_names(s.flags))} for s in stances]
-    counts = dict(sorted(seg.counters.items()))
-    if args.json:
-        json.dump({'source': str(args.path), 'stances': rows, 'counters': counts}, sys.stdout,
-                  indent=1)
-        sys.stdout.write('\n')
-        return 0
-    print(f'{"index":>5} {"foot":>4} {"touchdown_s":>11} {"liftoff_s":>10} {"contact_s":>9} '
-          f'{"samples":>7} {"peak_N":>8} {"offset_N":>8} {"noise_N":>7}  flags')
-    for r in rows:
-        print(f'{r["index"]:>5} {r["foot"]:>4} {r["touchdown_s"]:>11.4f} {r["liftoff_s"]:>10.4f} '
-              f'{r["contact_s"]:>9.4f} {r["samples"]:>7} {r["peak_N"]:>8.1f} '
-              f'{r["offset_N"]:>8.1f} {r["flight_noise_N"]:>7.1f}  {r["flags"] or "-"}')
-    print('counters: ' + ', '.join(f'{k}={v:g}' for k, v in counts.items()))
+    bar = progress_for(stream)
+
+    def rows():
+        for k, s in enumerate(stances_of(stream, seg), start=1):
+            if bar:
+                bar(k, 0, None)
+            flags = ','.join(flag_names(s.flags))
+            yield {'index': s.index, 'foot': s.foot, 'touchdown_s': s.touchdown_s,
+                   'liftoff_s': s.liftoff_s, 'contact_s': s.contact_s,
+                   'samples': int(s.t.size), 'peak_N': float(s.fz.max()),
+                   'offset_N': s.offset_N, 'flight_noise_N': s.flight_noise_N,
+                   'complete': s.complete, 'flags': flags}
+
+    class SegmentOutput(Output):
+        def write(self, row):
+            super().write(row if self.json else {**row, 'flags_text': row['flags'] or '-'})
+
+        def close(self, **tail):
+            if self.json is not None:
+                tail = {'counters': dict(sorted(seg.counters.items())), **tail}
+            elif not tail:
+                counts = sorted(seg.counters.items())
+                print('counters: ' + ', '.join(f'{k}={v:g}' for k, v in counts))
+            super().close(**tail)
+
+    try:
+        stream_rows(rows(), lambda: SegmentOutput(args.json, {'source': str(args.path)},
+                                                  SEGMENT_COLUMNS))
+    finally:
+        if bar:
+            bar.close()
+        print_warnings(stream)
     return 0
 
 
 def cmd_fit(args) -> int:
-    from grf_modal.batch import analyse
-    rec = read_input(args)
-    results = analyse(rec, config=segmenter_config(args), method=args.method,
-                      workers=args.workers, prior=args.prior, modes=args.modes)
-    if not any(r.fit is not None for r in results):
-        raise GrfModalError(f'{args.path}: no complete stance found '
-                            f'({len(results)} partial, {rec.t.size} samples)')
-    rows = [r.row() for r in results]
-    if args.json:
-        json.dump({'source': str(args.path), 'method': args.method, 'prior': args.prior,
-                   'stances': [{k: _finite(v) for k, v in row.items()} for row in rows]},
-                  sys.stdout, indent=1)
-        sys.stdout.write('\n')
-        return 0
+    from grf_modal.batch import analyse_stream
+    from grf_modal.progress import progress_for
+    stream = open_input(args)
+    bar = progress_for(stream, passes=2 if args.prior == 'trial' else 1)
+    results = analyse_stream(stream, config=segmenter_config(args), method=args.method,
+                             workers=args.workers, prior=args.prior, modes=args.modes,
+                             progress=bar)
     # A table to read; the 12 raw parameters are in --json (and the report's stances.csv).
-    cols = [('index', 'index', '{:>5}'), ('foot', 'foot', '{:>4}'),
-            ('touchdown_s', 'touchdown_s', '{:>11.3f}'), ('contact_ms', 'contact_s', '{:>10.1f}'),
-            ('impact_N', 'impact_peak_N', '{:>8.0f}'), ('active_N', 'active_peak_N', '{:>8.0f}'),
-            ('fn1_hz', 'fn1_hz', '{:>6.2f}'), ('fn2_hz', 'fn2_hz', '{:>6.1f}'),
-            ('zeta2', 'zeta2', '{:>5.2f}'), ('modes', 'modes_used', '{:>5}'),
-            ('nrmse_pct', 'nrmse_pct', '{:>9.2f}'), ('fit_ms', 'fit_ms', '{:>6.1f}'),
-            ('status', 'status', '{:>13}')]
-    print(' '.join(f'{h:>{len(fmt.format(0))}}' for h, _, fmt in cols))
-    for row in rows:
-        scaled = {**row, 'contact_s': 1e3 * (row['liftoff_s'] - row['touchdown_s'])}
-        print(' '.join(fmt.format(scaled.get(key, float('nan'))) for _, key, fmt in cols))
+    head = {'source': str(args.path), 'method': args.method, 'prior': args.prior}
+
+    def rows():
+        for r in results:
+            row = r.row()
+            contact_ms = 1e3 * (row['liftoff_s'] - row['touchdown_s'])
+            yield row if args.json else {**row, 'contact_ms': contact_ms}
+
+    def empty():
+        return GrfModalError(f'{args.path}: no complete stance found')
+
+    try:
+        stream_rows(rows(), lambda: Output(args.json, head, FIT_COLUMNS), empty_error=empty,
+                    keep=lambda row: row['status'] != 'partial')
+    finally:
+        if bar:
+            bar.close()
+        print_warnings(stream)
     return 0
 
 
@@ -209,16 +302,16 @@ def cmd_models(_args) -> int:
 
 def cmd_bag_info(args) -> int:
     from collections import Counter
-    from grf_modal.io.bag_reader import read_raw
+    from grf_modal.io.bag_reader import RawBag
     counts, types, first, last = Counter(), {}, None, None
-    records, warnings = read_raw(args.bag)
-    for text in warnings:
-        print(f'warning: {text}', file=sys.stderr)
-    for topic, msgtype, stamp, _ in records:
+    bag = RawBag(args.bag)
+    for topic, msgtype, stamp, _ in bag:        # one message at a time: any length of bag
         counts[topic] += 1
         types[topic] = msgtype
         first = stamp if first is None else first
         last = stamp
+    for text in bag.warnings:
+        print(f'warning: {text}', file=sys.stderr)
     print(f'{args.bag}: {sum(counts.values())} messages, '
           f'{((last or 0) - (first or 0)) * 1e-9:.3f} s')
     for topic in sorted(counts):
@@ -318,6 +411,9 @@ def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     try:
         return args.func(args)
+    except KeyboardInterrupt:                 # Ctrl-C: the output so far was closed validly
+        print(f'grf-modal {args.command}: interrupted', file=sys.stderr)
+        return EXIT_INTERRUPTED
     except BrokenPipeError:                   # the reader went away (`| head`): no traceback
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 1

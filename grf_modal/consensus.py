@@ -15,22 +15,41 @@ from __future__ import annotations
 
 from collections import deque
 
+import numpy as np
+
 from grf_modal.fitting import fit_stance
 from grf_modal.fitting import FitResult
 from grf_modal.fitting import Prior
+from grf_modal.fitting import THETA_NAMES
 
 PRIOR_MODES = ('trial', 'running', 'none')
+
+
+class TrialConsensus:
+    """Per-foot consensus of a whole trial's free fits, gathered one fit at a time (only the
+    nonlinear parameters of each are kept: a day of stances fits in a few MB)."""
+
+    def __init__(self):
+        self._theta: dict[int, list] = {}
+
+    def add(self, foot: int, fit: FitResult | None) -> None:
+        if fit is not None and fit.ok:
+            self._theta.setdefault(foot, []).append(
+                [getattr(fit.free, n) for n in THETA_NAMES])
+
+    def priors(self, weight: float = Prior.weight) -> dict[int, Prior]:
+        """foot -> Prior from the fitted stances of that foot (feet without a fit get none)."""
+        return {foot: Prior.from_theta(np.array(rows), weight)
+                for foot, rows in sorted(self._theta.items())}
 
 
 def trial_priors(feet: list[int], fits: list[FitResult | None], *,
                  weight: float = Prior.weight) -> dict[int, Prior]:
     """foot -> Prior from the fitted stances of that foot (feet without a fit get none)."""
-    out = {}
-    for foot in sorted(set(feet)):
-        params = [f.free for f, ft in zip(fits, feet) if ft == foot and f is not None and f.ok]
-        if params:
-            out[foot] = Prior.from_params(params, weight)
-    return out
+    trial = TrialConsensus()
+    for foot, fit in zip(feet, fits):
+        trial.add(foot, fit)
+    return trial.priors(weight)
 
 
 class RunningConsensus:

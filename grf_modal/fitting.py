@@ -87,14 +87,21 @@ class Prior:
 
     @classmethod
     def from_params(cls, params: list[ModalParams], weight: float = 0.25) -> Prior:
-        """The consensus of params: the median of the nonlinear parameters over the largest
-        family, the fits whose mode-2 natural frequency lies within 30 % of the value that has
-        the most others within 30 % (free fits of one foot can split into two families of
-        nearly equivalent decompositions; a median across both would lie in neither)."""
-        theta = np.array([[getattr(p, n) for n in THETA_NAMES] for p in params])
+        """The consensus of params (see from_theta)."""
+        return cls.from_theta(np.array([[getattr(p, n) for n in THETA_NAMES] for p in params]),
+                              weight)
+
+    @classmethod
+    def from_theta(cls, theta: NDArray[np.float64], weight: float = 0.25) -> Prior:
+        """The consensus of fits' nonlinear parameters (rows a1, w1, a2, w2, a3): their median
+        over the largest family, the fits whose mode-2 natural frequency lies within 30 % of
+        the value that has the most others within 30 % (free fits of one foot can split into
+        two families of nearly equivalent decompositions; a median across both would lie in
+        neither). O(n log n): a day of stances has its consensus in bounded memory."""
+        theta = np.asarray(theta, dtype=float).reshape(-1, len(THETA_NAMES))
         fn2 = np.hypot(theta[:, 2], theta[:, 3])
-        near = np.abs(fn2[None, :] / fn2[:, None] - 1.0) <= 0.3
-        family = near[int(np.argmax(near.sum(axis=1)))]
+        best = int(np.argmax(_within_counts(fn2, 0.3)))
+        family = np.abs(fn2 / fn2[best] - 1.0) <= 0.3
         return cls(np.median(theta[family], axis=0), weight)
 
     def weights(self, rss_free: float) -> NDArray[np.float64]:
@@ -102,6 +109,22 @@ class Prior:
         mu = self.mu
         width = np.array([20.0, 0.15 * mu[1], 20.0, 0.15 * mu[3], max(0.3 * abs(mu[4]), 20.0)])
         return np.sqrt(self.weight * rss_free) / width
+
+
+def _within_counts(x: NDArray[np.float64], rel: float) -> NDArray[np.int64]:
+    """For each x[i] > 0: how many x[j] satisfy |x[j] / x[i] - 1| <= rel (itself included),
+    by bisection of the sorted values, the predicate evaluated exactly at the boundaries."""
+    xs = np.sort(x)
+    counts = np.empty(x.size, dtype=np.int64)
+    for i, v in enumerate(x):
+        lo = int(np.searchsorted(xs, v * (1.0 - rel) * (1.0 - 1e-12)))
+        hi = int(np.searchsorted(xs, v * (1.0 + rel) * (1.0 + 1e-12), side='right'))
+        while lo < hi and not abs(xs[lo] / v - 1.0) <= rel:
+            lo += 1
+        while hi > lo and not abs(xs[hi - 1] / v - 1.0) <= rel:
+            hi -= 1
+        counts[i] = hi - lo
+    return counts
 
 
 @dataclass(frozen=True)

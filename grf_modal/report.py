@@ -3,7 +3,7 @@ Fig. 27 panels for one stance, an overlay of all stances, parameters over stance
 LPM comparison of the thesis' Appendix A on any data."""
 from __future__ import annotations
 
-import csv
+from array import array
 import json
 import math
 import os
@@ -12,15 +12,21 @@ import sys
 
 import numpy as np
 
-from grf_modal.batch import analyse
+from grf_modal.batch import analyse_stream
+from grf_modal.batch import ROW_COLUMNS
 from grf_modal.fitting import fit_stance
+from grf_modal.io.recording import open_recording
 from grf_modal.io.recording import read_recording
+from grf_modal.io.results import CsvRows
+from grf_modal.io.results import JsonRows
 from grf_modal.lpm import fittable
 from grf_modal.lpm.fitting import fit_lpm
 from grf_modal.modal_model import evaluate
 from grf_modal.modal_model import FEATURE_NAMES
 from grf_modal.modal_model import modes
 from grf_modal.modal_model import PARAM_NAMES
+from grf_modal.progress import progress_for
+from grf_modal.spool import Spool
 from grf_modal.stance import MAD_TO_SD
 from grf_modal.stance import segment
 from grf_modal.stance import SegmenterConfig
@@ -29,13 +35,9 @@ from grf_modal.uncertainty import SE_NAMES
 G = 9.81
 
 
-def _progress(total: int):
-    """A tqdm bar on a terminal, nothing otherwise."""
-    if not sys.stderr.isatty():
-        return None
-    from tqdm import tqdm
-    bar = tqdm(total=total, unit='stance', file=sys.stderr)
-    return lambda done, _total: bar.update(done - bar.n)
+OVERLAY_MAX = 200      # stances drawn in overlay.png (evenly spaced when there are more)
+NUMERIC = (*PARAM_NAMES, *SE_NAMES, 'nrmse_pct', *FEATURE_NAMES, 'bic_margin', 'modes_used',
+           'foot', 'index')
 
 
 def robust_cv(values) -> float | None:
@@ -45,24 +47,58 @@ def robust_cv(values) -> float | None:
     return MAD_TO_SD * float(np.median(np.abs(v - med))) / abs(med) if med else None
 
 
-def summary(rows: list[dict]) -> dict:
-    """mean, sd and robust CV (1.4826 MAD / |median|) over fitted stances of every parameter,
-    feature and the NRMSE."""
+class Table:
+    """The numeric columns of per-stance rows (and whether each fit is ok), 8 bytes a value:
+    what the summaries and the parameter figure need of a day of stances."""
+
+    def __init__(self):
+        self._cols = {k: array('d') for k in NUMERIC}
+        self._ok = array('b')
+
+    @classmethod
+    def of(cls, rows) -> Table:
+        table = cls()
+        for r in rows:
+            table.add(r)
+        return table
+
+    def add(self, row: dict) -> None:
+        for k, col in self._cols.items():
+            v = row.get(k)
+            col.append(math.nan if v is None else float(v))
+        self._ok.append(row['status'] == 'ok')
+
+    def __len__(self) -> int:
+        return len(self._ok)
+
+    def __getitem__(self, key: str) -> np.ndarray:
+        return np.frombuffer(self._cols[key], dtype=float) if len(self) else np.zeros(0)
+
+    @property
+    def ok(self) -> np.ndarray:
+        return np.frombuffer(self._ok, dtype=np.int8).astype(bool) if len(self) else \
+            np.zeros(0, bool)
+
+
+def summary(table: Table, where=None) -> dict:
+    """mean, sd and robust CV (1.4826 MAD / |median|) over fitted stances (and where) of every
+    parameter, feature and the NRMSE."""
     keys = [*PARAM_NAMES, 'nrmse_pct', *FEATURE_NAMES]
-    fitted = [r for r in rows if r['status'] == 'ok']
+    fitted = table.ok if where is None else table.ok & where
     out = {}
     for k in keys:
-        v = np.array([r[k] for r in fitted if k in r and math.isfinite(r[k])])
+        v = table[k][fitted]
+        v = v[np.isfinite(v)]
         out[k] = {'mean': float(v.mean()) if v.size else None,
                   'sd': float(v.std(ddof=1)) if v.size > 1 else None, 'robust_cv': robust_cv(v),
                   'n': int(v.size)}
     return out
 
 
-def by_foot(rows: list[dict]) -> dict:
+def by_foot(table: Table) -> dict:
     """Per-foot summaries (feet 1 and 2 of the segmenter's alternation) and the symmetry index
     of every feature, 100 (foot 1 - foot 2) / mean of both (%; Robinson et al. 1987)."""
-    feet = {foot: summary([r for r in rows if r.get('foot') == foot]) for foot in (1, 2)}
+    feet = {foot: summary(table, table['foot'] == foot) for foot in (1, 2)}
     asymmetry = {}
     for k in FEATURE_NAMES:
         a, b = feet[1][k]['mean'], feet[2][k]['mean']
@@ -71,19 +107,20 @@ def by_foot(rows: list[dict]) -> dict:
     return {'feet': {str(f): s for f, s in feet.items()}, 'asymmetry_pct': asymmetry}
 
 
-def mode_selection(rows: list[dict]) -> dict:
+def mode_selection(table: Table) -> dict:
     """Share of fitted stances that need no overdamped mode, and the Spearman correlation of
     the BIC margin (favouring three modes) with the loading rate (thesis sec. 6.2: faster
     loading, smoother impact-to-active transitions need no third mode)."""
-    fitted = [r for r in rows if r['status'] == 'ok' and math.isfinite(r['bic_margin'])]
-    out = {'two_mode_share': (sum(r['modes_used'] == 2 for r in fitted) / len(fitted))
-           if fitted else None, 'bic_margin_vs_loading_rate_spearman': None}
-    pairs = np.array([(r['bic_margin'], r['loading_rate_N_per_s']) for r in fitted
-                      if math.isfinite(r.get('loading_rate_N_per_s', math.nan))])
-    if len(pairs) > 2:
+    fitted = table.ok & np.isfinite(table['bic_margin'])
+    n = int(fitted.sum())
+    out = {'two_mode_share': float(np.sum(table['modes_used'][fitted] == 2)) / n if n else None,
+           'bic_margin_vs_loading_rate_spearman': None}
+    rate = table['loading_rate_N_per_s']
+    pairs = fitted & np.isfinite(rate)
+    if pairs.sum() > 2:
         from scipy.stats import spearmanr
-        out['bic_margin_vs_loading_rate_spearman'] = float(spearmanr(pairs[:, 0],
-                                                                     pairs[:, 1])[0])
+        out['bic_margin_vs_loading_rate_spearman'] = float(
+            spearmanr(table['bic_margin'][pairs], rate[pairs])[0])
     return {'mode_selection': out}
 
 
@@ -92,49 +129,65 @@ def write_report(path, out_dir, *, workers: int = 0, stance: int = -1,
                  config: SegmenterConfig | None = None, prior: str = 'trial',
                  modes: str = 'auto') -> list[Path]:
     """Analyse the recording at path and write stances.csv, stances.json, summary.json and
-    fig27.png, overlay.png, parameters.png into out_dir; returns the paths."""
-    rec = read_recording(path, **(options or {}))
-    for warning in rec.warnings:
-        print(f'warning: {warning}', file=sys.stderr)
+    fig27.png, overlay.png, parameters.png into out_dir; returns the paths. Rows are written
+    as the stances are fitted, the fitted stances wait on disk for the figures: memory does not
+    grow with the recording. On an error or Ctrl-C the tables hold the stances done so far."""
+    stream = open_recording(path, **(options or {}))
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     workers = workers or os.cpu_count() or 1
-    n_est = max(1, int(rec.duration_s / 0.3))
-    results = analyse(rec, config=config, method=method, workers=workers,
-                      progress=_progress(2 * n_est), prior=prior, modes=modes)
-    rows = [r.row() for r in results]
-    cols = list(rows[0]) if rows else []
-    for r in rows:
-        cols += [k for k in r if k not in cols]
+    bar = progress_for(stream, passes=2 if prior == 'trial' else 1)
+    results = analyse_stream(stream, config=config, method=method, workers=workers,
+                             progress=bar, prior=prior, modes=modes)
     paths = [out / 'stances.csv', out / 'stances.json', out / 'summary.json']
-    with paths[0].open('w', newline='') as fh:
-        w = csv.DictWriter(fh, fieldnames=cols)
-        w.writeheader()
-        w.writerows(rows)
-    clean = [{k: (None if isinstance(v, float) and not math.isfinite(v) else v)
-              for k, v in r.items()} for r in rows]
-    paths[1].write_text(json.dumps({'source': str(path), 'method': method, 'stances': clean},
-                                   indent=1))
-    paths[2].write_text(json.dumps({'source': str(path), 'stances': len(rows),
-                                    'fitted': sum(r['status'] == 'ok' for r in rows),
-                                    'summary': summary(rows), **by_foot(rows),
-                                    **mode_selection(rows)}, indent=1))
-    paths += _figures(results, out, stance)
+    table, fitted = Table(), Spool()
+    tail = {}
+    with paths[0].open('w', newline='') as fc, paths[1].open('w') as fj, fitted:
+        csv_rows = CsvRows(fc, ROW_COLUMNS)
+        json_rows = JsonRows(fj, {'source': str(path), 'method': method})
+        try:
+            for r in results:
+                row = r.row()
+                csv_rows.write(row)
+                json_rows.write(row)
+                table.add(row)
+                if r.fit is not None and r.fit.ok:
+                    fitted.append(r)
+        except KeyboardInterrupt:
+            tail = {'interrupted': True}
+            raise
+        except Exception as exc:
+            tail = {'error': str(exc)}
+            raise
+        finally:
+            json_rows.close(**tail)
+            csv_rows.close()
+            if bar:
+                bar.close()
+            for warning in stream.warnings:
+                print(f'warning: {warning}', file=sys.stderr)
+        paths[2].write_text(json.dumps({'source': str(path), 'stances': len(table),
+                                        'fitted': int(table.ok.sum()),
+                                        'summary': summary(table), **by_foot(table),
+                                        **mode_selection(table)}, indent=1))
+        paths += _figures(fitted, table, out, stance)
     return paths
 
 
-def _figures(results, out: Path, chosen: int) -> list[Path]:
+def _figures(fitted: Spool, table: Table, out: Path, chosen: int) -> list[Path]:
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
-    fitted = [r for r in results if r.fit is not None and r.fit.ok]
-    if not fitted:
+    if not len(fitted):
         return []
+    has = np.isfinite(table['G1'])             # the stances in `fitted`: with parameters
+    nrmse, index = table['nrmse_pct'][has], table['index'][has]
     if chosen < 0:
-        order = np.argsort([r.fit.nrmse_pct for r in fitted])
+        order = np.argsort(nrmse)
         pick = fitted[int(order[len(order) // 2])]
     else:
-        pick = next((r for r in fitted if r.stance.index == chosen), fitted[0])
+        at = np.flatnonzero(index == chosen)
+        pick = fitted[int(at[0]) if at.size else 0]
     s, fit = pick.stance, pick.fit
     t = s.t - s.t[0]
     p, stage = fit.params, fit.stagewise
@@ -167,20 +220,23 @@ def _figures(results, out: Path, chosen: int) -> list[Path]:
     fig.savefig(paths[0], dpi=110)
     plt.close(fig)
     fig, ax = plt.subplots(figsize=(8, 5))
-    for r in fitted:
+    n = len(fitted)
+    drawn = np.unique(np.linspace(0, n - 1, min(n, OVERLAY_MAX)).round().astype(int))
+    for k in drawn:
+        r = fitted[int(k)]
         tt = r.stance.t - r.stance.t[0]
         ax.plot(tt, r.stance.fz, color='0.6', lw=0.5)
         ax.plot(tt, evaluate(r.fit.params, tt), color='C3', lw=0.5, alpha=0.6)
     ax.set_xlabel('time from touchdown (s)')
     ax.set_ylabel('vertical GRF (N)')
-    ax.set_title(f'{len(fitted)} stances (grey) and their modal fits (red)')
+    shown = f'{n} stances' if drawn.size == n else f'{drawn.size} of {n} stances (evenly spaced)'
+    ax.set_title(f'{shown} (grey) and their modal fits (red)')
     fig.savefig(paths[1], dpi=110)
     plt.close(fig)
     fig, ax = plt.subplots(4, 3, figsize=(12, 9), sharex=True)
-    idx = np.array([r.stance.index for r in fitted])
-    foot = np.array([r.stance.foot for r in fitted])
-    values = np.array([r.fit.params.as_array() for r in fitted])
-    errors = np.array([[r.fit.se.get(n, np.nan) for n in SE_NAMES] for r in fitted])
+    idx, foot = table['index'][has], table['foot'][has]
+    values = np.column_stack([table[k][has] for k in PARAM_NAMES])
+    errors = np.column_stack([table[k][has] for k in SE_NAMES])
     for k, a in enumerate(ax.ravel()):
         for f, color in ((1, 'C0'), (2, 'C1'), (0, '0.5')):
             on = foot == f

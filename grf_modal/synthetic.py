@@ -102,3 +102,26 @@ def stress_cases(t, fz, *, seed: int = 0):
     vib = belt_vibration(tr, clean < 10.0, 40.0, seed=seed + 1)
     cases['resampled_2000Hz_vibration_40N_drift'] = (tr, fr + vib + _drift(tr), clean)
     return cases
+
+
+def long_run(t, fz, duration_s: float, *, rate_hz: float = 0.0, seed: int = 0,
+             gain_sd: float = 0.02, noise_N: float = 3.0):
+    """Blocks (t s, fz N) of a long recording: the running part of (t, fz), from the middle of
+    its first flight to the middle of its last, tiled until duration_s, each tile scaled by a
+    random gain (SD gain_sd), with white noise of noise_N and (rate_hz > 0) resampled; stamps
+    continue on one grid. One tile per block, so memory does not grow with duration_s."""
+    base = flight_baseline(t, fz)
+    flight = np.flatnonzero(fz - base < 10.0)
+    runs = np.split(flight, np.flatnonzero(np.diff(flight) > 1) + 1)
+    i0, i1 = int(np.median(runs[1])), int(np.median(runs[-2]))
+    tile_t, tile_f = t[i0:i1], fz[i0:i1]
+    if rate_hz > 0:
+        tile_t, tile_f = resample(tile_t, tile_f, rate_hz)
+    rate = rate_hz or 1.0 / float(np.median(np.diff(t)))
+    rng = np.random.default_rng(seed)
+    n_total, n = int(round(duration_s * rate)), 0
+    while n < n_total:
+        m = min(tile_f.size, n_total - n)
+        f = tile_f[:m] * (1.0 + gain_sd * rng.standard_normal()) + rng.normal(0, noise_N, m)
+        yield (n + np.arange(m)) / rate, f
+        n += m

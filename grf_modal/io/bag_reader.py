@@ -1,7 +1,8 @@
 """Reading bags (ours or rosbag2's, split or not) with rosbags: raw messages in log-time order,
-and force_plate/wrench as a Recording."""
+and force_plate/wrench as recording blocks, both in bounded memory."""
 from __future__ import annotations
 
+import heapq
 from pathlib import Path
 
 import numpy as np
@@ -10,9 +11,14 @@ from rosbags.typesys import get_typestore
 from rosbags.typesys import Stores
 
 from grf_modal.errors import BagError
-from grf_modal.io.bag_repair import salvage_mcap
+from grf_modal.errors import CodecError
 from grf_modal.errors import DataError
+from grf_modal.io.bag_repair import McapRecords
+from grf_modal.io.recording import Block
 from grf_modal.io.recording import Recording
+from grf_modal.io.recording import RecordingStream
+from grf_modal.io.wrench_cdr import unpack_stamp_fz
+from grf_modal.stamps import NS
 
 WRENCH_TOPIC = 'force_plate/wrench'
 
@@ -52,54 +58,119 @@ def one_line(text: str, limit: int = 160) -> str:
     return first if len(first) <= limit else first[:limit - 3] + '...'
 
 
-def read_raw(path, topics=None) -> tuple[list, list[str]]:
-    """(records as iter_raw gives them, warnings). Where rosbags cannot open the bag (no
+class RawBag:
+    """The messages of a bag as (topic, msgtype, log_time_ns, cdr bytes), in log-time order,
+    read one by one (memory does not grow with the bag). Where rosbags cannot open the bag (no
     metadata.yaml yet: a recorder still writing it or killed; a truncated file) or reads nothing
     although the MCAP holds messages (a metadata.yaml that disagrees with the file), the MCAP
-    records are read directly up to the first broken one, with a warning saying so."""
-    path = Path(path)
-    files = sorted(path.glob('*.mcap')) if path.is_dir() else [path] if path.is_file() else []
-    try:
-        records = list(iter_raw(path, topics))
-        if records or not files:
-            return records, []
-        problem = 'rosbags read no message (does metadata.yaml disagree with the MCAP?)'
-    except BagError as exc:
-        if not files:
-            raise
-        problem = one_line(str(exc).replace(f'{_bag_dir(path)}: ', '', 1))
-    records, truncated = [], False
-    for f in files:
-        schemas, channels, messages, cut = salvage_mcap(f)
-        truncated |= cut
-        for m in messages:
-            c = channels.get(m.channel_id)
-            if c is None or (topics is not None and c.topic not in topics):
-                continue
-            msgtype = schemas[c.schema_id].name if c.schema_id in schemas else ''
-            records.append((c.topic, msgtype, m.log_time, m.data))
-    records.sort(key=lambda r: r[2])
-    warning = (f'{path}: {problem}; read {len(records)} messages from the MCAP records '
-               f'directly{" up to a truncated record" if truncated else ""}; '
-               'grf-modal bag-repair rewrites its index and metadata.yaml')
-    return records, [warning] if records else [warning.split('; read')[0]]
+    records are read directly up to the first broken one; warnings says so (one line, complete
+    after the iteration)."""
+
+    def __init__(self, path, topics=None):
+        self.path, self.topics = Path(path), topics
+        p = self.path
+        self.files = sorted(p.glob('*.mcap')) if p.is_dir() else [p] if p.is_file() else []
+        self.warnings: list[str] = []
+        self.done = 0
+
+    def __iter__(self):
+        self.warnings.clear()
+        self.done = 0
+        try:
+            for record in iter_raw(self.path, self.topics):
+                self.done += 1
+                yield record
+            if self.done or not self.files:
+                return
+            problem = 'rosbags read no message (does metadata.yaml disagree with the MCAP?)'
+        except BagError as exc:
+            if not self.files:
+                raise
+            problem = one_line(str(exc).replace(f'{_bag_dir(self.path)}: ', '', 1))
+        sources = [McapRecords(f) for f in self.files]
+        for record in heapq.merge(*map(self._salvaged, sources), key=lambda r: r[2]):
+            self.done += 1
+            yield record
+        cut = any(s.truncated for s in sources)
+        warning = (f'{self.path}: {problem}; read {self.done} messages from the MCAP records '
+                   f'directly{" up to a truncated record" if cut else ""}; '
+                   'grf-modal bag-repair rewrites its index and metadata.yaml')
+        self.warnings.append(warning if self.done else warning.split('; read')[0])
+
+    def _salvaged(self, source: McapRecords):
+        for m in source:
+            known = source.topic_type(m.channel_id)
+            if known is not None and (self.topics is None or known[0] in self.topics):
+                yield known[0], known[1], m.log_time, m.data
 
 
-def read_wrench_bag(path, *, topic: str = WRENCH_TOPIC) -> Recording:
-    """force_plate/wrench (or topic) of a bag as a Recording: header stamps (s), force.z (N)."""
-    reader = open_reader(path)
+def read_raw(path, topics=None) -> tuple[list, list[str]]:
+    """(every record of RawBag(path, topics), its warnings)."""
+    bag = RawBag(path, topics)
+    records = list(bag)
+    return records, list(bag.warnings)
+
+
+REORDER = 4096       # messages held to put header stamps in order (a recorder's jitter)
+
+
+def wrench_blocks(stream, path, *, topic: str = WRENCH_TOPIC, block: int = 65536):
+    """Blocks of force_plate/wrench (or topic) of a bag (a RecordingStream's reader): header
+    stamps (s), force (N). Header stamps are put in order within REORDER messages; a bag cut
+    mid-chunk gives what precedes the cut, with a warning."""
+    name = topic.lstrip('/')
+    bag = RawBag(path)
     try:
-        wanted = [c for c in reader.connections if c.topic.lstrip('/') == topic.lstrip('/')]
-        if not wanted:
-            names = sorted({c.topic for c in reader.connections})
-            raise DataError(f'{path}: no topic {topic!r} (topics: {", ".join(names)})')
-        t, fz = [], []
-        for conn, _, data in reader.messages(connections=wanted):
-            msg = reader.deserialize(data, conn.msgtype)
-            t.append(msg.header.stamp.sec + msg.header.stamp.nanosec * 1e-9)
-            fz.append(msg.wrench.force.z)
-    finally:
+        reader = open_reader(path)
+        topics = sorted({c.topic for c in reader.connections})
+        stream.total = sum(c.msgcount for c in reader.connections
+                           if c.topic.lstrip('/') == name)
         reader.close()
-    t, fz = np.asarray(t), np.asarray(fz)
-    order = np.argsort(t, kind='stable')
-    return Recording(t=t[order], fz=fz[order], source=str(path))
+    except BagError:
+        topics = None             # unreadable index: the MCAP records say which topics exist
+    if topics is not None and name not in {t.lstrip('/') for t in topics}:
+        raise DataError(f'{path}: no topic {topic!r} (topics: {", ".join(topics)})')
+    heap: list = []
+    out_t, out_f, seen = [], [], False
+    for rec_topic, msgtype, _, data in bag:
+        if rec_topic.lstrip('/') != name:
+            continue
+        seen = True
+        try:
+            stamp, fz = unpack_stamp_fz(data)
+        except CodecError:
+            stream.warnings.append(f'{path}: a {msgtype} message on {rec_topic} does not '
+                                   'decode as a WrenchStamped; skipped')
+            continue
+        heapq.heappush(heap, (stamp, bag.done, fz))
+        if len(heap) > REORDER:
+            _take(heap, out_t, out_f)
+        stream.done = bag.done
+        if len(out_t) >= block:
+            yield _block(out_t, out_f)
+    while heap:
+        _take(heap, out_t, out_f)
+    if out_t:
+        yield _block(out_t, out_f)
+    stream.warnings.extend(bag.warnings)
+    if not seen:
+        raise DataError(f'{path}: no topic {topic!r}')
+
+
+def _take(heap, out_t, out_f):
+    stamp, _, fz = heapq.heappop(heap)
+    out_t.append(stamp)
+    out_f.append(fz)
+
+
+def _block(out_t, out_f) -> Block:
+    t = np.array(out_t, dtype=np.int64)
+    f = np.array(out_f, dtype=float)
+    out_t.clear()
+    out_f.clear()
+    return Block(t // NS + (t % NS) * 1e-9, f)
+
+
+def read_wrench_bag(path, **options) -> Recording:
+    """force_plate/wrench (or topic) of a bag as a Recording (see wrench_blocks)."""
+    return RecordingStream.of(wrench_blocks, path, **options).collect()

@@ -1,6 +1,7 @@
 """Rebuild a bag whose recorder died: rewrite each MCAP from its readable records (a stream
 read that stops at the first truncated or corrupt record) with a fresh summary, then write
-metadata.yaml from what was recovered."""
+metadata.yaml from what was recovered. Messages are copied as read: memory stays bounded
+whatever the bag's length."""
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -27,22 +28,37 @@ class RepairReport:
     truncated: bool
 
 
-def salvage_mcap(src: Path):
-    """(schemas, channels, messages, truncated) readable from the start of src."""
-    schemas, channels, messages = {}, {}, []
-    truncated = False
-    with src.open('rb') as fh:
-        try:
-            for record in StreamReader(fh, emit_chunks=False).records:
-                if isinstance(record, Schema):
-                    schemas[record.id] = record
-                elif isinstance(record, Channel):
-                    channels[record.id] = record
-                elif isinstance(record, Message):
-                    messages.append(record)
-        except (McapError, EOFError, ValueError, OSError, struct.error):
-            truncated = True            # a truncated or corrupt record: keep what came before
-    return schemas, channels, messages, truncated
+class McapRecords:
+    """The messages readable from the start of an MCAP file, one by one (a stream read that
+    stops at the first truncated or corrupt record). schemas and channels fill as their records
+    come (before their messages); truncated says, after the end, whether one was broken."""
+
+    def __init__(self, src: Path):
+        self.src = Path(src)
+        self.schemas: dict[int, Schema] = {}
+        self.channels: dict[int, Channel] = {}
+        self.truncated = False
+
+    def __iter__(self):
+        with self.src.open('rb') as fh:
+            try:
+                for record in StreamReader(fh, emit_chunks=False).records:
+                    if isinstance(record, Message):
+                        yield record
+                    elif isinstance(record, Schema):
+                        self.schemas[record.id] = record
+                    elif isinstance(record, Channel):
+                        self.channels[record.id] = record
+            except (McapError, EOFError, ValueError, OSError, struct.error):
+                self.truncated = True      # a truncated or corrupt record: keep what came before
+
+    def topic_type(self, channel_id: int) -> tuple[str, str] | None:
+        """(topic, message type) of a channel seen so far; None for an unknown channel."""
+        c = self.channels.get(channel_id)
+        if c is None:
+            return None
+        s = self.schemas.get(c.schema_id)
+        return c.topic, s.name if s is not None else ''
 
 
 def repair_bag(path) -> RepairReport:
@@ -54,33 +70,36 @@ def repair_bag(path) -> RepairReport:
         raise BagError(f'{path}: no .mcap file to repair')
     file_rows, topics, any_truncated = [], {}, False
     for src in files:
-        schemas, channels, messages, truncated = salvage_mcap(src)
-        any_truncated |= truncated
+        source = McapRecords(src)
         tmp = src.with_suffix('.mcap.repair')
+        count, start, end = 0, None, None
         with tmp.open('wb') as fh:
             w = Writer(fh, compression=CompressionType.ZSTD)
             w.start(profile='ros2', library='grf_modal bag-repair')
-            schema_ids = {sid: w.register_schema(s.name, s.encoding, s.data)
-                          for sid, s in schemas.items()}
-            channel_ids = {}
-            for cid, c in channels.items():
-                channel_ids[cid] = w.register_channel(c.topic, c.message_encoding,
-                                                      schema_ids.get(c.schema_id, 0),
-                                                      c.metadata)
-            for m in messages:
-                if m.channel_id in channel_ids:
-                    w.add_message(channel_ids[m.channel_id], m.log_time, m.data,
-                                  m.publish_time, m.sequence)
-                    c = channels[m.channel_id]
-                    t = topics.setdefault(c.topic, {'name': c.topic, 'count': 0,
-                                                    'type': schemas[c.schema_id].name
-                                                    if c.schema_id in schemas else ''})
-                    t['count'] += 1
+            schema_ids, channel_ids = {}, {}
+            for m in source:        # written as read: memory does not grow with the bag
+                c = source.channels.get(m.channel_id)
+                if c is None:
+                    continue
+                if m.channel_id not in channel_ids:
+                    s = source.schemas.get(c.schema_id)
+                    if s is not None and s.id not in schema_ids:
+                        schema_ids[s.id] = w.register_schema(s.name, s.encoding, s.data)
+                    channel_ids[m.channel_id] = w.register_channel(
+                        c.topic, c.message_encoding, schema_ids.get(c.schema_id, 0), c.metadata)
+                w.add_message(channel_ids[m.channel_id], m.log_time, m.data, m.publish_time,
+                              m.sequence)
+                topic, msgtype = source.topic_type(m.channel_id)
+                t = topics.setdefault(topic, {'name': topic, 'count': 0, 'type': msgtype})
+                t['count'] += 1
+                count += 1
+                start = m.log_time if start is None else min(start, m.log_time)
+                end = m.log_time if end is None else max(end, m.log_time)
             w.finish()
+        any_truncated |= source.truncated
         tmp.replace(src)
-        times = [m.log_time for m in messages]
-        file_rows.append({'path': src.name, 'count': len(messages),
-                          'start': min(times, default=0), 'end': max(times, default=0)})
+        file_rows.append({'path': src.name, 'count': count, 'start': start or 0,
+                          'end': end or 0})
     write_metadata(bag_dir, file_rows, list(topics.values()), compression='')
     return RepairReport(files=len(files), messages=sum(r['count'] for r in file_rows),
                         per_topic={k: v['count'] for k, v in topics.items()},

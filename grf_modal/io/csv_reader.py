@@ -10,7 +10,11 @@ from pathlib import Path
 import numpy as np
 
 from grf_modal.errors import DataError
+from grf_modal.io.recording import Block
 from grf_modal.io.recording import Recording
+from grf_modal.io.recording import RecordingStream
+from grf_modal.io.text_rows import increasing
+from grf_modal.io.text_rows import RowReader
 
 _SCALES = {'N': 1.0, 'kN': 1000.0}
 
@@ -23,57 +27,46 @@ def _column(header, axis):
     return None, 1.0
 
 
-def read_csv(path, *, vertical: str = 'fz', strict: bool = False) -> Recording:
-    """Read a project CSV; DataError names a missing column. A row that does not parse (a
-    corrupt line, a missing value) is skipped and reported in Recording.warnings, one line for
-    all of them (`skipped 1 bad row (line 203)`); strict=True refuses the file at the first."""
+def csv_blocks(stream, path, *, vertical: str = 'fz', strict: bool = False):
+    """Blocks of a project CSV (a RecordingStream's reader); DataError names a missing column.
+    A row that does not parse (a corrupt line, a missing value) is skipped and reported in the
+    stream's warnings, one line for all of them (`skipped 1 bad row (line 203)`); strict=True
+    refuses the file at the first."""
     path = Path(path)
-    try:
-        with path.open(newline='') as fh:
-            rows = list(csv.reader(fh))
-    except UnicodeDecodeError:
-        raise DataError(f'{path}: not a text CSV file') from None
-    if not rows:
-        raise DataError(f'{path}: empty file')
-    header = [h.strip() for h in rows[0]]
-    if 'time_s' not in header:
-        raise DataError(f'{path}: missing column time_s (header: {",".join(header)})')
-    i_fz, s_fz = _column(header, vertical)
-    if i_fz is None:
-        raise DataError(f'{path}: missing column {vertical}_N (header: {",".join(header)})')
-    i_t = header.index('time_s')
-    extra = {axis: _column(header, axis) for axis in ('fx', 'fy') if axis != vertical}
-    data, bad = [], []
-    for lineno, row in enumerate(rows[1:], start=2):
-        if not row or all(not c.strip() for c in row):
-            continue
+    with path.open('rb') as fh:
+        stream.total = path.stat().st_size
         try:
-            values = [float(row[i_t]), float(row[i_fz]) * s_fz]
-            values += [float(row[i]) * s if i is not None else np.nan
-                       for i, s in extra.values()]
-        except (ValueError, IndexError):
-            if strict:
-                raise DataError(f'{path}:{lineno}: bad row {",".join(row)!r}') from None
-            bad.append(lineno)
-            continue
-        data.append(values)
-    if not data:
+            first = fh.readline().decode()
+        except UnicodeDecodeError:
+            raise DataError(f'{path}: not a text CSV file') from None
+        if not first.strip():
+            raise DataError(f'{path}: empty file')
+        header = [h.strip() for h in next(csv.reader([first]))]
+        if 'time_s' not in header:
+            raise DataError(f'{path}: missing column time_s (header: {",".join(header)})')
+        i_fz, s_fz = _column(header, vertical)
+        if i_fz is None:
+            raise DataError(f'{path}: missing column {vertical}_N (header: {",".join(header)})')
+        extra = {axis: _column(header, axis) for axis in ('fx', 'fy') if axis != vertical}
+        extra = {axis: col for axis, col in extra.items() if col[0] is not None}
+        columns = [header.index('time_s'), i_fz] + [i for i, _ in extra.values()]
+        scales = np.array([1.0, s_fz] + [s for _, s in extra.values()])
+        rows = RowReader(fh, columns, first_line=2, delimiter=',', name=str(path), strict=strict)
+        n = 0
+        for data in increasing(rows, 'time_s'):
+            data = data * scales
+            stream.done = rows.bytes_read
+            cols = dict(zip(extra, data[:, 2:].T))
+            n += data.shape[0]
+            yield Block(data[:, 0], data[:, 1], cols.get('fx'), cols.get('fy'))
+        stream.warnings.extend(rows.warnings())
+    if not n:
         raise DataError(f'{path}: no data rows')
-    arr = np.asarray(data)
-    t = arr[:, 0]
-    if np.any(np.diff(t) <= 0):
-        i = int(np.argmax(np.diff(t) <= 0))
-        raise DataError(f'{path}:{i + 3}: time_s does not increase ({t[i]} then {t[i + 1]})')
-    cols = {axis: arr[:, 2 + k] for k, axis in enumerate(extra)}
-    warnings = ()
-    if bad:
-        where = ', '.join(map(str, bad[:5])) + (f', ... ({len(bad) - 5} more)' if len(bad) > 5
-                                                else '')
-        warnings = (f'{path}: skipped {len(bad)} bad row{"s" if len(bad) > 1 else ""} '
-                    f'(line{"s" if len(bad) > 1 else ""} {where})',)
-    return Recording(t=t, fz=arr[:, 1], source=str(path), warnings=warnings,
-                     fx=cols.get('fx') if extra.get('fx', (None,))[0] is not None else None,
-                     fy=cols.get('fy') if extra.get('fy', (None,))[0] is not None else None)
+
+
+def read_csv(path, **options) -> Recording:
+    """The whole of a project CSV (see csv_blocks)."""
+    return RecordingStream.of(csv_blocks, path, **options).collect()
 
 
 def write_csv(path, t, fz) -> None:

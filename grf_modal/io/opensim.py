@@ -9,43 +9,57 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
-
 from grf_modal.errors import DataError
+from grf_modal.io.recording import Block
 from grf_modal.io.recording import Recording
+from grf_modal.io.recording import RecordingStream
+from grf_modal.io.text_rows import increasing
+from grf_modal.io.text_rows import RowReader
 
 
-def read_mot(path, *, column: str | None = None, vertical_suffix: str = 'force_vy') -> Recording:
+def mot_blocks(stream, path, *, column: str | None = None,
+               vertical_suffix: str = 'force_vy', strict: bool = False):
+    """Blocks of an OpenSim GRF file (a RecordingStream's reader). Rows that do not parse are
+    skipped and reported in one warning line (strict=True refuses the file at the first)."""
     path = Path(path)
-    lines = path.read_text(errors='replace').splitlines()
-    try:
-        end = next(i for i, line in enumerate(lines) if line.strip().lower() == 'endheader')
-    except StopIteration:
-        raise DataError(f'{path}: no endheader line: not an OpenSim .mot/.sto file') from None
-    scale = 1.0
-    for line in lines[:end]:
-        if line.replace(' ', '').lower() == 'units=kn':
-            scale = 1000.0
-    names = lines[end + 1].split()
-    if 'time' not in names:
-        raise DataError(f'{path}: no time column (columns: {" ".join(names)})')
-    if column is not None:
-        if column not in names:
-            raise DataError(f'{path}: no column {column!r}; pass --column with one of '
-                            f'{" ".join(n for n in names if n != "time")}')
-        picked = [column]
-    else:
-        picked = [n for n in names if n.endswith(vertical_suffix)]
-        if not picked:
-            raise DataError(f'{path}: no column ending in {vertical_suffix!r}; pass --column '
-                            'to name the vertical force')
-    try:
-        data = np.array([[float(v) for v in line.split()] for line in lines[end + 2:]
-                         if line.strip()])
-    except ValueError as exc:
-        raise DataError(f'{path}: bad data row ({exc})') from None
-    if data.ndim != 2 or data.shape[1] != len(names):
-        raise DataError(f'{path}: rows do not have {len(names)} columns')
-    t = data[:, names.index('time')]
-    fz = sum(data[:, names.index(n)] for n in picked) * scale
-    return Recording(t=t, fz=np.asarray(fz, dtype=float), source=str(path))
+    with path.open('rb') as fh:
+        stream.total = path.stat().st_size
+        head, lineno = [], 0
+        for raw in fh:
+            lineno += 1
+            line = raw.decode(errors='replace').strip()
+            if line.lower() == 'endheader':
+                break
+            head.append(line)
+        else:
+            raise DataError(f'{path}: no endheader line: not an OpenSim .mot/.sto file')
+        scale = 1000.0 if any(h.replace(' ', '').lower() == 'units=kn' for h in head) else 1.0
+        names = fh.readline().decode(errors='replace').split()
+        if 'time' not in names:
+            raise DataError(f'{path}: no time column (columns: {" ".join(names)})')
+        if column is not None:
+            if column not in names:
+                raise DataError(f'{path}: no column {column!r}; pass --column with one of '
+                                f'{" ".join(n for n in names if n != "time")}')
+            picked = [column]
+        else:
+            picked = [n for n in names if n.endswith(vertical_suffix)]
+            if not picked:
+                raise DataError(f'{path}: no column ending in {vertical_suffix!r}; pass '
+                                '--column to name the vertical force')
+        columns = [names.index('time')] + [names.index(n) for n in picked]
+        rows = RowReader(fh, columns, first_line=lineno + 2, delimiter=None, name=str(path),
+                         strict=strict)
+        n = 0
+        for data in increasing(rows, 'time'):
+            stream.done = rows.bytes_read
+            n += data.shape[0]
+            yield Block(data[:, 0], data[:, 1:].sum(axis=1) * scale)
+        stream.warnings.extend(rows.warnings())
+    if not n:
+        raise DataError(f'{path}: no data rows')
+
+
+def read_mot(path, **options) -> Recording:
+    """The whole of an OpenSim GRF file (see mot_blocks)."""
+    return RecordingStream.of(mot_blocks, path, **options).collect()

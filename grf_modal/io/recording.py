@@ -1,9 +1,12 @@
-"""One recording type for every reader: stamps (s) and vertical force (N, z up)."""
+"""One recording type for every reader: stamps (s) and vertical force (N, z up), whole
+(Recording) or in blocks of bounded size (RecordingStream)."""
 from __future__ import annotations
 
 from dataclasses import dataclass
 from dataclasses import field
 from pathlib import Path
+from typing import Iterator
+from typing import NamedTuple
 
 import numpy as np
 from numpy.typing import NDArray
@@ -54,30 +57,79 @@ class Recording:
         return float(self.t[-1] - self.t[0]) if self.t.size else 0.0
 
 
-def read_recording(path, **options) -> Recording:
-    """Read any supported file by its suffix: .csv, .mot/.sto, .c3d, a bag (.mcap or folder)."""
+class Block(NamedTuple):
+    """Consecutive samples: stamps (s), vertical force (N), horizontal forces (N) or None."""
+
+    t: NDArray[np.float64]
+    fz: NDArray[np.float64]
+    fx: NDArray[np.float64] | None = None
+    fy: NDArray[np.float64] | None = None
+
+
+class RecordingStream:
+    """A recording read in blocks, in memory bounded whatever its length: iterate it once for
+    Blocks in time order. warnings (one line each) fill as the reader skips something;
+    fraction() is the share of the input read so far (for a progress bar)."""
+
+    def __init__(self, source: str):
+        self.source = source
+        self.warnings: list[str] = []
+        self.done, self.total = 0, 0          # progress, in the reader's unit (bytes, messages)
+        self._blocks: Iterator[Block] = iter(())
+
+    @classmethod
+    def of(cls, reader, path, **options) -> RecordingStream:
+        """The stream of reader(stream, path, **options), a generator of Blocks."""
+        stream = cls(str(path))
+        stream._blocks = reader(stream, Path(path), **options)
+        return stream
+
+    def __iter__(self) -> Iterator[Block]:
+        return self._blocks
+
+    def collect(self) -> Recording:
+        """All the blocks joined into one Recording."""
+        blocks = list(self)
+        if not blocks:
+            raise DataError(f'{self.source}: no data')
+        parts = {name: [getattr(b, name) for b in blocks] for name in Block._fields}
+        joined = {k: np.concatenate(v) if v[0] is not None else None for k, v in parts.items()}
+        return Recording(source=self.source, warnings=tuple(self.warnings), **joined)
+
+    def fraction(self) -> float:
+        return min(1.0, self.done / self.total) if self.total else 0.0
+
+
+def open_recording(path, **options) -> RecordingStream:
+    """A RecordingStream of any supported file by its suffix: .csv, .mot/.sto, .c3d, a bag
+    (.mcap or folder); DataError for a missing file or an option the format does not take."""
     path = Path(path)
     if not path.exists():
         raise DataError(f'{path}: no such file or directory')
     try:
-        return _read(path, **options)
+        return RecordingStream.of(_reader(path), path, **options)
     except TypeError as exc:
         raise DataError(f'{path}: an option does not apply to this format ({exc})') from None
 
 
-def _read(path: Path, **options) -> Recording:
+def read_recording(path, **options) -> Recording:
+    """The whole of a recording (open_recording's blocks joined)."""
+    return open_recording(path, **options).collect()
+
+
+def _reader(path: Path):
     suffix = path.suffix.lower()
     if suffix == '.csv':
-        from grf_modal.io.csv_reader import read_csv
-        return read_csv(path, **options)
+        from grf_modal.io.csv_reader import csv_blocks
+        return csv_blocks
     if suffix in ('.mot', '.sto'):
-        from grf_modal.io.opensim import read_mot
-        return read_mot(path, **options)
+        from grf_modal.io.opensim import mot_blocks
+        return mot_blocks
     if suffix == '.c3d':
-        from grf_modal.io.c3d_reader import read_c3d
-        return read_c3d(path, **options)
+        from grf_modal.io.c3d_reader import c3d_blocks
+        return c3d_blocks
     if suffix == '.mcap' or path.is_dir():
-        from grf_modal.io.bag_reader import read_wrench_bag
-        return read_wrench_bag(path, **options)
+        from grf_modal.io.bag_reader import wrench_blocks
+        return wrench_blocks
     raise DataError(f'{path}: unknown format {suffix!r}; expected .csv, .mot, .sto, .c3d, '
                     '.mcap or a bag directory')

@@ -1,0 +1,57 @@
+"""Per-stance rows written as they come: a JSON object with a list of rows, and a CSV. Both
+are complete, valid files after close(), whenever it comes (the end, an error, Ctrl-C)."""
+from __future__ import annotations
+
+import csv
+import json
+import math
+
+
+def finite(row: dict) -> dict:
+    """row with non-finite floats as None (JSON has no NaN)."""
+    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+            for k, v in row.items()}
+
+
+def _nested(value) -> str:
+    """value as json.dump(indent=1) writes it one level down."""
+    return json.dumps(value, indent=1).replace('\n', '\n ')
+
+
+class JsonRows:
+    """{head..., key: [rows...], tail...} written row by row, laid out as json.dump(obj,
+    indent=1) lays it out."""
+
+    def __init__(self, fh, head: dict, key: str = 'stances'):
+        self.fh, self.n, self.closed = fh, 0, False
+        fh.write('{\n' + ''.join(f' {json.dumps(k)}: {_nested(v)},\n' for k, v in
+                                 head.items()) + f' {json.dumps(key)}: [')
+
+    def write(self, row: dict) -> None:
+        text = _nested(finite(row)).replace('\n', '\n ')
+        self.fh.write(('\n  ' if self.n == 0 else ',\n  ') + text)
+        self.n += 1
+
+    def close(self, **tail) -> None:
+        """End the list and the object, with tail's items after the list (once)."""
+        if self.closed:
+            return
+        self.closed = True
+        self.fh.write(('\n ]' if self.n else ']') + ''.join(
+            f',\n {json.dumps(k)}: {_nested(v)}' for k, v in tail.items()) + '\n}')
+        self.fh.flush()
+
+
+class CsvRows:
+    """A CSV of fixed columns written row by row (a missing value is an empty cell)."""
+
+    def __init__(self, fh, columns):
+        self.fh = fh
+        self.writer = csv.DictWriter(fh, fieldnames=list(columns))
+        self.writer.writeheader()
+
+    def write(self, row: dict) -> None:
+        self.writer.writerow(row)
+
+    def close(self) -> None:
+        self.fh.flush()
