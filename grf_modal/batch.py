@@ -8,6 +8,7 @@ from collections import Counter
 from collections import deque
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
+import signal
 from typing import Iterator
 
 import numpy as np
@@ -80,6 +81,11 @@ def _fit_chunk(jobs):
             else None for t, fz, method, prior, modes in jobs]
 
 
+def _ignore_sigint():
+    """Worker processes leave Ctrl-C to the main one, which closes the output validly."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
 def _in_order(items, job, workers: int) -> Iterator[tuple]:
     """(item, job(item)'s fit or None) in the order of items, fitted in workers processes with
     a bounded queue (items are consumed as the fits keep up, never all at once)."""
@@ -89,7 +95,7 @@ def _in_order(items, job, workers: int) -> Iterator[tuple]:
             yield item, _fit_chunk([args])[0] if args is not None else None
         return
     pending: deque = deque()
-    with ProcessPoolExecutor(max_workers=workers) as pool:
+    with ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint) as pool:
         chunk: list = []
 
         def submit():

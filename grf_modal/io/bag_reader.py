@@ -97,6 +97,24 @@ class RawBag:
                    'grf-modal bag-repair rewrites its index and metadata.yaml')
         self.warnings.append(warning if self.done else warning.split('; read')[0])
 
+    def connections(self) -> list[tuple[str, str]]:
+        """(topic, msgtype) of every topic with messages: from the bag's index, or where that
+        cannot be read, from a pass over the MCAP records (keeping none of the messages)."""
+        try:
+            reader = open_reader(self.path)
+        except BagError:
+            if not self.files:
+                raise
+            seen = {}
+            for topic, msgtype, _, _ in self:
+                seen.setdefault(topic, msgtype)
+            return list(seen.items())
+        try:
+            return sorted({(c.topic, c.msgtype) for c in reader.connections if c.msgcount
+                           and (self.topics is None or c.topic in self.topics)})
+        finally:
+            reader.close()
+
     def _salvaged(self, source: McapRecords):
         for m in source:
             known = source.topic_type(m.channel_id)

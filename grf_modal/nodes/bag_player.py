@@ -3,6 +3,7 @@ its original timing, a rate factor, loop, topic selection, a start offset and op
 
 Messages are published as the serialized bytes stored in the bag (no decode/encode), on
 publishers of the recorded types; topics whose type is not installed are skipped and counted.
+The bag is read as it is replayed, one message ahead: memory does not grow with its length.
 """
 from __future__ import annotations
 
@@ -14,13 +15,13 @@ from rosgraph_msgs.msg import Clock
 
 from grf_modal.errors import BagError
 from grf_modal.errors import ConfigError
-from grf_modal.io.bag_reader import read_raw
+from grf_modal.io.bag_reader import RawBag
 from grf_modal.nodes.common import declare_config
 from grf_modal.nodes.common import GrfNode
 from grf_modal.nodes.common import message_class
-from grf_modal.nodes.common import Pacer
 from grf_modal.nodes.common import run
 from grf_modal.nodes.common import stream_qos
+from grf_modal.nodes.common import StreamPacer
 from grf_modal.stamps import split_ns
 
 TICK_S = 0.002
@@ -79,15 +80,13 @@ class BagPlayer(GrfNode):
         super().__init__('bag_player')
         self.config = cfg = declare_config(self, BagPlayerConfig, DESCRIPTIONS)
         wanted = {t for t in cfg.topics if t} or None
+        self.bag = RawBag(cfg.bag, wanted)
         try:
-            records, warnings = read_raw(cfg.bag, wanted)
+            connections = self.bag.connections()
         except BagError as exc:
             raise ConfigError(f'bag: {exc}') from None
-        for text in warnings:
-            self.diagnostics.count('bag_warnings')
-            self.get_logger().warning(text)
         self.pubs = {}
-        for topic, msgtype, _, _ in records:
+        for topic, msgtype in connections:
             if topic in self.pubs:
                 continue
             try:
@@ -96,26 +95,34 @@ class BagPlayer(GrfNode):
             except ValueError as exc:
                 self.pubs[topic] = None
                 self.diagnostics.reject('unknown_type', f'{topic}: {exc}')
-        if not records:
+        if not connections:
             self.get_logger().warning(f'{cfg.bag}: no messages to replay')
-        t0 = records[0][2] if records else 0
-        self.records = [r for r in records if r[2] - t0 >= cfg.start_offset_s * 1e9
-                        and self.pubs.get(r[0]) is not None]
         self.clock_pub = self.create_publisher(Clock, '/clock', 10) if cfg.clock else None
-        self.get_logger().info(f'replaying {len(self.records)} messages of {cfg.bag} on '
+        self.get_logger().info(f'replaying {cfg.bag} on '
                                f'{sorted(t for t, p in self.pubs.items() if p)}')
         self.wait_for_subscriptions([p for p in self.pubs.values() if p is not None],
                                     cfg.wait_for_subscribers, cfg.wait_timeout_s)
-        self.pacer = Pacer([r[2] * 1e-9 for r in self.records] or [0.0], cfg.rate)
+        self.pacer = StreamPacer(self._records, cfg.rate)
         self.timer = self.create_timer(TICK_S, self._tick)
         self._started = time.monotonic()
 
+    def _records(self):
+        """(log time s, record) of the replayed records, read from the bag as they are due;
+        the bag's warnings are logged and counted once it has been read through."""
+        first = None
+        for record in self.bag:
+            stamp = record[2]
+            first = stamp if first is None else first
+            if stamp - first >= self.config.start_offset_s * 1e9 and \
+                    self.pubs.get(record[0]) is not None:
+                yield stamp * 1e-9, record
+        for text in self.bag.warnings:
+            self.diagnostics.count('bag_warnings')
+            self.get_logger().warning(text)
+
     def _tick(self):
         unacked: dict[str, int] = {}
-        for i in self.pacer.due():
-            if i >= len(self.records):
-                break
-            topic, _, stamp, data = self.records[i]
+        for topic, _, stamp, data in self.pacer.due():
             pub = self.pubs[topic]
             # A burst (many messages at one log time) must not outrun the history: past half
             # of it, wait until every subscriber acknowledged (rosbag2's --wait-for-all-acked).
@@ -134,7 +141,7 @@ class BagPlayer(GrfNode):
                 self.pacer.restart()
             elif self.config.exit_at_end and not self.finished.done():
                 self.wait_acked(list(self.pubs.values()), self.config.ack_timeout_s)
-                self.finish(f'finished: {len(self.records)} messages in '
+                self.finish(f'finished: {self.pacer.released} messages in '
                             f'{time.monotonic() - self._started:.2f} s')
 
 

@@ -7,6 +7,7 @@ from dataclasses import replace
 import importlib
 import signal
 import sys
+import math
 import threading
 import time
 
@@ -273,6 +274,41 @@ class Pacer:
     @property
     def done(self) -> bool:
         return self.next >= self.times.size
+
+
+class StreamPacer:
+    """Release the items of (time_s, item) pairs at their times (s from the first) scaled by
+    1/rate on the monotonic clock, reading one pair ahead: memory does not grow with the
+    stream. make() gives a fresh iterable (again on restart). rate 0 releases as fast as the
+    caller takes them, at most burst per call."""
+
+    def __init__(self, make, rate: float, burst: int = 5000):
+        self.make, self.rate, self.burst = make, rate, burst
+        self.restart()
+
+    def restart(self) -> None:
+        self._items = iter(self.make())
+        self._head = next(self._items, None)
+        self._first = self._head[0] if self._head is not None else 0.0
+        self._t0 = time.monotonic()
+        self.released = 0
+
+    def due(self):
+        """The items due now, in order (advances as they are taken)."""
+        limit = (time.monotonic() - self._t0) * self.rate + self._first if self.rate > 0 \
+            else math.inf
+        n = 0
+        while self._head is not None and self._head[0] <= limit and (
+                self.rate > 0 or n < self.burst):
+            item = self._head[1]
+            self._head = next(self._items, None)
+            self.released += 1
+            n += 1
+            yield item
+
+    @property
+    def done(self) -> bool:
+        return self._head is None
 
 
 def queued(sub, limit: int = 256):
