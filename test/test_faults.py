@@ -120,7 +120,7 @@ def test_bag_player_skips_foreign_types_and_replays_rosbag2_split_bags(tmp_path)
         g.start('bag_player', f'bag:={ROOT / "test/data/rosbag2/wbag"}', 'rate:=0.0',
                 name='split')
         assert g.wait('split', timeout=60) == 0
-        assert 'replaying 6074 messages' in g.log('split')
+        assert 'finished: 6074 messages' in g.log('split')
     finally:
         g.close()
 
@@ -274,7 +274,7 @@ def test_bag_player_replays_a_bag_the_recorder_is_still_writing(tmp_path):
         assert g.wait('bag_player', timeout=60) == 0, g.log('bag_player')
         log = g.log('bag_player')
         assert 'from the MCAP records directly' in log
-        replayed = int(log.split('replaying ')[1].split(' messages')[0])
+        replayed = int(log.split('finished: ')[1].split(' messages')[0])
         assert replayed > 500
         assert g.procs['recorder'].poll() is None                  # the recorder goes on
     finally:

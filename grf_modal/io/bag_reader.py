@@ -63,13 +63,15 @@ class RawBag:
     read one by one (memory does not grow with the bag). Where rosbags cannot open the bag (no
     metadata.yaml yet: a recorder still writing it or killed; a truncated file) or reads nothing
     although the MCAP holds messages (a metadata.yaml that disagrees with the file), the MCAP
-    records are read directly up to the first broken one; warnings says so (one line, complete
-    after the iteration)."""
+    records are read directly up to the first broken one, of each file as long as it was when
+    RawBag was made (a recorder still writing it does not make the read endless); warnings says
+    so (one line, complete after the iteration)."""
 
     def __init__(self, path, topics=None):
         self.path, self.topics = Path(path), topics
         p = self.path
         self.files = sorted(p.glob('*.mcap')) if p.is_dir() else [p] if p.is_file() else []
+        self.sizes = [f.stat().st_size for f in self.files]
         self.warnings: list[str] = []
         self.done = 0
 
@@ -87,7 +89,7 @@ class RawBag:
             if not self.files:
                 raise
             problem = one_line(str(exc).replace(f'{_bag_dir(self.path)}: ', '', 1))
-        sources = [McapRecords(f) for f in self.files]
+        sources = [McapRecords(f, size) for f, size in zip(self.files, self.sizes)]
         for record in heapq.merge(*map(self._salvaged, sources), key=lambda r: r[2]):
             self.done += 1
             yield record

@@ -28,13 +28,28 @@ class RepairReport:
     truncated: bool
 
 
+class _Prefix:
+    """The first limit bytes of a binary file (a file still growing reads as it was)."""
+
+    def __init__(self, fh, limit: int):
+        self.fh, self.left = fh, limit
+
+    def read(self, n: int = -1) -> bytes:
+        n = self.left if n is None or n < 0 else min(n, self.left)
+        data = self.fh.read(n)
+        self.left -= len(data)
+        return data
+
+
 class McapRecords:
     """The messages readable from the start of an MCAP file, one by one (a stream read that
     stops at the first truncated or corrupt record). schemas and channels fill as their records
-    come (before their messages); truncated says, after the end, whether one was broken."""
+    come (before their messages); truncated says, after the end, whether one was broken.
+    limit: read only that many bytes (the size of a file still being written, when first seen).
+    """
 
-    def __init__(self, src: Path):
-        self.src = Path(src)
+    def __init__(self, src: Path, limit: int | None = None):
+        self.src, self.limit = Path(src), limit
         self.schemas: dict[int, Schema] = {}
         self.channels: dict[int, Channel] = {}
         self.truncated = False
@@ -42,7 +57,8 @@ class McapRecords:
     def __iter__(self):
         with self.src.open('rb') as fh:
             try:
-                for record in StreamReader(fh, emit_chunks=False).records:
+                source = fh if self.limit is None else _Prefix(fh, self.limit)
+                for record in StreamReader(source, emit_chunks=False).records:
                     if isinstance(record, Message):
                         yield record
                     elif isinstance(record, Schema):
