@@ -19,6 +19,8 @@ from grf_modal.consensus import TrialConsensus
 from grf_modal.fitting import fit_stance
 from grf_modal.fitting import FitResult
 from grf_modal.fitting import Prior
+from grf_modal.identification import identified_row
+from grf_modal.identification import ROW_NAMES as ID_NAMES
 from grf_modal.io.recording import Block
 from grf_modal.io.recording import Recording
 from grf_modal.modal_model import FEATURE_NAMES
@@ -59,12 +61,14 @@ class StanceFit:
         row['flight_noise_N'] = s.flight_noise_N
         if f is not None and f.params:
             row.update(features(f.params, s.liftoff_s - s.touchdown_s))
+        if f is not None:
+            row.update(identified_row(f.params, f.modes_used))
         return row
 
 
 ROW_COLUMNS = ('index', 'foot', 'touchdown_s', 'liftoff_s', *PARAM_NAMES, *SE_NAMES,
                'nrmse_pct', 'ambiguous', 'prior', 'modes_used', 'bic_margin', 'fit_ms',
-               'status', 'flags', 'offset_N', 'flight_noise_N', *FEATURE_NAMES)
+               'status', 'flags', 'offset_N', 'flight_noise_N', *FEATURE_NAMES, *ID_NAMES)
 CHUNK = 4              # stances per task sent to a worker process
 IN_FLIGHT = 4          # tasks queued per worker: bounds the stances held in memory
 

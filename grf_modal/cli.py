@@ -2,6 +2,7 @@
 
   grf-modal fit PATH [--json] [--method joint|stagewise]
   grf-modal segment PATH [--json]
+  grf-modal identify PATH [--json]
   grf-modal modal MODEL [--json]
   grf-modal simulate MODEL --out FILE.csv [--rate HZ]
   grf-modal models
@@ -245,6 +246,61 @@ def cmd_fit(args) -> int:
     return 0
 
 
+IDENTIFY_COLUMNS = [('index', 'index', '{:>5}'), ('foot', 'foot', '{:>4}'),
+                    ('modes', 'modes_used', '{:>5}'), ('model', 'id_model', '{:>12}'),
+                    ('m1/m2', 'id_mass_ratio', '{:>6.2f}'),
+                    ('k_leg/BM', 'id_k_leg_per_kg', '{:>9.0f}'),
+                    ('k_ground/BM', 'id_k_ground_per_kg', '{:>11.0f}'),
+                    ('zeta_gnd', 'id_zeta_ground', '{:>8.3f}'),
+                    ('k_series/BM', 'id_k_series_per_kg', '{:>11.0f}'),
+                    ('mass_kg', 'id_body_mass_kg', '{:>7.1f}'),
+                    ('nrmse_pct', 'id_nrmse_pct', '{:>9.2f}'), ('id_ms', 'id_ms', '{:>6.2f}'),
+                    (' not identifiable because', 'id_reason', ' {}')]
+
+
+def cmd_identify(args) -> int:
+    import time
+    from grf_modal.batch import analyse_stream
+    from grf_modal.identification import identify
+    from grf_modal.identification import NotIdentifiable
+    from grf_modal.modal_model import nrmse_pct
+    from grf_modal.progress import progress_for
+    stream = open_input(args)
+    bar = progress_for(stream, passes=2 if args.prior == 'trial' else 1)
+    results = analyse_stream(stream, config=segmenter_config(args), workers=args.workers,
+                             prior=args.prior, modes=args.modes, progress=bar)
+
+    def rows():
+        for r in results:
+            if r.fit is None:
+                continue
+            row = {k: v for k, v in r.row().items() if k in (
+                'index', 'foot', 'touchdown_s', 'liftoff_s', 'modes_used', 'nrmse_pct',
+                'status') or k.startswith('id_')}
+            start = time.perf_counter()
+            try:        # the identified model's own GRF against the measured samples
+                model = identify(r.fit.params, r.fit.modes_used) if r.fit.ok else None
+                row['id_nrmse_pct'] = nrmse_pct(r.stance.fz, model.grf(
+                    r.stance.t - r.stance.t[0])) if model else float('nan')
+            except NotIdentifiable:
+                row['id_nrmse_pct'] = float('nan')
+            row['id_ms'] = 1e3 * (time.perf_counter() - start)
+            row['touchdown_state'] = list(model.y0) if r.fit.ok and row['id_model'] else None
+            yield row
+
+    def empty():
+        return GrfModalError(f'{args.path}: no complete stance found')
+
+    try:
+        stream_rows(rows(), lambda: Output(args.json, {'source': str(args.path)},
+                                           IDENTIFY_COLUMNS), empty_error=empty)
+    finally:
+        if bar:
+            bar.close()
+        print_warnings(stream)
+    return 0
+
+
 def cmd_modal(args) -> int:
     from grf_modal.lpm import get_model
     from grf_modal.lpm import linear_network
@@ -370,6 +426,14 @@ def build_parser() -> argparse.ArgumentParser:
     add_reader_options(seg)
     add_segmenter_options(seg)
     seg.set_defaults(func=cmd_segment)
+    ident = sub.add_parser('identify', help='the two-mass LPM behind each stance\'s modes')
+    ident.add_argument('path')
+    ident.add_argument('--json', action='store_true')
+    ident.add_argument('--workers', type=int, default=1, help='processes for fitting')
+    _prior_option(ident)
+    add_reader_options(ident)
+    add_segmenter_options(ident)
+    ident.set_defaults(func=cmd_identify)
     modal = sub.add_parser('modal', help='modal analysis of a linear LPM')
     modal.add_argument('model')
     modal.add_argument('--json', action='store_true')

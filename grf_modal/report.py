@@ -15,6 +15,7 @@ import numpy as np
 from grf_modal.batch import analyse_stream
 from grf_modal.batch import ROW_COLUMNS
 from grf_modal.fitting import fit_stance
+from grf_modal.identification import VALUE_NAMES
 from grf_modal.io.recording import open_recording
 from grf_modal.io.recording import read_recording
 from grf_modal.io.results import CsvRows
@@ -36,8 +37,9 @@ G = 9.81
 
 
 OVERLAY_MAX = 200      # stances drawn in overlay.png (evenly spaced when there are more)
-NUMERIC = (*PARAM_NAMES, *SE_NAMES, 'nrmse_pct', *FEATURE_NAMES, 'bic_margin', 'modes_used',
-           'foot', 'index')
+ID_VALUES = tuple(f'id_{n}' for n in VALUE_NAMES)      # the identified two-mass LPM
+NUMERIC = (*PARAM_NAMES, *SE_NAMES, 'nrmse_pct', *FEATURE_NAMES, *ID_VALUES, 'bic_margin',
+           'modes_used', 'foot', 'index')
 
 
 def robust_cv(values) -> float | None:
@@ -82,8 +84,8 @@ class Table:
 
 def summary(table: Table, where=None) -> dict:
     """mean, sd and robust CV (1.4826 MAD / |median|) over fitted stances (and where) of every
-    parameter, feature and the NRMSE."""
-    keys = [*PARAM_NAMES, 'nrmse_pct', *FEATURE_NAMES]
+    parameter, feature, the NRMSE and the identified LPM's values (over identifiable ones)."""
+    keys = [*PARAM_NAMES, 'nrmse_pct', *FEATURE_NAMES, *ID_VALUES]
     fitted = table.ok if where is None else table.ok & where
     out = {}
     for k in keys:
