@@ -166,3 +166,45 @@ def test_runner_mode_feeds_the_graph_and_a_user_script_prints_modes(tmp_path):
         assert all(float(r['fn1_hz']) > 0 and int(r['modes']) in (2, 3) for r in rows)
     finally:
         g.close()
+
+
+def test_simulator_streams_the_identified_lpm_of_each_stance(tmp_path):
+    """model:=identified: for each identifiable stance, lpm/wrench carries the two-mass LPM
+    identified from its stance/modes at its window's stamps, and lpm/comparison an LPM NRMSE
+    equal to the modal fit's (the identified model reproduces the modes); the others are
+    counted as not identifiable."""
+    from grf_modal.identification import identified_row
+    from grf_modal.modal_model import ModalParams
+    g = Graph(tmp_path)
+    bag = tmp_path / 'bag'
+    topics = ['stance/window', 'stance/modes', 'lpm/wrench', 'lpm/comparison']
+    try:
+        g.start('recorder', f'output:={bag}', f'topics:={topics}'.replace("'", '"'))
+        g.start('simulator', 'model:=identified')
+        g.start('decomposer')
+        g.start('segmenter')
+        wait_graph(g.env, {'/stance/window': 3, '/stance/modes': 2, '/lpm/wrench': 1,
+                           '/lpm/comparison': 1, '/force_plate/wrench': 1})
+        g.wait_for_log('segmenter', 'stance/window: 3 subscriber(s) matched', timeout=20)
+        g.start('player', f'file:={ROOT / "test" / "data" / "treadmill_3s.csv"}',
+                'wait_for_subscribers:=1')
+        assert g.wait('player', timeout=60) == 0, g.log('player')
+        g.wait_for_log('decomposer', 'stance 8:', timeout=60)
+        for name in ('segmenter', 'decomposer', 'simulator'):
+            assert g.stop(name) == 0, g.log(name)
+        assert g.stop('recorder', sig=signal.SIGTERM) == 0, g.log('recorder')
+    finally:
+        g.close()
+    msgs = read_bag(bag)
+    fields = [{d.label: m.data[d.stride] for d in m.layout.dim} for m in msgs['/stance/modes']]
+    identifiable = {int(f['index']) for f in fields if identified_row(
+        ModalParams.from_array([f[p] for p in PARAM_NAMES]), int(f['modes_used']))['id_model']}
+    comparisons = {int(m.data[0]): m.data for m in msgs['/lpm/comparison']}
+    assert identifiable and set(comparisons) == identifiable
+    for _, _, lpm_nrmse, modal_nrmse in comparisons.values():
+        assert lpm_nrmse == pytest.approx(modal_nrmse, abs=1e-6)
+    sizes = {int(m.data[1]): next(d.size for d in m.layout.dim if d.label == 't_s')
+             for m in msgs['/stance/window']}
+    assert len(msgs['/lpm/wrench']) == sum(sizes[i] for i in identifiable)
+    if len(fields) > len(identifiable):
+        assert 'not_identifiable' in g.log('simulator')

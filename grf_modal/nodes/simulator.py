@@ -3,7 +3,9 @@
 compare: for each stance/window, the chosen LPM (catalogue parameters, or fitted to the stance
 when fit is true) aligned to the touchdown is published on lpm/wrench at the stance's stamps;
 when the stance's stance/modes has arrived too, lpm/comparison carries the NRMSE of the LPM and
-of the modal fit against the measured stance.
+of the modal fit against the measured stance. model 'identified': the two-mass LPM identified
+from the stance's own modes (grf_modal.identification), published once both have arrived; a
+stance whose modes no positive body reproduces is counted (not_identifiable) and skipped.
 runner: force_plate/wrench from the LPM's stance repeated at step_frequency_hz, with flights
 between, at sample_rate_hz (seeded noise optional), so the graph runs with no dataset.
 """
@@ -19,6 +21,8 @@ from std_msgs.msg import Float64MultiArray
 
 from grf_modal.errors import CodecError
 from grf_modal.errors import ConfigError
+from grf_modal.identification import identify
+from grf_modal.identification import NotIdentifiable
 from grf_modal.io.wrench_cdr import pack
 from grf_modal.io.codec import COMPARISON_FIELDS
 from grf_modal.io.codec import decode
@@ -30,7 +34,9 @@ from grf_modal.lpm import get_model
 from grf_modal.lpm import MODELS
 from grf_modal.lpm.fitting import fit_lpm
 from grf_modal.lpm.fitting import model_grf
+from grf_modal.modal_model import ModalParams
 from grf_modal.modal_model import nrmse_pct
+from grf_modal.modal_model import PARAM_NAMES
 from grf_modal.nodes.common import array_dims
 from grf_modal.nodes.common import array_msg
 from grf_modal.nodes.common import declare_config
@@ -44,6 +50,8 @@ from grf_modal.stance import PARTIAL
 from grf_modal.synthetic import runner_stream
 
 TICK_S = 0.002
+IDENTIFIED = 'identified'      # the two-mass LPM identified from each stance's modes
+PENDING_MAX = 200              # stances kept waiting for their other half (window or modes)
 
 
 @dataclass(frozen=True)
@@ -65,9 +73,11 @@ class SimulatorConfig:
     def validate(self) -> SimulatorConfig:
         if self.mode not in ('compare', 'runner'):
             raise ConfigError(f"mode must be 'compare' or 'runner', got {self.mode!r}")
-        if self.model not in MODELS:
-            raise ConfigError(f"model must be one of {', '.join(sorted(MODELS))}, "
-                              f"got {self.model!r}")
+        if self.model not in MODELS and self.model != IDENTIFIED:
+            raise ConfigError(f"model must be one of {', '.join(sorted(MODELS))} or "
+                              f"{IDENTIFIED!r}, got {self.model!r}")
+        if self.model == IDENTIFIED and (self.mode != 'compare' or self.fit):
+            raise ConfigError(f"model {IDENTIFIED!r} is for compare mode without fit")
         for name in ('body_mass_kg', 'step_frequency_hz', 'sample_rate_hz'):
             if not getattr(self, name) > 0:
                 raise ConfigError(f'{name} must be > 0, got {getattr(self, name)}')
@@ -82,7 +92,8 @@ class SimulatorConfig:
 
 DESCRIPTIONS = {
     'mode': "'compare' (LPM beside each measured stance) or 'runner' (synthetic stream)",
-    'model': 'LPM of the catalogue (grf-modal models lists them)',
+    'model': "LPM of the catalogue (grf-modal models lists them), or 'identified': the "
+             "two-mass LPM identified from each stance's modes",
     'fit': "compare mode: fit the model's free parameters to each stance",
     'body_mass_kg': 'runner body mass for fitted models (kg)',
     'step_frequency_hz': 'runner mode: steps per second (Hz)',
@@ -103,7 +114,7 @@ class Simulator(GrfNode):
     def __init__(self):
         super().__init__('simulator')
         self.config = cfg = declare_config(self, SimulatorConfig, DESCRIPTIONS)
-        self.model = get_model(cfg.model)
+        self.model = get_model(cfg.model) if cfg.model != IDENTIFIED else None
         if cfg.mode == 'runner':
             self._start_runner()
         else:
@@ -111,7 +122,7 @@ class Simulator(GrfNode):
                                                  stream_qos(cfg.qos_depth))
             self.cmp_pub = self.create_publisher(Float64MultiArray, 'lpm/comparison',
                                                  stance_qos())
-            self.windows, self.modal = {}, {}
+            self.windows, self.modal, self.modal_params = {}, {}, {}
             self.create_subscription(Float64MultiArray, 'stance/window', self._on_window,
                                      stance_qos())
             self.create_subscription(Float64MultiArray, 'stance/modes', self._on_modes,
@@ -153,6 +164,12 @@ class Simulator(GrfNode):
             return
         if int(w['flags']) & PARTIAL:
             return
+        self._trim()
+        index = int(w['index'])
+        if self.model is None:
+            self.windows[index] = w
+            self._identified(index)
+            return
         t = w['t_s'] - w['t_s'][0]
         if self.config.fit:
             build, start = fittable(self.config.model, self.config.body_mass_kg)
@@ -161,9 +178,27 @@ class Simulator(GrfNode):
         else:
             tl, fl = self.model.stance(w['rate_hz'])
             lpm = np.interp(t, tl, fl, right=0.0)
+        self._publish(w, lpm)
+        self.windows[index] = (w['touchdown_s'], nrmse_pct(w['fz_N'], lpm))
+        self._compare(index)
+
+    def _publish(self, w, lpm):
         for ti, fi in zip(w['t_s'], lpm + w['offset_N']):
             self.lpm_pub.publish(pack(to_ns(ti), float(fi), self.config.frame_id))
-        index = int(w['index'])
+
+    def _identified(self, index):
+        """The identified LPM of a stance whose window and modes have both arrived."""
+        if index not in self.windows or index not in self.modal_params:
+            return
+        w, (params, modes_used) = self.windows.pop(index), self.modal_params.pop(index)
+        t = w['t_s'] - w['t_s'][0]
+        try:
+            lpm = identify(params, modes_used).grf(t)
+        except NotIdentifiable as exc:
+            self.modal.pop(index, None)
+            self.diagnostics.reject('not_identifiable', f'stance {index}: {exc}')
+            return
+        self._publish(w, lpm)
         self.windows[index] = (w['touchdown_s'], nrmse_pct(w['fz_N'], lpm))
         self._compare(index)
 
@@ -173,8 +208,25 @@ class Simulator(GrfNode):
         except CodecError as exc:
             self.diagnostics.reject('malformed_modes', str(exc))
             return
-        self.modal[int(m['index'])] = m['nrmse_pct']
-        self._compare(int(m['index']))
+        self._trim()
+        index = int(m['index'])
+        self.modal[index] = m['nrmse_pct']
+        if self.model is None:
+            if not np.isfinite(m['G1']):                 # a failed fit: nothing to identify
+                self.modal.pop(index)
+                self.windows.pop(index, None)
+                return
+            self.modal_params[index] = (ModalParams.from_array([m[k] for k in PARAM_NAMES]),
+                                        int(m['modes_used']))
+            self._identified(index)
+            return
+        self._compare(index)
+
+    def _trim(self):
+        """Forget the oldest stances whose other half never came (bounded memory)."""
+        for pending in (self.windows, self.modal, self.modal_params):
+            while len(pending) > PENDING_MAX:
+                pending.pop(min(pending))
 
     def _compare(self, index):
         if index not in self.windows or index not in self.modal:
