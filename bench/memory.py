@@ -25,18 +25,23 @@ CASES = {'10min_1000Hz': (600.0, 1000.0), '1h_1000Hz': (3600.0, 1000.0),
          '4h_2000Hz': (14400.0, 2000.0)}
 
 
+def compiled(tree: Path) -> Path:
+    """tree, its fit kernels compiled (as scripts/setup.sh does): a first compilation (~370 MB,
+    once per install) is not what a long recording costs."""
+    subprocess.run([sys.executable, '-c', 'from grf_modal.fitting import warm_up; warm_up()'],
+                   cwd=tree, check=True, env={**os.environ, 'PYTHONPATH': str(tree)})
+    return tree
+
+
 def baseline_tree(rev: str, into: Path) -> Path:
-    """The source tree of revision rev (git archive), its fit kernels compiled once."""
+    """The source tree of revision rev (git archive), its fit kernels compiled."""
     tree = into / f'grf_modal_{rev}'
     if not tree.exists():
         tree.mkdir(parents=True)
         archive = subprocess.run(['git', '-C', str(ROOT), 'archive', rev], check=True,
                                  capture_output=True).stdout
         subprocess.run(['tar', '-x', '-C', str(tree)], input=archive, check=True)
-    subprocess.run([sys.executable, '-m', 'grf_modal.cli', 'fit', '--prior', 'none',
-                    str(tree / 'test' / 'data' / 'treadmill_3s.csv')], cwd=tree, check=True,
-                   capture_output=True, env={**os.environ, 'PYTHONPATH': str(tree)})
-    return tree
+    return compiled(tree)
 
 
 def synthesize(path: Path, duration_s: float, rate_hz: float) -> None:
@@ -129,6 +134,7 @@ def main():
     work = Path(args.keep or tempfile.mkdtemp(prefix='grf_bench_memory_'))
     work.mkdir(parents=True, exist_ok=True)
     old = baseline_tree(args.baseline_rev, work) if 'baseline' in tools else None
+    compiled(ROOT)
     print(f'{"case":14} {"tool":22} {"samples":>10} {"stances":>8} {"wall s":>8} '
           f'{"ms/stance":>9} {"peak RSS MB":>11} {"tree MB":>8}', flush=True)
     for case in args.cases.split(','):

@@ -81,8 +81,8 @@ def stances_of(blocks, segmenter: StanceSegmenter) -> Iterator[Stance]:
 
 
 def _fit_chunk(jobs):
-    return [fit_stance(t, fz, method=method, prior=prior, modes=modes) if t is not None
-            else None for t, fz, method, prior, modes in jobs]
+    """FitResults of (t, fz, fit_stance options) jobs; None for a None job."""
+    return [fit_stance(job[0], job[1], **job[2]) if job is not None else None for job in jobs]
 
 
 def _ignore_sigint():
@@ -96,14 +96,14 @@ def _in_order(items, job, workers: int) -> Iterator[tuple]:
     if workers <= 1:
         for item in items:
             args = job(item)
-            yield item, _fit_chunk([args])[0] if args is not None else None
+            yield item, _fit_chunk([args])[0]
         return
     pending: deque = deque()
     with ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint) as pool:
         chunk: list = []
 
         def submit():
-            jobs = [job(x) or (None,) * 5 for x in chunk]
+            jobs = [job(x) for x in chunk]
             pending.append((list(chunk), pool.submit(_fit_chunk, jobs)))
             chunk.clear()
 
@@ -150,12 +150,15 @@ def analyse_stream(blocks, *, config: SegmenterConfig | None = None, method: str
             count['found'] += 1
             yield s
 
-    def job(free: bool):
-        def make(s):
+    def job(second_pass: bool = False, **options):
+        """item -> fit job: a stance, or in the second pass (stance, its FreeFit or None)."""
+        def make(item):
+            s, free = item if second_pass else (item, None)
             if not s.complete:
                 return None
-            p = None if free else priors.get(s.foot)
-            return (s.t, s.fz, method, p, modes)
+            if second_pass:
+                options.update(prior=priors.get(s.foot), free=free)
+            return (s.t, s.fz, {'method': method, 'modes': modes, **options})
         return make
 
     priors: dict = {}
@@ -169,24 +172,21 @@ def analyse_stream(blocks, *, config: SegmenterConfig | None = None, method: str
             yield StanceFit(s, fit)
         return
     if prior == 'none' or method != 'joint':
-        for s, fit in _in_order(found(stances), job(True), workers):
+        for s, fit in _in_order(found(stances), job(), workers):
             count['fitted'] += fit is not None
             report()
             yield StanceFit(s, fit)
         return
     trial = TrialConsensus()
-    with Spool() as spool:
-        def spooled(items):
-            for s in items:
-                spool.append(s)
-                yield s
-        for s, fit in _in_order(spooled(found(stances)), job(True), workers):
+    with Spool() as spool:       # each stance and its free fit, waiting for the second pass
+        for s, fit in _in_order(found(stances), job(free_only=True), workers):
             count['fitted'] += fit is not None
             trial.add(s.foot, fit)
+            spool.append((s, fit.free_fit if fit is not None else None))
             report()
         priors = trial.priors(prior_weight)
         total = 2 * count['fitted']
-        for s, fit in _in_order(iter(spool), job(False), workers):
+        for (s, _), fit in _in_order(iter(spool), job(second_pass=True), workers):
             count['fitted'] += fit is not None
             report(total)
             yield StanceFit(s, fit)

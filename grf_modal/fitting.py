@@ -128,6 +128,24 @@ def _within_counts(x: NDArray[np.float64], rel: float) -> NDArray[np.int64]:
 
 
 @dataclass(frozen=True)
+class FreeFit:
+    """The prior-free part of a joint fit -- the stagewise fit, the free joint fit and the best
+    materially different runs -- kept so that refitting the stance with a prior (the trial
+    consensus' second pass) does not redo it; the result is the same as a fit from scratch."""
+
+    stage: ModalParams
+    stage_ok: bool
+    stage_nfev: int
+    theta: NDArray[np.float64]         # the free fit's nonlinear parameters
+    free: ModalParams
+    rss: float
+    others: NDArray[np.float64]        # up to two materially different runs (rows of theta)
+    ok: bool
+    ambiguous: bool
+    nfev: int
+
+
+@dataclass(frozen=True)
 class FitResult:
     """Outcome of one stance fit; ``params`` is None when the status says the fit failed."""
 
@@ -147,6 +165,7 @@ class FitResult:
     free: ModalParams | None = field(default=None, repr=False)   # the fit without the prior
     modes_used: int = 3           # 2: no overdamped mode (G3 = a3 = 0), chosen by BIC
     bic_margin: float = float('nan')   # BIC(2 modes) - BIC(3 modes); > 0 favours 3
+    free_fit: FreeFit | None = field(default=None, repr=False)   # see fit_stance(free_only)
 
     @property
     def ok(self) -> bool:
@@ -407,25 +426,18 @@ def _params(th, coef, e2) -> ModalParams:
     return ModalParams(g1, a1, w1, p1, float(coef[-1]) - e2, g2, a2, w2, p2, e2, g3, a3)
 
 
-def _fit_joint(t, dt, f, stage, max_nfev, prior: Prior | None = None,
-               probe_nfev=PROBE_NFEV):
+def _joint_free(t, dt, f, stage, stage_ok, stage_nfev, max_nfev,
+                probe_nfev=PROBE_NFEV) -> FreeFit:
     """Two-phase multi-start (every start gets probe_nfev evaluations, the best runs on to
     convergence: most starts lead to the same basin), then least_squares from the best: the
-    free fit. With a prior, a second multi-start minimises the augmented cost from the free
-    fit, the consensus and the two best materially different free runs, in the box split at
-    the consensus frequencies, and least_squares polishes it.
-
-    Returns (params, free params, the free fit's residual sum of squares, evaluations,
-    converged, ambiguous): ambiguous when the best materially different free run, taken to
-    convergence, fits within AMBIGUOUS_PTS of the free fit's NRMSE.
-    """
+    free fit. Ambiguous when the best materially different run, taken to convergence, fits
+    within AMBIGUOUS_PTS of the free fit's NRMSE."""
     lo, hi = _joint_bounds(stage.w1, stage.w2)
     best, nfev, runs = _multistart(t, dt, f, _JOINT_KINDS,
                                    _joint_starts(t, dt, f, stage, lo, hi), lo, hi, max_nfev,
                                    probe_nfev)
     th, coef, rss, n, ok = _polish(t, dt, f, _JOINT_KINDS, best[0], lo, hi, max_nfev)
     nfev += n
-    free = _params(th, coef, stage.E2)
     others = sorted((r for r in runs if _different(th, r[0])), key=lambda r: r[2])
     ambiguous = False
     if others:
@@ -433,15 +445,22 @@ def _fit_joint(t, dt, f, stage, max_nfev, prior: Prior | None = None,
         nfev += n
         gap = 100.0 * (np.sqrt(alt / t.size) - np.sqrt(rss / t.size)) / float(np.max(f))
         ambiguous = bool(gap <= AMBIGUOUS_PTS)
-    if prior is None:
-        return free, free, rss, nfev, ok, ambiguous
+    return FreeFit(stage, stage_ok, stage_nfev, th, _params(th, coef, stage.E2), rss,
+                   np.array([r[0] for r in others[:2]]).reshape(-1, th.size), ok, ambiguous,
+                   nfev)
+
+
+def _joint_prior(t, dt, f, free: FreeFit, prior: Prior, max_nfev, probe_nfev=PROBE_NFEV):
+    """With a prior, a multi-start of the augmented cost from the free fit, the consensus and
+    the two best materially different free runs, in the box split at the consensus
+    frequencies, polished by least_squares. Returns (params, evaluations, converged)."""
     lo, hi = _joint_bounds(prior.mu[1], prior.mu[3])
-    pri = (prior.mu, prior.weights(rss))
-    starts = np.vstack([th, prior.mu] + [r[0] for r in others[:2]])
+    pri = (prior.mu, prior.weights(free.rss))
+    starts = np.vstack([free.theta, prior.mu, *free.others])
     best, n, _ = _multistart(t, dt, f, _JOINT_KINDS, np.clip(starts, lo, hi), lo, hi,
                              max_nfev, probe_nfev, pri)
     th, coef, _, n2, ok = _polish(t, dt, f, _JOINT_KINDS, best[0], lo, hi, max_nfev, pri)
-    return _params(th, coef, stage.E2), free, rss, nfev + n + n2, ok, ambiguous
+    return _params(th, coef, free.stage.E2), n + n2, ok
 
 
 _TWO_KINDS = ('osc', 'osc')
@@ -500,7 +519,8 @@ def _uniform(t):
 
 def fit_stance(t: NDArray[np.float64], f: NDArray[np.float64], *, method: str = 'joint',
                max_nfev: int = 500, prior: Prior | None = None,
-               modes: str = 'auto') -> FitResult:
+               modes: str = 'auto', free_only: bool = False,
+               free: FreeFit | None = None) -> FitResult:
     """Fit Eq. (126) to one stance.
 
     Parameters
@@ -511,6 +531,9 @@ def fit_stance(t: NDArray[np.float64], f: NDArray[np.float64], *, method: str = 
     max_nfev : evaluation budget of each least-squares run.
     prior : a consensus of the trial's fits (the joint method's repeatable fit); None: free.
     modes : 'auto' (joint method: with or without the overdamped mode, by BIC) or '3'.
+    free_only : stop after the free joint fit (no mode selection); its FreeFit is in
+        free_fit, for a later fit of the same stance with a prior.
+    free : that FreeFit, from a free_only fit of the same samples: not redone.
 
     Returns
     -------
@@ -547,13 +570,21 @@ def fit_stance(t: NDArray[np.float64], f: NDArray[np.float64], *, method: str = 
     try:
         tf, dt = _uniform(ts)
         i0 = active_region_start(ts, fs)
-        stage, nfev, ok = _fit_stagewise(tf, dt, fs, i0, max_nfev)
-        ambiguous, free, used, margin = False, None, 3, float('nan')
+        if free is None:
+            stage, nfev, ok = _fit_stagewise(tf, dt, fs, i0, max_nfev)
+        else:
+            stage, nfev, ok = free.stage, free.stage_nfev, free.stage_ok
+        ambiguous, used, margin = False, 3, float('nan')
+        free_params = None
         if method == 'joint':
-            params, free, rss_free, nfev2, ok, ambiguous = _fit_joint(tf, dt, fs, stage,
-                                                                      max_nfev, prior)
-            nfev += nfev2
-            if modes == 'auto':
+            if free is None:
+                free = _joint_free(tf, dt, fs, stage, ok, nfev, max_nfev)
+            free_params, rss_free, ambiguous = free.free, free.rss, free.ambiguous
+            params, ok, nfev = free.free, free.ok, nfev + free.nfev
+            if prior is not None and not free_only:
+                params, nfev2, ok = _joint_prior(tf, dt, fs, free, prior, max_nfev)
+                nfev += nfev2
+            if modes == 'auto' and not free_only:
                 rss3 = rss_free if prior is None else float(
                     np.sum((fs - evaluate(params, ts)) ** 2))
                 two, rss2, nfev2, ok2 = _fit_two(tf, dt, fs, stage, params, max_nfev, prior,
@@ -575,6 +606,8 @@ def fit_stance(t: NDArray[np.float64], f: NDArray[np.float64], *, method: str = 
                      iterations=int(nfev), wall_time_s=time.perf_counter() - start,
                      message='' if ok else 'least squares reached its evaluation budget',
                      active_start_s=float(ts[i0]), stagewise=stage,
-                     se=standard_errors(params, t, f, modes=used), ambiguous=ambiguous,
-                     prior=prior is not None and method == 'joint', free=free or params,
-                     modes_used=used, bic_margin=float(margin))
+                     se={} if free_only else standard_errors(params, t, f, modes=used),
+                     ambiguous=ambiguous,
+                     prior=prior is not None and method == 'joint' and not free_only,
+                     free=free_params or params, modes_used=used, bic_margin=float(margin),
+                     free_fit=free if free_only else None)
