@@ -3,6 +3,7 @@
   grf-modal fit PATH [--json] [--method joint|stagewise]
   grf-modal segment PATH [--json]
   grf-modal identify PATH [--json]
+  grf-modal batch INPUTS... --out DIR [--workers N] [--scheduler ADDRESS] [--resume]
   grf-modal modal MODEL [--json]
   grf-modal simulate MODEL --out FILE.csv [--rate HZ]
   grf-modal models
@@ -301,6 +302,48 @@ def cmd_identify(args) -> int:
     return 0
 
 
+def cmd_batch(args) -> int:
+    import time
+    from grf_modal.study import DIED
+    from grf_modal.study import run_batch
+    from grf_modal.study import STATUS_FILE_ERROR
+    if args.workers < 0:
+        raise GrfModalError(f'--workers must be >= 0, got {args.workers}')
+    options = {'reader': reader_options(args), 'config': segmenter_config(args),
+               'method': args.method, 'prior': args.prior, 'modes': args.modes}
+    bar, start, new = None, time.perf_counter(), []
+
+    def progress(summary, n_done, n_total):
+        nonlocal bar
+        if summary is not None:
+            new.append(summary)
+        if not sys.stderr.isatty():
+            return
+        if bar is None:
+            from tqdm import tqdm
+            bar = tqdm(total=n_total, unit='file', file=sys.stderr)
+        if summary is not None:
+            bar.set_postfix_str(f'{sum(s["stances"] for s in new)} stances', refresh=False)
+            bar.update(1)
+    try:
+        rows = run_batch(args.inputs, args.out, options=options, workers=args.workers,
+                         scheduler=args.scheduler or '', resume=args.resume, progress=progress)
+    finally:
+        if bar is not None:
+            bar.close()
+    elapsed = time.perf_counter() - start
+    for r in rows:
+        if r['status'] not in ('ok', 'no_stance'):
+            print(f'{r["status"]}: {r["error"]}', file=sys.stderr)
+    failed = sum(r['status'] in (STATUS_FILE_ERROR, DIED) for r in rows)
+    stances = sum(r['stances'] for r in new)
+    print(f'{args.out}: {len(new)} recordings analysed now ({len(rows) - len(new)} in it '
+          f'already or duplicates), {stances} stances, {failed} failed; {elapsed:.1f} s '
+          f'({60 * stances / max(elapsed, 1e-9):.0f} stances/min); '
+          f'read with pandas.read_parquet("{args.out}/stances")')
+    return 0
+
+
 def cmd_modal(args) -> int:
     from grf_modal.lpm import get_model
     from grf_modal.lpm import linear_network
@@ -426,6 +469,21 @@ def build_parser() -> argparse.ArgumentParser:
     add_reader_options(seg)
     add_segmenter_options(seg)
     seg.set_defaults(func=cmd_segment)
+    bat = sub.add_parser('batch', help='many recordings to one Parquet dataset, on all cores '
+                         'or a Dask cluster')
+    bat.add_argument('inputs', nargs='+', help='files, directories, globs or bags')
+    bat.add_argument('--out', required=True, help='output directory (the Parquet dataset is '
+                     'DIR/stances, the per-recording summary DIR/files.csv)')
+    bat.add_argument('--workers', type=int, default=0, help='processes (0 = all cores)')
+    bat.add_argument('--scheduler', help='address of a running Dask scheduler '
+                     '(tcp://host:8786): the recordings run on its workers instead')
+    bat.add_argument('--resume', action='store_true',
+                     help='skip recordings whose content is already in DIR')
+    bat.add_argument('--method', choices=('joint', 'stagewise'), default='joint')
+    _prior_option(bat)
+    add_reader_options(bat)
+    add_segmenter_options(bat)
+    bat.set_defaults(func=cmd_batch)
     ident = sub.add_parser('identify', help='the two-mass LPM behind each stance\'s modes')
     ident.add_argument('path')
     ident.add_argument('--json', action='store_true')

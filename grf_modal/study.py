@@ -1,0 +1,296 @@
+"""Large studies: many recordings analysed into one Parquet dataset (`grf-modal batch`).
+
+Each recording is one task: the streaming analysis of grf_modal.batch (the same rows as
+`grf-modal fit`), written by the task itself as one Parquet file per recording, named by the
+recording's content (a SHA-256 of its bytes), in row groups as the stances are fitted; a JSON
+summary of the recording goes beside it. Tasks run in forked processes on this machine (a
+process that dies costs only its recording, which is retried once), or on a Dask distributed
+cluster the user started (the same function, so identical rows). A failing recording becomes
+a row with its status and error; the others are untouched. --resume skips recordings whose
+content is already in the output.
+
+Layout of DIR: stances/part-<key>.parquet (the dataset: pandas.read_parquet(DIR / 'stances')),
+files/<key>.json (per recording), files.csv and files.parquet (the per-recording summary).
+"""
+from __future__ import annotations
+
+import glob
+import hashlib
+import json
+import os
+from pathlib import Path
+import time
+
+from grf_modal.batch import analyse_stream
+from grf_modal.batch import ROW_COLUMNS
+from grf_modal.errors import GrfModalError
+from grf_modal.io.recording import open_recording
+
+SUFFIXES = ('.csv', '.mot', '.sto', '.c3d', '.mcap')
+ROW_GROUP = 2048                 # stances per Parquet row group
+INTS = ('index', 'foot', 'modes_used')
+BOOLS = ('ambiguous', 'prior')
+STRINGS = ('status', 'flags', 'id_model', 'id_reason')
+COLUMNS = ('source', 'file_key', *ROW_COLUMNS, 'error')
+STATUS_FILE_ERROR = 'file_error'          # the row of a recording that could not be analysed
+DIED = 'worker_died'
+DUPLICATE = 'duplicate'                   # the same content as an earlier input: not redone
+
+
+def expand(inputs) -> list[str]:
+    """Recordings named by inputs: files, directories (searched recursively; a directory with
+    a metadata.yaml or .mcap files is one bag) and glob patterns, in order, each once. A name
+    that matches nothing is kept, to be reported as a failing recording."""
+    out: list[str] = []
+
+    def add(p: Path):
+        if p.is_dir():
+            if (p / 'metadata.yaml').exists() or any(p.glob('*.mcap')):
+                out.append(str(p))
+                return
+            for child in sorted(p.iterdir()):
+                if child.is_dir() or child.suffix.lower() in SUFFIXES:
+                    add(child)
+        else:
+            out.append(str(p))
+
+    for name in map(str, inputs):
+        matches = sorted(glob.glob(name, recursive=True)) if glob.has_magic(name) else [name]
+        for m in matches or [name]:
+            add(Path(m))
+    seen: set = set()
+    return [p for p in out if not (p in seen or seen.add(p))]
+
+
+def content_key(path: str) -> str:
+    """SHA-256 (first 20 hex digits) of a recording's bytes (a bag: its files, by name)."""
+    h = hashlib.sha256()
+    p = Path(path)
+    files = sorted(f for f in p.iterdir() if f.is_file()) if p.is_dir() else [p]
+    for f in files:
+        if p.is_dir():
+            h.update(f.name.encode() + b'\0')
+        with f.open('rb') as fh:
+            for chunk in iter(lambda: fh.read(1 << 20), b''):
+                h.update(chunk)
+    return h.hexdigest()[:20]
+
+
+def _schema():
+    import pyarrow as pa
+    kind = {**dict.fromkeys(INTS, pa.int64()), **dict.fromkeys(BOOLS, pa.bool_()),
+            **dict.fromkeys((*STRINGS, 'source', 'file_key', 'error'), pa.string())}
+    return pa.schema([(c, kind.get(c, pa.float64())) for c in COLUMNS])
+
+
+def _table(rows, schema):
+    import pyarrow as pa
+    cols = {c: [r.get(c) for r in rows] for c in COLUMNS}
+    for c in INTS:
+        cols[c] = [None if v is None else int(v) for v in cols[c]]
+    return pa.Table.from_pydict(cols, schema=schema)
+
+
+def analyse_file(path: str, out: str, options: dict, attempt: int = 1) -> dict:
+    """Analyse one recording into out/stances/part-<key>.parquet and out/files/<key>.json
+    (each written to a temporary name, then renamed: complete or absent); its summary.
+
+    options: 'reader' (open_recording options) and analyse_stream's keywords."""
+    import pyarrow.parquet as pq
+    start = time.perf_counter()
+    out_dir = Path(out)
+    summary = {'source': path, 'file_key': '', 'status': 'ok', 'error': '', 'stances': 0,
+               'fitted': 0, 'seconds': 0.0, 'attempts': attempt, 'warnings': ''}
+    try:
+        key = content_key(path)
+    except OSError as exc:
+        key = 'missing-' + _path_hash(path)
+        summary.update(status=STATUS_FILE_ERROR, error=f'{path}: {exc.strerror or exc}')
+    summary['file_key'] = key
+    part = out_dir / 'stances' / f'part-{key}.parquet'
+    tmp = part.with_name(part.name + f'.{os.getpid()}.tmp')
+    schema = _schema()
+    base = {'source': path, 'file_key': key}
+    rows: list = []
+    with pq.ParquetWriter(tmp, schema) as writer:
+        if summary['status'] == 'ok':
+            try:
+                stream = open_recording(path, **options.get('reader', {}))
+                analysis = {k: v for k, v in options.items() if k != 'reader'}
+                for r in analyse_stream(stream, **analysis):
+                    rows.append({**base, **r.row()})
+                    summary['stances'] += r.stance.complete
+                    summary['fitted'] += r.fit is not None and r.fit.ok
+                    if len(rows) == ROW_GROUP:
+                        writer.write_table(_table(rows, schema))
+                        rows.clear()
+                summary['warnings'] = ' | '.join(stream.warnings)
+                if not summary['stances']:
+                    summary.update(status='no_stance', error=f'{path}: no complete stance')
+            except (GrfModalError, ValueError, OSError) as exc:
+                summary.update(status=STATUS_FILE_ERROR, error=str(exc))
+        if summary['status'] == STATUS_FILE_ERROR:
+            rows.append({**base, 'index': -1, 'status': STATUS_FILE_ERROR,
+                         'error': summary['error']})
+        if rows:
+            writer.write_table(_table(rows, schema))
+    tmp.replace(part)
+    summary['seconds'] = time.perf_counter() - start
+    _write_json(out_dir / 'files' / f'{key}.json', summary)
+    return summary
+
+
+def _write_json(path: Path, obj) -> None:
+    tmp = path.with_name(path.name + f'.{os.getpid()}.tmp')
+    tmp.write_text(json.dumps(obj, indent=1))
+    tmp.replace(path)
+
+
+def _child(path, out, options, attempt, conn):
+    """A forked task: its summary through conn (nothing, if it dies)."""
+    import signal
+    signal.signal(signal.SIGINT, signal.SIG_IGN)       # Ctrl-C is the parent's to handle
+    conn.send(analyse_file(path, out, options, attempt))
+    conn.close()
+
+
+def _local(paths, out, options, workers, done):
+    """Run the tasks in up to workers forked processes; a task whose process dies is retried
+    once, then reported as worker_died."""
+    import multiprocessing as mp
+    from multiprocessing.connection import wait
+    ctx = mp.get_context('fork')
+    todo = [(p, 1) for p in paths]
+    running: dict = {}
+    try:
+        while todo or running:
+            while todo and len(running) < workers:
+                path, attempt = todo.pop(0)
+                recv, send = ctx.Pipe(duplex=False)
+                proc = ctx.Process(target=_child, args=(path, out, options, attempt, send),
+                                   daemon=True)
+                proc.start()
+                send.close()
+                running[recv] = (proc, path, attempt)
+            for conn in wait(list(running)):
+                proc, path, attempt = running.pop(conn)
+                try:
+                    summary = conn.recv()
+                except EOFError:                       # the process died mid-recording
+                    summary = None
+                proc.join()
+                conn.close()
+                if summary is not None:
+                    done(summary)
+                elif attempt < 2:
+                    todo.append((path, attempt + 1))
+                else:
+                    done({'source': path, 'file_key': '', 'status': DIED, 'attempts': attempt,
+                          'error': f'{path}: the worker process died twice (exit code '
+                          f'{proc.exitcode})', 'stances': 0, 'fitted': 0, 'seconds': 0.0,
+                          'warnings': ''})
+    finally:
+        for proc, _, _ in running.values():
+            proc.terminate()
+
+
+def _dask(paths, out, options, address, done):
+    """Run the tasks on the Dask cluster at address (one retry by Dask for a lost worker)."""
+    from dask.distributed import as_completed
+    from dask.distributed import Client
+    with Client(address, timeout=30) as client:
+        futures = {client.submit(analyse_file, p, out, options, pure=False, retries=1): p
+                   for p in paths}
+        for future in as_completed(futures):
+            try:
+                done(future.result())
+            except Exception as exc:       # KilledWorker and the like: the cluster's report
+                path = futures[future]
+                done({'source': path, 'file_key': '', 'status': DIED, 'attempts': 2,
+                      'error': f'{path}: {type(exc).__name__}: {exc}', 'stances': 0,
+                      'fitted': 0, 'seconds': 0.0, 'warnings': ''})
+
+
+def run_batch(inputs, out, *, options: dict, workers: int = 0, scheduler: str = '',
+              resume: bool = False, progress=None) -> list[dict]:
+    """Analyse every recording of inputs into the dataset at out; the per-recording summaries
+    (also written to out/files.csv and out/files.parquet, after an error or Ctrl-C too).
+    progress(summary, n_done, n_total) after each (first with None, 0, n_total)."""
+    out_dir = Path(out)
+    if (out_dir / 'files').exists() and not resume:
+        raise GrfModalError(f'{out_dir} already holds a batch: pass --resume to continue it, '
+                            'or choose another directory')
+    for sub in ('stances', 'files'):
+        (out_dir / sub).mkdir(parents=True, exist_ok=True)
+    keyed = [(p, _key_or_none(p)) for p in expand(inputs)]
+    have = set()
+    if resume:
+        for f in (out_dir / 'files').glob('*.json'):
+            summary = json.loads(f.read_text())
+            if summary['status'] not in (DIED, DUPLICATE):
+                have.add(summary['file_key'])
+    first: dict = {}
+    for path, key in keyed:            # the same content twice: analysed once, said twice
+        if key is not None and key in first:
+            _write_json(out_dir / 'files' / f'dup-{_path_hash(path)}.json', {
+                'source': path, 'file_key': key, 'status': DUPLICATE, 'attempts': 1,
+                'error': f'{path}: the same content as {first[key]}', 'stances': 0,
+                'fitted': 0, 'seconds': 0.0, 'warnings': ''})
+        elif key is None or key not in have:
+            first.setdefault(key, path)
+    paths = [p for k, p in first.items()] + [p for p, k in keyed if k is None]
+    paths = list(dict.fromkeys(paths))
+    n_done = 0
+    if progress:
+        progress(None, 0, len(paths))
+
+    def done(summary):
+        nonlocal n_done
+        n_done += 1
+        if summary['status'] == DIED:        # recorded, and run again by --resume
+            key = _key_or_none(summary['source']) or 'missing-' + _path_hash(summary['source'])
+            _write_json(out_dir / 'files' / f'{key}.json', {**summary, 'file_key': key})
+        if progress:
+            progress(summary, n_done, len(paths))
+
+    try:
+        if paths and scheduler:
+            _dask(paths, str(out_dir), options, scheduler, done)
+        elif paths:
+            import pyarrow.parquet  # noqa: F401  (loaded once, before the tasks fork)
+            from grf_modal.fitting import warm_up
+            warm_up()
+            _local(paths, str(out_dir), options, workers or os.cpu_count() or 1, done)
+    finally:
+        table = write_file_table(out_dir)
+    return table
+
+
+def _path_hash(path: str) -> str:
+    return hashlib.sha256(path.encode()).hexdigest()[:12]
+
+
+def _key_or_none(path):
+    try:
+        return content_key(path)
+    except OSError:
+        return None
+
+
+def write_file_table(out_dir: Path) -> list[dict]:
+    """out/files.csv and files.parquet from every recording's summary; the summaries, by
+    source."""
+    import csv
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+    rows = sorted((json.loads(f.read_text()) for f in (out_dir / 'files').glob('*.json')),
+                  key=lambda s: s['source'])
+    names = ['source', 'file_key', 'status', 'error', 'stances', 'fitted', 'seconds',
+             'attempts', 'warnings']
+    with (out_dir / 'files.csv').open('w', newline='') as fh:
+        w = csv.DictWriter(fh, fieldnames=names, extrasaction='ignore')
+        w.writeheader()
+        w.writerows(rows)
+    pq.write_table(pa.Table.from_pylist([{k: s.get(k) for k in names} for s in rows]),
+                   out_dir / 'files.parquet')
+    return rows
