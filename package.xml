@@ -16,6 +16,10 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
+  <!-- grf-modal batch: Parquet output and Dask clusters (from PyPI on a pip install) -->
+  <exec_depend>python3-pandas</exec_depend>
+  <exec_depend>python3-pyarrow</exec_depend>
+  <exec_depend>python3-dask</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

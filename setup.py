@@ -27,7 +27,8 @@ setup(
     ],
     python_requires='>=3.10',
     install_requires=['numpy', 'scipy', 'numba', 'matplotlib', 'pyyaml', 'rosbags>=0.10', 'mcap',
-                      'mcap-ros2-support', 'tqdm', 'c3d'],
+                      'mcap-ros2-support', 'tqdm', 'c3d', 'pyarrow', 'pandas',
+                      'dask[distributed]'],
     extras_require={
         'ros': ['ros-jazzy-rclpy', 'ros-jazzy-common-interfaces',
                 'ros-jazzy-rmw-fastrtps-cpp'],
