@@ -2,6 +2,7 @@
 player:
   ros__parameters:
     file: ''  # recording to play (.csv, .mot, .sto, .c3d, bag); '' = bundled treadmill data
+    plate: ''  # one plate of a multi-plate recording: a CSV/.mot column (fz_belt1), a C3D plate index (0, 1, ...) or a bag topic; '' = the file's vertical force (plates summed)
     rate: 1.0  # playback speed factor (1 = real time at the file rate; 0 = as fast as possible)
     loop: false  # start again at the end (stamps keep increasing by the recording length)
     start_delay_s: 0.0  # seconds to wait before the first sample (s)

@@ -25,6 +25,7 @@ segmenter:
     max_abs_N: 50000.0  # samples beyond +-this are dropped as impossible (N)
     drift_warn_N: 50.0  # baseline change between stances that flags drift (N)
     initial_baseline_N: 0.0  # offset assumed to judge whether the stream starts loaded (N)
+    foot: 0  # 0: feet by alternation; 1 or 2: every stance is this foot (a plate or belt under one foot)
     rate_hz: 0.0  # nominal sample rate (Hz); 0 = estimated from the stamps
     qos_depth: 1000  # history depth of the wrench subscription (>= 1000 for 2.5 kHz)
     publish_partial: true  # publish stances cut by the start or end of the stream (flagged)

@@ -2,7 +2,7 @@
 simulator:
   ros__parameters:
     mode: 'compare'  # 'compare' (LPM beside each measured stance) or 'runner' (synthetic stream)
-    model: 'lpm3_soft'  # LPM of the catalogue (grf-modal models lists them)
+    model: 'lpm3_soft'  # LPM of the catalogue (grf-modal models lists them), or 'identified': the two-mass LPM identified from each stance's modes
     fit: false  # compare mode: fit the model's free parameters to each stance
     body_mass_kg: 75.08  # runner body mass for fitted models (kg)
     step_frequency_hz: 2.8  # runner mode: steps per second (Hz)

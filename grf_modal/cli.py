@@ -44,7 +44,8 @@ def reader_options(args) -> dict:
 
 
 def add_reader_options(p) -> None:
-    p.add_argument('--column', help='.mot/.sto: the vertical force column')
+    p.add_argument('--column', help='.csv, .mot/.sto: the vertical force column of one plate '
+                   '(fz_belt1, r_ground_force_vy; default: fz_N, or the plates summed)')
     p.add_argument('--units', choices=('N', 'kN'), help='.c3d: force units of the channel')
     p.add_argument('--plate', type=int, help='.c3d: plate index (0-based; default: sum all)')
     p.add_argument('--vertical-sign', type=int, choices=(1, -1),

@@ -109,6 +109,7 @@ class SegmenterConfig:
     max_abs_N: float = 50_000.0       # beyond any plate's range (a glitch, a wrong unit)
     drift_warn_N: float = 50.0
     initial_baseline_N: float = 0.0   # offset assumed to judge whether the stream starts loaded
+    foot: int = 0                     # 0: feet by alternation; 1 or 2: a plate under one foot
 
     def validate(self) -> SegmenterConfig:
         """Raise ConfigError naming the first parameter that breaks its rule."""
@@ -139,6 +140,7 @@ class SegmenterConfig:
             ('max_abs_N', self.max_abs_N > 0, 'must be > 0'),
             ('drift_warn_N', self.drift_warn_N > 0, 'must be > 0'),
             ('initial_baseline_N', math.isfinite(self.initial_baseline_N), 'must be finite'),
+            ('foot', self.foot in (0, 1, 2), 'must be 0 (alternation), 1 or 2'),
         ]
         for name, ok, rule in rules:
             if not ok:
@@ -609,7 +611,10 @@ class StanceSegmenter:
         return stance
 
     def _next_foot(self, c, flags) -> int:
-        """Alternate feet; a flight spanning a whole number of step periods keeps the chain."""
+        """Alternate feet; a flight spanning a whole number of step periods keeps the chain.
+        A plate configured for one foot labels every stance with it."""
+        if self.config.foot:
+            return self.config.foot
         td = int(c.t[0])
         last, self._last_td = self._last_td, td
         if flags & PARTIAL:

@@ -2,6 +2,7 @@
 with an independent reader (mcap + mcap_ros2, not rosbags)."""
 from pathlib import Path
 import signal
+import time
 
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
@@ -208,3 +209,55 @@ def test_simulator_streams_the_identified_lpm_of_each_stance(tmp_path):
     assert len(msgs['/lpm/wrench']) == sum(sizes[i] for i in identifiable)
     if len(fields) > len(identifiable):
         assert 'not_identifiable' in g.log('simulator')
+
+
+def test_two_plates_run_two_namespaced_pipelines_in_one_domain(tmp_path, treadmill):
+    """A split-belt CSV (fz_belt1_N carries foot 1's stances, fz_belt2_N foot 2's): one player
+    per plate (-p plate:=fz_belt<k>) and one segmenter and decomposer per plate, each set in
+    its namespace. Each plate's stances are its foot's, labelled so, and none appears in the
+    other plate's topics."""
+    from grf_modal.stance import segment
+    from grf_modal.synthetic import flight_baseline
+    t, fz = treadmill.t[:4000], treadmill.fz[:4000]
+    stances = [s for s in segment(t, fz) if s.complete]
+    base = flight_baseline(t, fz) + np.random.default_rng(0).normal(0.0, 2.0, t.size)
+    belts = {1: base.copy(), 2: base.copy()}
+    for s in stances:
+        on = (t >= s.t[0] - 0.01) & (t <= s.t[-1] + 0.01)
+        belts[s.foot][on] = fz[on]
+    csv = tmp_path / 'split_belt.csv'
+    np.savetxt(csv, np.column_stack([t, belts[1], belts[2]]), delimiter=',', fmt='%.6f',
+               header='time_s,fz_belt1_N,fz_belt2_N', comments='')
+    g = Graph(tmp_path)
+    bag = tmp_path / 'bag'
+    topics = [f'/plate{k}/stance/{x}' for k in (1, 2) for x in ('window', 'modes')]
+    try:
+        g.start('recorder', f'output:={bag}', f'topics:={topics}'.replace("'", '"'))
+        for k in (1, 2):
+            g.start('decomposer', name=f'decomposer{k}', ns=f'/plate{k}')
+            g.start('segmenter', f'foot:={k}', name=f'segmenter{k}', ns=f'/plate{k}')
+        wait_graph(g.env, {f'/plate{k}/{x}': n for k in (1, 2) for x, n in (
+            ('force_plate/wrench', 1), ('stance/window', 2), ('stance/modes', 1))})
+        for k in (1, 2):
+            g.start('player', f'file:={csv}', f'plate:=fz_belt{k}', 'wait_for_subscribers:=1',
+                    'rate:=2.0', name=f'player{k}', ns=f'/plate{k}')
+        for k in (1, 2):
+            assert g.wait(f'player{k}', timeout=60) == 0, g.log(f'player{k}')
+            n = sum(s.foot == k for s in stances)
+            deadline = time.monotonic() + 60
+            while g.log(f'decomposer{k}').count(': NRMSE') < n and time.monotonic() < deadline:
+                time.sleep(0.2)
+        for name in ('segmenter1', 'segmenter2', 'decomposer1', 'decomposer2'):
+            assert g.stop(name) == 0, g.log(name)
+        assert g.stop('recorder', sig=signal.SIGTERM) == 0, g.log('recorder')
+    finally:
+        g.close()
+    msgs = read_bag(bag)
+    for k in (1, 2):
+        fields = [{d.label: m.data[d.stride] for d in m.layout.dim}
+                  for m in msgs[f'/plate{k}/stance/modes']]
+        expected = sorted(s.touchdown_s for s in stances if s.foot == k)
+        assert len(fields) == len(expected) >= 5
+        np.testing.assert_allclose(sorted(f['touchdown_s'] for f in fields), expected,
+                                   atol=2e-3)
+        assert {f['foot'] for f in fields} == {k}

@@ -126,3 +126,12 @@ def test_c3d_empty_plate_and_unknown_units_say_which_option():
 def test_option_of_another_format_is_refused(tmp_path):
     with pytest.raises(DataError, match='does not apply'):
         read_recording(Path(__file__).parent / 'data' / 'treadmill_3s.csv', plate=0)
+
+
+def test_csv_column_picks_one_plate_of_a_split_belt_file(tmp_path):
+    p = tmp_path / 'belts.csv'
+    p.write_text('time_s,fz_belt1_N,fz_belt2_N\n0.0,10,20\n0.001,11,21\n')
+    assert read_recording(p, column='fz_belt2').fz == pytest.approx([20.0, 21.0])
+    assert read_recording(p, column='fz_belt1_N').fz == pytest.approx([10.0, 11.0])
+    with pytest.raises(DataError, match='missing column fz_N'):
+        read_recording(p)

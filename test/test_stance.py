@@ -373,3 +373,10 @@ def test_paused_publisher_in_flight_loses_no_stance():
     assert len(out) == 4
     assert np.subtract((out[2].touchdown_s, out[2].liftoff_s), 2.0) == pytest.approx(
         crossings(2), abs=2e-5)
+
+
+def test_a_plate_under_one_foot_labels_every_stance_with_it(treadmill):
+    stances = segment(treadmill.t, treadmill.fz, config=SegmenterConfig(foot=2))
+    assert len(stances) == 96 and {s.foot for s in stances} == {2}
+    with pytest.raises(ConfigError, match='foot must be 0'):
+        SegmenterConfig(foot=3).validate()

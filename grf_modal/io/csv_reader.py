@@ -27,8 +27,11 @@ def _column(header, axis):
     return None, 1.0
 
 
-def csv_blocks(stream, path, *, vertical: str = 'fz', strict: bool = False):
+def csv_blocks(stream, path, *, vertical: str = 'fz', column: str | None = None,
+               strict: bool = False):
     """Blocks of a project CSV (a RecordingStream's reader); DataError names a missing column.
+    column picks the vertical force of one plate, e.g. fz_belt1 (or fz_belt1_N) of a split-belt
+    treadmill's CSV; default fz_N (or fz_kN).
     A row that does not parse (a corrupt line, a missing value) is skipped and reported in the
     stream's warnings, one line for all of them (`skipped 1 bad row (line 203)`); strict=True
     refuses the file at the first."""
@@ -44,6 +47,8 @@ def csv_blocks(stream, path, *, vertical: str = 'fz', strict: bool = False):
         header = [h.strip() for h in next(csv.reader([first]))]
         if 'time_s' not in header:
             raise DataError(f'{path}: missing column time_s (header: {",".join(header)})')
+        if column is not None:
+            vertical = column.removesuffix('_N').removesuffix('_kN')
         i_fz, s_fz = _column(header, vertical)
         if i_fz is None:
             raise DataError(f'{path}: missing column {vertical}_N (header: {",".join(header)})')

@@ -112,6 +112,23 @@ def open_recording(path, **options) -> RecordingStream:
         raise DataError(f'{path}: an option does not apply to this format ({exc})') from None
 
 
+def plate_options(path, plate: str) -> dict:
+    """Reader options that pick one plate of a multi-plate recording: a CSV or .mot/.sto
+    column (fz_belt1, r_ground_force_vy), a C3D plate index (0-based) or a bag topic."""
+    if not plate:
+        return {}
+    suffix = Path(path).suffix.lower()
+    if suffix in ('.csv', '.mot', '.sto'):
+        return {'column': plate}
+    if suffix == '.c3d':
+        try:
+            return {'plate': int(plate)}
+        except ValueError:
+            raise DataError(f'{path}: a C3D plate is its index (0, 1, ...), got {plate!r}') \
+                from None
+    return {'topic': plate}
+
+
 def read_recording(path, **options) -> Recording:
     """The whole of a recording (open_recording's blocks joined)."""
     return open_recording(path, **options).collect()

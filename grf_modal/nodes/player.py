@@ -1,6 +1,8 @@
 """player: publish a force-plate recording as force_plate/wrench (WrenchStamped), in real time.
 
 header.stamp = the data's own time + start_offset_s; force in N, z up, frame force_plate.
+One player per plate of a multi-plate recording (plate parameter), each in its own namespace
+(-r __ns:=/plate1), feeds one pipeline per plate.
 Samples are released by the clock from a 500 Hz timer (every sample due is published in the
 tick), which holds 2.5 kHz where one message per timer tick cannot.
 """
@@ -15,6 +17,7 @@ from geometry_msgs.msg import WrenchStamped
 from grf_modal.errors import ConfigError
 from grf_modal.errors import GrfModalError
 from grf_modal.io.recording import default_recording_path
+from grf_modal.io.recording import plate_options
 from grf_modal.io.recording import read_recording
 from grf_modal.io.wrench_cdr import pack
 from grf_modal.nodes.common import declare_config
@@ -30,6 +33,7 @@ TICK_S = 0.002
 @dataclass(frozen=True)
 class PlayerConfig:
     file: str = ''
+    plate: str = ''
     rate: float = 1.0
     loop: bool = False
     start_delay_s: float = 0.0
@@ -57,6 +61,8 @@ class PlayerConfig:
 
 DESCRIPTIONS = {
     'file': "recording to play (.csv, .mot, .sto, .c3d, bag); '' = bundled treadmill data",
+    'plate': "one plate of a multi-plate recording: a CSV/.mot column (fz_belt1), a C3D plate "
+             "index (0, 1, ...) or a bag topic; '' = the file's vertical force (plates summed)",
     'rate': 'playback speed factor (1 = real time at the file rate; 0 = as fast as possible)',
     'loop': 'start again at the end (stamps keep increasing by the recording length)',
     'start_delay_s': 'seconds to wait before the first sample (s)',
@@ -77,7 +83,7 @@ class Player(GrfNode):
         self.config = cfg = declare_config(self, PlayerConfig, DESCRIPTIONS)
         try:
             path = cfg.file or str(default_recording_path())
-            self.rec = read_recording(path)
+            self.rec = read_recording(path, **plate_options(path, cfg.plate))
         except GrfModalError as exc:
             raise ConfigError(f'file: {exc}') from None
         for warning in self.rec.warnings:

@@ -76,6 +76,8 @@ DESCRIPTIONS = {
     'max_abs_N': 'samples beyond +-this are dropped as impossible (N)',
     'drift_warn_N': 'baseline change between stances that flags drift (N)',
     'initial_baseline_N': 'offset assumed to judge whether the stream starts loaded (N)',
+    'foot': '0: feet by alternation; 1 or 2: every stance is this foot (a plate or belt '
+            'under one foot)',
     'rate_hz': 'nominal sample rate (Hz); 0 = estimated from the stamps',
     'qos_depth': 'history depth of the wrench subscription (>= 1000 for 2.5 kHz)',
     'publish_partial': 'publish stances cut by the start or end of the stream (flagged)',

@@ -39,14 +39,15 @@ class Graph:
         self.procs: dict[str, subprocess.Popen] = {}
 
     def start(self, node: str, *params: str, name: str | None = None, script=None,
-              args=()):
-        """Start grf_modal.nodes.<node> (or a script, with its args) with -p params; returns
-        the process."""
+              args=(), ns: str = ''):
+        """Start grf_modal.nodes.<node> (or a script, with its args) with -p params, in
+        namespace ns if given; returns the process."""
         name = name or node
         cmd = [sys.executable, str(script), *args] if script else [
             sys.executable, '-m', f'grf_modal.nodes.{node}']
-        if params:
+        if params or ns:
             cmd += ['--ros-args'] + [x for p in params for x in ('-p', p)]
+            cmd += ['-r', f'__ns:={ns}'] if ns else []
         log = (self.tmp / f'{name}.log').open('w')
         proc = subprocess.Popen(cmd, env=self.env, stdout=log, stderr=subprocess.STDOUT,
                                 cwd=self.tmp)
