@@ -4,10 +4,17 @@ search), on the same real stances, in one run, on one core. Each stance is timed
 times per method and its fastest run kept (as timeit does: the other runs measure the machine's
 load, not the method).
 
+The CLI rows are the per-stance cost of `grf-modal fit --json` through the command line
+(reading, segmenting, fitting, writing; start-up cancelled by the slope between two files).
+
     python bench/fit_speed.py [--stances N] [--repeats K]
 """
 import argparse
+import json
 import os
+from pathlib import Path
+import subprocess
+import sys
 import time
 
 import numpy as np
@@ -25,29 +32,59 @@ from grf_modal.stance import segment
 TWO_PI = 2 * np.pi
 
 
-def de_stagewise(t, f, seed=0):
-    """Thesis stagewise method with a global derivative-free optimiser on all 12 parameters."""
+def de_stagewise(t, f, seed=0, vectorized=True):
+    """Thesis stagewise method with a global derivative-free optimiser on all 12 parameters:
+    differential_evolution (popsize 15, maxiter 300, tol 1e-8, polish), in its fastest form
+    by default: the whole population evaluated at once (vectorized, updating='deferred')."""
     t = t - t[0]
     i0 = active_region_start(t, f)
     ta, fa = t[i0:], f[i0:]
     peak = float(f.max())
+    fast = {'vectorized': True, 'updating': 'deferred'} if vectorized else {}
 
     def m1(p, tt):
+        p = p.reshape(5, -1)[..., None]
         return p[0] * np.exp(p[1] * tt) * np.sin(p[2] * tt + p[3]) + p[4]
+
+    def cost(model, tt, ff):
+        def fn(p):
+            sq = np.sum((model(p, tt) - ff) ** 2, axis=-1)
+            return sq if np.ndim(p) > 1 else float(sq[0])
+        return fn
     b1 = [(0, 3 * peak), (-50, 0), (TWO_PI * 0.3, TWO_PI * 12), (-np.pi, np.pi), (-2 * peak, peak)]
-    r1 = differential_evolution(lambda p: np.sum((m1(p, ta) - fa) ** 2), b1, seed=seed,
-                                tol=1e-8, maxiter=300, polish=True)
-    resid = f - m1(r1.x, t)
+    r1 = differential_evolution(cost(m1, ta, fa), b1, seed=seed, tol=1e-8, maxiter=300,
+                                polish=True, **fast)
+    resid = f - m1(r1.x, t)[0]
 
     def m23(p, tt):
+        p = p.reshape(7, -1)[..., None]
         return (p[0] * np.exp(p[1] * tt) * np.sin(p[2] * tt + p[3]) + p[4]
                 + p[5] * np.exp(p[6] * tt))
     b2 = [(0, peak), (-400, 0), (TWO_PI * 3, TWO_PI * 120), (-np.pi, np.pi), (-peak, peak),
           (-peak, peak), (-2000, -1)]
-    r2 = differential_evolution(lambda p: np.sum((m23(p, t) - resid) ** 2), b2, seed=seed,
-                                tol=1e-8, maxiter=300, polish=True)
+    r2 = differential_evolution(cost(m23, t, resid), b2, seed=seed, tol=1e-8, maxiter=300,
+                                polish=True, **fast)
     params = ModalParams(*r1.x, *r2.x)
     return nrmse_pct(f, evaluate(params, t))
+
+
+def cli_ms_per_stance(prior: str) -> float:
+    """Per-stance cost of `grf-modal fit --json` (reading, segmenting, fitting, writing), its
+    start-up cancelled: the slope between the bundled trial and its first 3 s."""
+    short = Path(__file__).resolve().parents[1] / 'test' / 'data' / 'treadmill_3s.csv'
+    out = {}
+    for path in (default_recording_path(), short):
+        runs = []
+        for _ in range(3):
+            start = time.perf_counter()
+            doc = subprocess.run([sys.executable, '-m', 'grf_modal.cli', 'fit', '--json',
+                                  '--prior', prior, str(path)], check=True,
+                                 capture_output=True, text=True).stdout
+            runs.append(time.perf_counter() - start)
+        n = sum(r['status'] != 'partial' for r in json.loads(doc)['stances'])
+        out[path] = (min(runs), n)
+    (t1, n1), (t0, n0) = out[default_recording_path()], out[short]
+    return 1e3 * (t1 - t0) / (n1 - n0)
 
 
 def timed(fn, repeats):
@@ -73,23 +110,30 @@ def main():
                 'joint, 3 modes': {'modes': '3'},
                 'stagewise': {'method': 'stagewise', 'modes': '3'}}
     rows = {name: [] for name in variants}
-    rows['DE stagewise (baseline)'] = []
+    rows['DE stagewise, vectorized (baseline)'] = []
+    rows['DE stagewise, one by one'] = []
     for s in stances:
         for name, kw in variants.items():
             dt, res = timed(lambda: fit_stance(s.t, s.fz, **kw), args.repeats)
             rows[name].append((dt, res.nrmse_pct))
-        rows['DE stagewise (baseline)'].append(timed(lambda: de_stagewise(s.t, s.fz),
-                                                     args.repeats))
-    base = np.median([r[0] for r in rows['DE stagewise (baseline)']])
+        rows['DE stagewise, vectorized (baseline)'].append(
+            timed(lambda: de_stagewise(s.t, s.fz), args.repeats))
+        rows['DE stagewise, one by one'].append(
+            timed(lambda: de_stagewise(s.t, s.fz, vectorized=False), 1))
+    base = np.median([r[0] for r in rows['DE stagewise, vectorized (baseline)']])
     print(f'{len(stances)} real stances of {rec.source} (1 core, fastest of {args.repeats} '
           'runs per stance)')
-    print(f'{"method":30} {"median ms":>10} {"p90 ms":>8} {"median NRMSE %":>15} '
+    print(f'{"method":36} {"median ms":>10} {"p90 ms":>8} {"median NRMSE %":>15} '
           f'{"speed-up vs baseline":>21}')
     for name, r in rows.items():
         t = np.array([x[0] for x in r]) * 1e3
         e = np.array([x[1] for x in r])
-        print(f'{name:30} {np.median(t):>10.1f} {np.percentile(t, 90):>8.1f} '
-              f'{np.median(e):>15.3f} {base * 1e3 / np.median(t):>20.1f}x')
+        print(f'{name:36} {np.median(t):>10.1f} {np.percentile(t, 90):>8.1f} '
+              f'{np.median(e):>15.3f} {base * 1e3 / np.median(t):>20.1f}x', flush=True)
+    for prior in ('trial', 'none'):
+        ms = cli_ms_per_stance(prior)
+        print(f'{"grf-modal fit --prior " + prior + " (CLI)":36} {ms:>10.1f} {"":>8} '
+              f'{"":>15} {base * 1e3 / ms:>20.1f}x')
 
 
 if __name__ == '__main__':
