@@ -13,6 +13,7 @@ from typing import Iterator
 
 import numpy as np
 
+from grf_modal import interrupt
 from grf_modal.consensus import PRIOR_MODES
 from grf_modal.consensus import RunningConsensus
 from grf_modal.consensus import TrialConsensus
@@ -142,6 +143,7 @@ def analyse_stream(blocks, *, config: SegmenterConfig | None = None, method: str
     count = Counter()
 
     def report(total=None):
+        interrupt.check()               # a deferred Ctrl-C, taken between fits
         if progress:
             progress(count['found'], count['fitted'], total)
 

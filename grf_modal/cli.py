@@ -24,7 +24,9 @@ import sys
 
 import numpy as np
 
+from grf_modal import interrupt
 from grf_modal.errors import GrfModalError
+from grf_modal.interrupt import DeferredInterrupt
 
 EXIT_BAD_INPUT = 2
 EXIT_INTERRUPTED = 130           # 128 + SIGINT, as a shell reports it
@@ -90,6 +92,15 @@ def _prior_option(p) -> None:
                    "has the lower BIC (default); '3': always three modes")
 
 
+def add_analysis_options(p, *, method: bool = True) -> None:
+    """The options of every command that segments and fits a recording."""
+    if method:
+        p.add_argument('--method', choices=('joint', 'stagewise'), default='joint')
+    _prior_option(p)
+    add_reader_options(p)
+    add_segmenter_options(p)
+
+
 def open_input(args):
     """The recording named on the command line, as a stream of blocks."""
     from grf_modal.io.recording import open_recording
@@ -129,19 +140,22 @@ class Output:
 def stream_rows(rows, output_for, *, empty_error=None, keep=None):
     """Write each row of rows through output_for() (made at the first row that keep(row)
     accepts: rows before it wait, so a run with none writes nothing and raises empty_error()).
-    On an error or Ctrl-C the output is closed validly, saying so, and the error re-raised."""
+    Ctrl-C is taken between stances; on it or an error the output is closed validly, saying
+    so, and the exception re-raised."""
     out, waiting = None, []
     try:
-        for row in rows:
-            if out is None and (keep is None or keep(row)):
-                out = output_for()
-                for w in waiting:
-                    out.write(w)
-                waiting = []
-            if out is None:
-                waiting.append(row)
-            else:
-                out.write(row)
+        with DeferredInterrupt():
+            for row in rows:
+                if out is None and (keep is None or keep(row)):
+                    out = output_for()
+                    for w in waiting:
+                        out.write(w)
+                    waiting = []
+                if out is None:
+                    waiting.append(row)
+                else:
+                    out.write(row)
+                interrupt.check()
     except KeyboardInterrupt:
         if out is not None:
             out.close(interrupted=True)
@@ -157,6 +171,32 @@ def stream_rows(rows, output_for, *, empty_error=None, keep=None):
         for w in waiting:
             out.write(w)
     out.close()
+
+
+def write_rows(stream, bar, rows, output_for, **options) -> None:
+    """stream_rows, then the progress bar closed and the reader's warnings printed, whatever
+    happened."""
+    try:
+        stream_rows(rows, output_for, **options)
+    finally:
+        if bar:
+            bar.close()
+        print_warnings(stream)
+
+
+def no_stance(args) -> GrfModalError:
+    return GrfModalError(f'{args.path}: no complete stance found')
+
+
+def analysis(args, **options):
+    """(stream, progress bar, StanceFits) of the recording named on the command line."""
+    from grf_modal.batch import analyse_stream
+    from grf_modal.progress import progress_for
+    stream = open_input(args)
+    bar = progress_for(stream, passes=2 if args.prior == 'trial' else 1)
+    results = analyse_stream(stream, config=segmenter_config(args), workers=args.workers,
+                             prior=args.prior, modes=args.modes, progress=bar, **options)
+    return stream, bar, results
 
 
 SEGMENT_COLUMNS = [('index', 'index', '{:>5}'), ('foot', 'foot', '{:>4}'),
@@ -208,24 +248,13 @@ def cmd_segment(args) -> int:
                 print('counters: ' + ', '.join(f'{k}={v:g}' for k, v in counts))
             super().close(**tail)
 
-    try:
-        stream_rows(rows(), lambda: SegmentOutput(args.json, {'source': str(args.path)},
-                                                  SEGMENT_COLUMNS))
-    finally:
-        if bar:
-            bar.close()
-        print_warnings(stream)
+    write_rows(stream, bar, rows(), lambda: SegmentOutput(args.json, {'source': str(args.path)},
+                                                          SEGMENT_COLUMNS))
     return 0
 
 
 def cmd_fit(args) -> int:
-    from grf_modal.batch import analyse_stream
-    from grf_modal.progress import progress_for
-    stream = open_input(args)
-    bar = progress_for(stream, passes=2 if args.prior == 'trial' else 1)
-    results = analyse_stream(stream, config=segmenter_config(args), method=args.method,
-                             workers=args.workers, prior=args.prior, modes=args.modes,
-                             progress=bar)
+    stream, bar, results = analysis(args, method=args.method)
     # A table to read; the 12 raw parameters are in --json (and the report's stances.csv).
     head = {'source': str(args.path), 'method': args.method, 'prior': args.prior}
 
@@ -235,16 +264,8 @@ def cmd_fit(args) -> int:
             contact_ms = 1e3 * (row['liftoff_s'] - row['touchdown_s'])
             yield row if args.json else {**row, 'contact_ms': contact_ms}
 
-    def empty():
-        return GrfModalError(f'{args.path}: no complete stance found')
-
-    try:
-        stream_rows(rows(), lambda: Output(args.json, head, FIT_COLUMNS), empty_error=empty,
-                    keep=lambda row: row['status'] != 'partial')
-    finally:
-        if bar:
-            bar.close()
-        print_warnings(stream)
+    write_rows(stream, bar, rows(), lambda: Output(args.json, head, FIT_COLUMNS),
+               empty_error=lambda: no_stance(args), keep=lambda row: row['status'] != 'partial')
     return 0
 
 
@@ -262,15 +283,10 @@ IDENTIFY_COLUMNS = [('index', 'index', '{:>5}'), ('foot', 'foot', '{:>4}'),
 
 def cmd_identify(args) -> int:
     import time
-    from grf_modal.batch import analyse_stream
     from grf_modal.identification import identify
     from grf_modal.identification import NotIdentifiable
     from grf_modal.modal_model import nrmse_pct
-    from grf_modal.progress import progress_for
-    stream = open_input(args)
-    bar = progress_for(stream, passes=2 if args.prior == 'trial' else 1)
-    results = analyse_stream(stream, config=segmenter_config(args), workers=args.workers,
-                             prior=args.prior, modes=args.modes, progress=bar)
+    stream, bar, results = analysis(args)
 
     def rows():
         for r in results:
@@ -290,16 +306,9 @@ def cmd_identify(args) -> int:
             row['touchdown_state'] = list(model.y0) if r.fit.ok and row['id_model'] else None
             yield row
 
-    def empty():
-        return GrfModalError(f'{args.path}: no complete stance found')
-
-    try:
-        stream_rows(rows(), lambda: Output(args.json, {'source': str(args.path)},
-                                           IDENTIFY_COLUMNS), empty_error=empty)
-    finally:
-        if bar:
-            bar.close()
-        print_warnings(stream)
+    write_rows(stream, bar, rows(), lambda: Output(args.json, {'source': str(args.path)},
+                                                   IDENTIFY_COLUMNS),
+               empty_error=lambda: no_stance(args))
     return 0
 
 
@@ -458,11 +467,8 @@ def build_parser() -> argparse.ArgumentParser:
     fit = sub.add_parser('fit', help='segment a recording and fit every stance')
     fit.add_argument('path')
     fit.add_argument('--json', action='store_true')
-    fit.add_argument('--method', choices=('joint', 'stagewise'), default='joint')
     fit.add_argument('--workers', type=int, default=1, help='processes for fitting')
-    _prior_option(fit)
-    add_reader_options(fit)
-    add_segmenter_options(fit)
+    add_analysis_options(fit)
     fit.set_defaults(func=cmd_fit)
     seg = sub.add_parser('segment', help='find the stances of a recording (no fitting)')
     seg.add_argument('path')
@@ -480,18 +486,13 @@ def build_parser() -> argparse.ArgumentParser:
                      '(tcp://host:8786): the recordings run on its workers instead')
     bat.add_argument('--resume', action='store_true',
                      help='skip recordings whose content is already in DIR')
-    bat.add_argument('--method', choices=('joint', 'stagewise'), default='joint')
-    _prior_option(bat)
-    add_reader_options(bat)
-    add_segmenter_options(bat)
+    add_analysis_options(bat)
     bat.set_defaults(func=cmd_batch)
     ident = sub.add_parser('identify', help='the two-mass LPM behind each stance\'s modes')
     ident.add_argument('path')
     ident.add_argument('--json', action='store_true')
     ident.add_argument('--workers', type=int, default=1, help='processes for fitting')
-    _prior_option(ident)
-    add_reader_options(ident)
-    add_segmenter_options(ident)
+    add_analysis_options(ident, method=False)
     ident.set_defaults(func=cmd_identify)
     modal = sub.add_parser('modal', help='modal analysis of a linear LPM')
     modal.add_argument('model')
@@ -516,10 +517,7 @@ def build_parser() -> argparse.ArgumentParser:
     report.add_argument('--workers', type=int, default=0, help='processes (0 = all cores)')
     report.add_argument('--stance', type=int, default=-1,
                         help='stance index of the Fig. 27 panels (-1 = median NRMSE)')
-    report.add_argument('--method', choices=('joint', 'stagewise'), default='joint')
-    _prior_option(report)
-    add_reader_options(report)
-    add_segmenter_options(report)
+    add_analysis_options(report)
     report.set_defaults(func=cmd_report)
     cmp_ = sub.add_parser('lpm-compare', help="fit an LPM to each stance beside the modal model")
     cmp_.add_argument('path')

@@ -12,10 +12,12 @@ import sys
 
 import numpy as np
 
+from grf_modal import interrupt
 from grf_modal.batch import analyse_stream
 from grf_modal.batch import ROW_COLUMNS
 from grf_modal.fitting import fit_stance
 from grf_modal.identification import VALUE_NAMES
+from grf_modal.interrupt import DeferredInterrupt
 from grf_modal.io.recording import open_recording
 from grf_modal.io.recording import read_recording
 from grf_modal.io.results import CsvRows
@@ -148,13 +150,9 @@ def write_report(path, out_dir, *, workers: int = 0, stance: int = -1,
         csv_rows = CsvRows(fc, ROW_COLUMNS)
         json_rows = JsonRows(fj, {'source': str(path), 'method': method})
         try:
-            for r in results:
-                row = r.row()
-                csv_rows.write(row)
-                json_rows.write(row)
-                table.add(row)
-                if r.fit is not None and r.fit.ok:
-                    fitted.append(r)
+            with DeferredInterrupt():
+                for r in results:
+                    _add(r, csv_rows, json_rows, table, fitted)
         except KeyboardInterrupt:
             tail = {'interrupted': True}
             raise
@@ -174,6 +172,17 @@ def write_report(path, out_dir, *, workers: int = 0, stance: int = -1,
                                         **mode_selection(table)}, indent=1))
         paths += _figures(fitted, table, out, stance)
     return paths
+
+
+def _add(r, csv_rows, json_rows, table, fitted) -> None:
+    """One stance into the tables (and the spool of fitted ones, for the figures)."""
+    row = r.row()
+    csv_rows.write(row)
+    json_rows.write(row)
+    table.add(row)
+    if r.fit is not None and r.fit.ok:
+        fitted.append(r)
+    interrupt.check()
 
 
 def _figures(fitted: Spool, table: Table, out: Path, chosen: int) -> list[Path]:

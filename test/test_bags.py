@@ -147,3 +147,33 @@ def test_a_reader_error_holding_a_schema_becomes_a_one_line_warning():
     assert '\n' not in text and len(text) <= 160
     assert text.startswith('could not parse msgdef') and '(+300 more lines)' in text
     assert one_line('x' * 500).endswith('...') and len(one_line('x' * 500)) == 160
+
+
+def test_bag_info_lists_topics_whose_schema_no_reader_parses(tmp_path):
+    """A bag with a message definition rosbags cannot parse (a service-event type with a
+    garbled, 300-line definition): bag-info lists every topic and count, warnings one line."""
+    import subprocess
+    import sys
+    from mcap.writer import Writer
+    bag = tmp_path / 'odd'
+    bag.mkdir()
+    with (bag / 'odd_0.mcap').open('wb') as fh:
+        w = Writer(fh)
+        w.start(profile='ros2', library='test')
+        odd = w.register_schema('weird_msgs/srv/Odd_Event', 'ros2msg', b'not ::: a definition\n'
+                                + b'\n'.join(b'float64 f%d' % i for i in range(300)))
+        text = w.register_schema('std_msgs/msg/String', 'ros2msg', b'string data')
+        channels = (w.register_channel('/odd/_service_event', 'cdr', odd),
+                    w.register_channel('/chatter', 'cdr', text))
+        for i in range(10):
+            for c in channels:
+                w.add_message(c, i * 1000 + c, b'\x00\x01\x00\x00\x01\x00\x00\x00\x00', i)
+        w.finish()
+    for step in ('bag-repair', 'bag-info'):        # without, then with a metadata.yaml
+        out = subprocess.run([sys.executable, '-m', 'grf_modal.cli', 'bag-info', str(bag)],
+                             capture_output=True, text=True, timeout=120)
+        assert out.returncode == 0, out.stderr
+        assert '/odd/_service_event' in out.stdout and '/chatter' in out.stdout
+        assert out.stdout.count(' 10\n') == 2 and len(out.stderr.splitlines()) <= 1
+        subprocess.run([sys.executable, '-m', 'grf_modal.cli', step, str(bag)],
+                       capture_output=True, timeout=120, check=True)

@@ -1,12 +1,15 @@
 """Recordings of any length: readers yield blocks, stances are fitted as they complete, rows
 are written as they come, and a cut file, a cut bag or Ctrl-C keep every stance before it."""
 import json
+import os
 from pathlib import Path
 import signal
 import subprocess
 import sys
+import time
 
 import numpy as np
+import pytest
 from grf_modal.batch import analyse
 from grf_modal.batch import analyse_stream
 from grf_modal.io import text_rows
@@ -109,14 +112,20 @@ def test_streamed_blocks_fitted_in_two_processes_equal_the_whole_recording(tread
     assert sum(r.fit is not None for r in streamed) >= 90
 
 
-def test_ctrl_c_leaves_valid_json_of_the_stances_done(tmp_path, treadmill):
-    """SIGINT while fitting a 3 minute recording: exit 130, and stdout is one JSON document
-    whose rows are whole stances, with "interrupted": true."""
-    p = tmp_path / 'long.csv'
+@pytest.fixture(scope='module')
+def three_minutes(tmp_path_factory, treadmill):
+    p = tmp_path_factory.mktemp('long') / 'long.csv'
     with p.open('w') as fh:
         fh.write('time_s,fz_N\n')
         for t, f in long_run(treadmill.t, treadmill.fz, 180.0):
             np.savetxt(fh, np.column_stack([t, f]), delimiter=',', fmt=['%.6f', '%.2f'])
+    return p
+
+
+def test_ctrl_c_leaves_valid_json_of_the_stances_done(three_minutes):
+    """SIGINT while fitting a 3 minute recording: exit 130, and stdout is one JSON document
+    whose rows are whole stances, with "interrupted": true."""
+    p = three_minutes
     proc = subprocess.Popen([sys.executable, '-u', '-m', 'grf_modal.cli', 'fit', '--json',
                              '--prior', 'none', str(p)], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True)
@@ -133,6 +142,23 @@ def test_ctrl_c_leaves_valid_json_of_the_stances_done(tmp_path, treadmill):
     assert doc['interrupted'] is True and 'interrupted' in err
     assert 5 <= len(doc['stances']) < 500
     assert all(r['status'] in ('ok', 'partial') for r in doc['stances'])
+
+
+def test_ctrl_c_during_a_report_leaves_complete_tables(three_minutes, tmp_path):
+    out = tmp_path / 'report'
+    proc = subprocess.Popen([sys.executable, '-m', 'grf_modal.cli', 'report', str(three_minutes),
+                             '--out', str(out), '--prior', 'none', '--workers', '2'],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and not (
+            (out / 'stances.csv').exists() and os.path.getsize(out / 'stances.csv') > 20_000):
+        time.sleep(0.05)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    doc = json.loads((out / 'stances.json').read_text())
+    rows = (out / 'stances.csv').read_text().splitlines()
+    assert doc['interrupted'] is True and 5 <= len(doc['stances']) == len(rows) - 1 < 500
 
 
 def test_bag_info_counts_a_cut_bag_from_its_records(tmp_path):
