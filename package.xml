@@ -20,6 +20,8 @@
   <exec_depend>python3-pandas</exec_depend>
   <exec_depend>python3-pyarrow</exec_depend>
   <exec_depend>python3-dask</exec_depend>
+  <!-- the foxglove node: foxglove-sdk (PyPI) -->
+  <exec_depend>foxglove_sdk</exec_depend>
 
   <test_depend>python3-pytest</test_depend>
 

@@ -8,7 +8,8 @@ from setuptools import setup
 
 PACKAGE = 'grf_modal'
 VERSION = re.search(r'<version>([^<]+)</version>', open('package.xml').read()).group(1)
-NODES = ('player', 'segmenter', 'decomposer', 'simulator', 'recorder', 'bag_player')
+NODES = ('player', 'segmenter', 'decomposer', 'simulator', 'recorder', 'bag_player',
+         'foxglove')
 # colcon (ament_python) runs `setup.py install|develop` with install-scripts = lib/grf_modal, where
 # `ros2 run grf_modal player` looks: there the nodes also get their short names. A pip install
 # (PEP 517 wheel) gets only the prefixed grf-modal-* scripts, so bin/ is not polluted.
@@ -22,17 +23,18 @@ setup(
     data_files=[
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
         (f'share/{PACKAGE}', ['package.xml']),
-        (f'share/{PACKAGE}/config', glob('config/*.yaml')),
+        (f'share/{PACKAGE}/config', glob('config/*.yaml') + glob('config/*.json')),
         (f'share/{PACKAGE}/data/dryft_treadmill', glob('data/dryft_treadmill/*')),
     ],
     python_requires='>=3.10',
     install_requires=['numpy', 'scipy', 'numba', 'matplotlib', 'pyyaml', 'rosbags>=0.10', 'mcap',
                       'mcap-ros2-support', 'tqdm', 'c3d', 'pyarrow', 'pandas',
-                      'dask[distributed]'],
+                      'dask[distributed]', 'foxglove-sdk'],
     extras_require={
         'ros': ['ros-jazzy-rclpy', 'ros-jazzy-common-interfaces',
                 'ros-jazzy-rmw-fastrtps-cpp'],
-        'test': ['pytest', 'flake8', 'colcon-core', 'colcon-ros', 'colcon-python-setup-py',
+        'test': ['pytest', 'flake8', 'websockets', 'colcon-core', 'colcon-ros',
+                 'colcon-python-setup-py',
                  'ros-jazzy-ament-package'],
     },
     zip_safe=True,

@@ -29,6 +29,9 @@ def main(argv=None) -> int:
     p.add_argument('--rate', type=float, default=1.0, help='playback speed factor')
     p.add_argument('--out', default='', help='bag directory (default out/demo_<time>)')
     p.add_argument('--domain-id', type=int, default=37)
+    p.add_argument('--foxglove', action='store_true',
+                   help='also serve the graph to Foxglove (WebSocket, port --foxglove-port)')
+    p.add_argument('--foxglove-port', type=int, default=8765)
     args = p.parse_args(argv)
     stamp = datetime.now().strftime('demo_%Y%m%d_%H%M%S')
     out = Path(args.out or ROOT / 'out' / stamp).resolve()
@@ -41,14 +44,23 @@ def main(argv=None) -> int:
         g.start('segmenter')
         g.start('simulator', 'mode:=compare', 'model:=lpm3_soft')
         g.start('print_modes', script=ROOT / 'examples' / 'print_modes.py')
-        wait_graph(g.env, {'/force_plate/wrench': 2, '/stance/window': 3, '/stance/modes': 3})
-        for node, text in (('segmenter', 'stance/window: 3 subscriber(s) matched'),
-                           ('decomposer', 'stance/modes: 3 subscriber(s) matched')):
+        subs = {'/force_plate/wrench': 2, '/stance/window': 3, '/stance/modes': 3}
+        if args.foxglove:
+            g.start('foxglove', f'port:={args.foxglove_port}')
+            g.wait_for_log('foxglove', 'Foxglove WebSocket server on', timeout=30)
+            subs = {k: n + 1 for k, n in subs.items()}
+            print(f'Foxglove: open ws://127.0.0.1:{args.foxglove_port} (Open connection > '
+                  f'Foxglove WebSocket), then Import layout: '
+                  f'{ROOT / "config" / "foxglove_layout.json"}', flush=True)
+        wait_graph(g.env, subs)
+        for node, text in (
+                ('segmenter', f'stance/window: {subs["/stance/window"]} subscriber(s) matched'),
+                ('decomposer', f'stance/modes: {subs["/stance/modes"]} subscriber(s) matched')):
             try:
                 g.wait_for_log(node, text, timeout=15)
             except AssertionError:
                 print(f'warning: {node} did not log "{text}"; the first stances may be missed')
-        player = ['wait_for_subscribers:=2', f'rate:={args.rate}']
+        player = [f'wait_for_subscribers:={subs["/force_plate/wrench"]}', f'rate:={args.rate}']
         if args.file:
             player.append(f'file:={Path(args.file).resolve()}')   # nodes run in the log dir
         print(f'playing {"bundled treadmill data" if not args.file else args.file} at '
@@ -65,8 +77,9 @@ def main(argv=None) -> int:
         time.sleep(0.5)
         _show(g, shown)
         _summary(g)
-        for name in ('print_modes', 'simulator', 'segmenter', 'decomposer'):
-            g.stop(name)
+        for name in ('print_modes', 'simulator', 'segmenter', 'decomposer', 'foxglove'):
+            if name in g.procs:
+                g.stop(name)
         g.stop('recorder', sig=signal.SIGTERM)
         if g.procs['player'].returncode != 0:
             print(f"player failed: {g.log('player').strip()}", file=sys.stderr)

@@ -10,7 +10,8 @@ import sys
 
 NODES = {'player': 'PlayerConfig', 'segmenter': 'SegmenterNodeConfig',
          'decomposer': 'DecomposerConfig', 'simulator': 'SimulatorConfig',
-         'recorder': 'RecorderConfig', 'bag_player': 'BagPlayerConfig'}
+         'recorder': 'RecorderConfig', 'bag_player': 'BagPlayerConfig',
+         'foxglove': 'FoxgloveConfig'}
 CONFIG_DIR = Path(__file__).resolve().parents[2] / 'config'
 
 

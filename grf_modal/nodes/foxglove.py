@@ -1,0 +1,166 @@
+"""foxglove: a Foxglove WebSocket server (foxglove-sdk) for a live view of the graph, where a
+pip install of ROS has no foxglove_bridge.
+
+Each topic is forwarded as a channel with its ros2msg schema and the CDR bytes as received
+(raw subscriptions, no decoding: 2.5 kHz costs a copy, not a message object), so Foxglove's ROS
+panels read them as from foxglove_bridge. A JSON channel, /stance/values, carries each stance's
+named values (index, foot, contact, peaks, f_n, zeta, NRMSE, standard errors, the identified
+two-mass LPM) for plot and table panels. config/foxglove_layout.json lays them out.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+import math
+import sys
+import time
+
+from std_msgs.msg import Float64MultiArray
+
+from grf_modal.errors import CodecError
+from grf_modal.errors import ConfigError
+from grf_modal.errors import GrfModalError
+from grf_modal.identification import identified_row
+from grf_modal.io.bag_writer import ros2msg_schema
+from grf_modal.io.codec import decode
+from grf_modal.io.codec import MODES_FIELDS
+from grf_modal.io.codec import status_name
+from grf_modal.modal_model import ModalParams
+from grf_modal.modal_model import PARAM_NAMES
+from grf_modal.nodes.common import array_dims
+from grf_modal.nodes.common import declare_config
+from grf_modal.nodes.common import GrfNode
+from grf_modal.nodes.common import message_class
+from grf_modal.nodes.common import queued
+from grf_modal.nodes.common import run
+from grf_modal.nodes.common import stance_qos
+from grf_modal.nodes.common import stream_qos
+from grf_modal.uncertainty import SE_NAMES
+
+WRENCH = 'geometry_msgs/msg/WrenchStamped'
+ARRAY = 'std_msgs/msg/Float64MultiArray'
+PIPELINE = {'/force_plate/wrench': WRENCH, '/model/wrench': WRENCH, '/lpm/wrench': WRENCH,
+            '/stance/window': ARRAY, '/stance/modes': ARRAY, '/lpm/comparison': ARRAY,
+            '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray'}
+VALUES_TOPIC = '/stance/values'
+VALUE_NAMES = ('index', 'foot', 'touchdown_s', 'liftoff_s', 'nrmse_pct', 'modes_used',
+               'impact_peak_N', 'active_peak_N', 'loading_rate_N_per_s', 'fn1_hz', 'zeta1',
+               'fn2_hz', 'zeta2', 'bic_margin', 'fit_ms', *SE_NAMES)
+
+
+@dataclass(frozen=True)
+class FoxgloveConfig:
+    address: str = '127.0.0.1'
+    port: int = 8765
+    topics: tuple = tuple(PIPELINE)
+    qos_depth: int = 1000
+
+    def validate(self) -> FoxgloveConfig:
+        if not 0 <= self.port <= 65535:
+            raise ConfigError(f'port must be 0 (any free port) to 65535, got {self.port}')
+        if not self.topics or not all(t.startswith('/') for t in self.topics):
+            raise ConfigError(f'topics must be absolute topic names, got {list(self.topics)}')
+        if self.qos_depth < 1:
+            raise ConfigError(f'qos_depth must be >= 1, got {self.qos_depth}')
+        return self
+
+
+DESCRIPTIONS = {
+    'address': 'interface the WebSocket server listens on (0.0.0.0 = every interface)',
+    'port': 'TCP port of the WebSocket server (0 = any free port, logged)',
+    'topics': 'topics to forward (absolute names); ones outside the pipeline are typed '
+              'from the graph once they appear',
+    'qos_depth': 'history depth of the stream subscriptions',
+}
+
+
+def stance_values(m: dict) -> dict:
+    """The named per-stance values of a decoded stance/modes message (JSON: NaN as null)."""
+    out = {k: m[k] for k in VALUE_NAMES}
+    out['contact_ms'] = 1e3 * (m['liftoff_s'] - m['touchdown_s'])
+    out['status'] = status_name(m['status'])
+    params = ModalParams.from_array([m[k] for k in PARAM_NAMES]) if math.isfinite(m['G1']) \
+        else None
+    out.update(identified_row(params, int(m['modes_used'])))
+    for k in ('index', 'foot', 'modes_used'):
+        out[k] = int(out[k])
+    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
+            for k, v in out.items()}
+
+
+class Foxglove(GrfNode):
+    NAME = 'foxglove'
+
+    def __init__(self):
+        super().__init__('foxglove')
+        import foxglove
+        self.fg = foxglove
+        self.config = cfg = declare_config(self, FoxgloveConfig, DESCRIPTIONS)
+        try:
+            self.server = foxglove.start_server(name='grf_modal', host=cfg.address,
+                                                port=cfg.port)
+        except Exception as exc:       # the SDK's own error for a busy or refused port
+            raise ConfigError(f'port: cannot serve on {cfg.address}:{cfg.port} ({exc})') \
+                from None
+        self.channels, self.subs = {}, {}
+        self.values = foxglove.Channel(VALUES_TOPIC, message_encoding='json')
+        for topic in cfg.topics:
+            if topic in PIPELINE:
+                self._forward(topic, PIPELINE[topic])
+        self.create_timer(1.0, self._discover)
+        self.get_logger().info(
+            f'Foxglove WebSocket server on ws://{cfg.address}:{self.server.port} forwarding '
+            f'{sorted(self.channels)} and {VALUES_TOPIC}; open it in Foxglove (Open connection '
+            f'> Foxglove WebSocket) with config/foxglove_layout.json')
+
+    def _discover(self):
+        """Type the configured topics outside the pipeline from the graph, once they appear."""
+        wanted = set(self.config.topics) - set(self.channels)
+        for topic, types in self.get_topic_names_and_types():
+            if topic in wanted and types:
+                self._forward(topic, types[0])
+
+    def _forward(self, topic: str, msgtype: str):
+        try:
+            schema = self.fg.Schema(name=msgtype, encoding='ros2msg',
+                                    data=ros2msg_schema(msgtype))
+            cls = message_class(msgtype)
+        except (ValueError, GrfModalError) as exc:     # an unknown or uninstalled type
+            self.diagnostics.reject('unknown_type', f'{topic}: {exc}')
+            self.channels[topic] = None
+            return
+        channel = self.fg.Channel(topic, message_encoding='cdr', schema=schema)
+        self.channels[topic] = channel
+        stance = topic.startswith('/stance/') or topic == '/lpm/comparison'
+        qos = stance_qos() if stance else stream_qos(self.config.qos_depth)
+        holder = {}
+
+        def on_message(data: bytes):
+            now = time.time_ns()
+            for msg in (data, *queued(holder['sub'])):
+                channel.log(msg, log_time=now)
+                self.diagnostics.count(f'forwarded[{topic}]')
+                if topic == '/stance/modes':
+                    self._values(msg, now)
+        holder['sub'] = self.create_subscription(cls, topic, on_message, qos, raw=True)
+        self.subs[topic] = holder['sub']
+
+    def _values(self, data: bytes, now: int):
+        from rclpy.serialization import deserialize_message
+        msg = deserialize_message(data, Float64MultiArray)
+        try:
+            m = decode(array_dims(msg), msg.data, MODES_FIELDS)
+        except CodecError as exc:
+            self.diagnostics.reject('malformed_modes', str(exc))
+            return
+        self.values.log(stance_values(m), log_time=now)
+
+    def close(self):
+        self.server.stop()
+
+
+def main(args=None):
+    sys.exit(run(Foxglove, args))
+
+
+if __name__ == '__main__':
+    main()
