@@ -499,12 +499,15 @@ def bic(rss: float, n: int, k: int) -> float:
 
 
 def warm_up() -> float:
-    """Compile (first run on a machine, ~15 s) or load from numba's cache (~0.2 s) the solver
-    kernels, by fitting a synthetic stance; returns the seconds it took."""
+    """Compile (first run on a machine, ~15 s) or load from numba's cache (~0.3 s) the solver
+    kernels, by fitting a synthetic stance free and then with a prior (the prior's kernels are
+    other specialisations); returns the seconds it took."""
     start = time.perf_counter()
     t = np.arange(250) / 1000.0
-    fit_stance(t, 2000.0 * np.sin(np.pi * t / t[-1])
-               + 400.0 * np.exp(-40.0 * t) * np.sin(TWO_PI * 15.0 * t))
+    f = (2000.0 * np.sin(np.pi * t / t[-1])
+         + 400.0 * np.exp(-40.0 * t) * np.sin(TWO_PI * 15.0 * t))
+    free = fit_stance(t, f, free_only=True)
+    fit_stance(t, f, prior=Prior.from_params([free.free]), free=free.free_fit)
     return time.perf_counter() - start
 
 

@@ -140,6 +140,23 @@ def analyse_file(path: str, out: str, options: dict, attempt: int = 1) -> dict:
     return summary
 
 
+def _warm(options: dict) -> None:
+    """One task on a short synthetic recording, before the tasks fork, so that each forked
+    process starts with the kernels loaded and every lazy import done (pyarrow brings pandas:
+    ~0.25 s a process otherwise)."""
+    import tempfile
+    from grf_modal.io.csv_reader import write_csv
+    from grf_modal.lpm import get_model
+    from grf_modal.synthetic import runner_stream
+    t, f, _ = runner_stream(get_model('lpm3_soft'), 2.5, 1000.0, 3, noise_N=2.0)
+    with tempfile.TemporaryDirectory(prefix='grf_modal_warm_') as tmp:
+        for sub in ('stances', 'files'):
+            (Path(tmp) / sub).mkdir()
+        write_csv(Path(tmp) / 'warm.csv', t, f)
+        analyse_file(str(Path(tmp) / 'warm.csv'), tmp,
+                     {**options, 'reader': {}})
+
+
 def _write_json(path: Path, obj) -> None:
     tmp = path.with_name(path.name + f'.{os.getpid()}.tmp')
     tmp.write_text(json.dumps(obj, indent=1))
@@ -257,9 +274,7 @@ def run_batch(inputs, out, *, options: dict, workers: int = 0, scheduler: str = 
         if paths and scheduler:
             _dask(paths, str(out_dir), options, scheduler, done)
         elif paths:
-            import pyarrow.parquet  # noqa: F401  (loaded once, before the tasks fork)
-            from grf_modal.fitting import warm_up
-            warm_up()
+            _warm(options)
             _local(paths, str(out_dir), options, workers or os.cpu_count() or 1, done)
     finally:
         table = write_file_table(out_dir)
