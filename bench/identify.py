@@ -20,7 +20,7 @@ from grf_modal.lpm import fittable
 from grf_modal.lpm.fitting import fit_lpm
 from grf_modal.lpm.fitting import model_grf
 from grf_modal.modal_model import nrmse_pct
-from grf_modal.report import G
+from grf_modal.lpm.network import GRAVITY
 from grf_modal.stance import segment
 
 
@@ -34,7 +34,7 @@ def main():
     stances = stances[:args.stances or None]
     span = slice(np.searchsorted(rec.t, stances[0].touchdown_s),
                  np.searchsorted(rec.t, stances[-1].touchdown_s))
-    body_mass = float(np.mean(rec.fz[span] - stances[0].offset_N)) / G
+    body_mass = float(np.mean(rec.fz[span] - stances[0].offset_N)) / GRAVITY
     build, start = fittable(args.model, body_mass)
     fit_stance(stances[0].t, stances[0].fz)                    # kernels compiled and loaded
     rows, refused = [], 0

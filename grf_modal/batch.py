@@ -11,8 +11,6 @@ from dataclasses import dataclass
 import signal
 from typing import Iterator
 
-import numpy as np
-
 from grf_modal import interrupt
 from grf_modal.consensus import PRIOR_MODES
 from grf_modal.consensus import RunningConsensus
@@ -20,21 +18,13 @@ from grf_modal.consensus import TrialConsensus
 from grf_modal.fitting import fit_stance
 from grf_modal.fitting import FitResult
 from grf_modal.fitting import Prior
-from grf_modal.identification import identified_row
-from grf_modal.identification import ROW_NAMES as ID_NAMES
 from grf_modal.io.recording import Block
 from grf_modal.io.recording import Recording
-from grf_modal.modal_model import FEATURE_NAMES
-from grf_modal.modal_model import features
-from grf_modal.modal_model import PARAM_NAMES
+from grf_modal.rows import fit_row
 from grf_modal.spool import Spool
-from grf_modal.stance import flag_names
 from grf_modal.stance import SegmenterConfig
 from grf_modal.stance import Stance
 from grf_modal.stance import StanceSegmenter
-from grf_modal.uncertainty import SE_NAMES
-
-STATUS_PARTIAL = 'partial'
 
 
 @dataclass(frozen=True)
@@ -43,33 +33,10 @@ class StanceFit:
     fit: FitResult | None      # None for a partial stance (not fitted as if whole)
 
     def row(self) -> dict:
-        """Flat record: index, touchdown_s, liftoff_s, G1..a3, nrmse_pct, fit_ms, status, ..."""
-        s, f = self.stance, self.fit
-        row = {'index': s.index, 'foot': s.foot, 'touchdown_s': s.touchdown_s,
-               'liftoff_s': s.liftoff_s}
-        values = f.params.as_array() if f is not None and f.params else [np.nan] * 12
-        row.update(zip(PARAM_NAMES, map(float, values)))
-        row.update(f.se if f is not None and f.se else dict.fromkeys(SE_NAMES, np.nan))
-        row['nrmse_pct'] = f.nrmse_pct if f is not None else float('nan')
-        row['ambiguous'] = bool(f is not None and f.ambiguous)
-        row['prior'] = bool(f is not None and f.prior)
-        row['modes_used'] = f.modes_used if f is not None else 0
-        row['bic_margin'] = f.bic_margin if f is not None else float('nan')
-        row['fit_ms'] = 1e3 * f.wall_time_s if f is not None else 0.0
-        row['status'] = f.status if f is not None else STATUS_PARTIAL
-        row['flags'] = ','.join(flag_names(s.flags))
-        row['offset_N'] = s.offset_N
-        row['flight_noise_N'] = s.flight_noise_N
-        if f is not None and f.params:
-            row.update(features(f.params, s.liftoff_s - s.touchdown_s))
-        if f is not None:
-            row.update(identified_row(f.params, f.modes_used))
-        return row
+        """The stance's named values (grf_modal.rows.fit_row)."""
+        return fit_row(self.stance, self.fit)
 
 
-ROW_COLUMNS = ('index', 'foot', 'touchdown_s', 'liftoff_s', *PARAM_NAMES, *SE_NAMES,
-               'nrmse_pct', 'ambiguous', 'prior', 'modes_used', 'bic_margin', 'fit_ms',
-               'status', 'flags', 'offset_N', 'flight_noise_N', *FEATURE_NAMES, *ID_NAMES)
 CHUNK = 4              # stances per task sent to a worker process
 IN_FLIGHT = 4          # tasks queued per worker: bounds the stances held in memory
 

@@ -29,9 +29,9 @@ from dataclasses import field
 import numpy as np
 from numpy.typing import NDArray
 
+from grf_modal.lpm.network import GRAVITY
 from grf_modal.modal_model import ModalParams
 
-GRAVITY = 9.81          # m/s^2, as in the LPM catalogue
 UNDAMPED = 1e-6         # damping ratio below which a fitted mode counts as undamped
 KINDS = ('kelvin_voigt', 'zener')
 VALUE_NAMES = ('mass_ratio', 'k_leg_per_kg', 'k_ground_per_kg', 'zeta_ground',

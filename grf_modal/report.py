@@ -14,7 +14,6 @@ import numpy as np
 
 from grf_modal import interrupt
 from grf_modal.batch import analyse_stream
-from grf_modal.batch import ROW_COLUMNS
 from grf_modal.fitting import fit_stance
 from grf_modal.identification import VALUE_NAMES
 from grf_modal.interrupt import DeferredInterrupt
@@ -23,19 +22,19 @@ from grf_modal.io.recording import read_recording
 from grf_modal.io.results import CsvRows
 from grf_modal.io.results import JsonRows
 from grf_modal.lpm import fittable
+from grf_modal.lpm.network import GRAVITY
 from grf_modal.lpm.fitting import fit_lpm
 from grf_modal.modal_model import evaluate
 from grf_modal.modal_model import FEATURE_NAMES
 from grf_modal.modal_model import modes
 from grf_modal.modal_model import PARAM_NAMES
 from grf_modal.progress import progress_for
+from grf_modal.rows import ROW_COLUMNS
 from grf_modal.spool import Spool
 from grf_modal.stance import MAD_TO_SD
 from grf_modal.stance import segment
 from grf_modal.stance import SegmenterConfig
 from grf_modal.uncertainty import SE_NAMES
-
-G = 9.81
 
 
 OVERLAY_MAX = 200      # stances drawn in overlay.png (evenly spaced when there are more)
@@ -274,7 +273,7 @@ def lpm_compare(path, model: str, *, body_mass_kg: float = 0.0) -> list[dict]:
     if body_mass_kg <= 0:     # mean force over whole steps = body weight
         span = slice(np.searchsorted(rec.t, stances[0].touchdown_s),
                      np.searchsorted(rec.t, stances[-1].touchdown_s))
-        body_mass_kg = float(np.mean(rec.fz[span] - stances[0].offset_N)) / G
+        body_mass_kg = float(np.mean(rec.fz[span] - stances[0].offset_N)) / GRAVITY
     build, start = fittable(model, body_mass_kg)
     rows = []
     for s in stances:

@@ -168,6 +168,7 @@ class Stance:
     liftoff_s: float = math.nan
     flight_noise_N: float = math.nan
     foot: int = 0
+    stream: int = 0                   # the segmenter run it came from (a node's random id)
 
     def __post_init__(self):
         if math.isnan(self.touchdown_s):

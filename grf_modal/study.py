@@ -22,9 +22,9 @@ from pathlib import Path
 import time
 
 from grf_modal.batch import analyse_stream
-from grf_modal.batch import ROW_COLUMNS
 from grf_modal.errors import GrfModalError
 from grf_modal.io.recording import open_recording
+from grf_modal.rows import ROW_COLUMNS
 
 SUFFIXES = ('.csv', '.mot', '.sto', '.c3d', '.mcap')
 ROW_GROUP = 2048                 # stances per Parquet row group

@@ -17,6 +17,7 @@ from grf_modal.io.codec import window_fields
 from grf_modal.ros.procs import Graph
 from grf_modal.ros.procs import wait_graph
 from grf_modal.reference import thesis_stance
+from grf_modal.rows import fit_row
 from grf_modal.stance import Stance
 
 
@@ -26,16 +27,19 @@ def test_window_round_trip_is_exact():
     dims, data = encode(window_fields(s))
     assert [d[0] for d in dims][-2:] == ['t_s', 'fz_N']
     w = decode_window(dims, data)
-    np.testing.assert_array_equal(w['t_s'], t)
-    assert w['index'] == 3 and w['flags'] == 4 and w['offset_N'] == 1.5
+    assert isinstance(w, Stance)
+    np.testing.assert_array_equal(w.t, t)
+    assert (w.index, w.flags, w.offset_N, w.touchdown_s) == (3, 4, 1.5, s.touchdown_s)
 
 
 def test_modes_round_trip_and_status():
     t, f, _ = thesis_stance('derrick_2000')
     fit = fit_stance(t, f)
-    dims, data = encode(modes_fields(0, 0.0, t[-1], 0, fit, None))
+    stance = Stance(index=0, t=t, fz=f, offset_N=0.0, rate_hz=1000.0)
+    dims, data = encode(modes_fields(fit_row(stance, fit), 0, fit))
     m = decode(dims, data, MODES_FIELDS)
     assert m['G1'] == fit.params.G1 and status_name(m['status']) == 'ok'
+    assert m['fn1_hz'] == pytest.approx(fit_row(stance, fit)['fn1_hz'])
 
 
 def test_wrong_labels_are_refused():
@@ -60,6 +64,7 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from grf_modal.io.codec import encode, window_fields
 from grf_modal.nodes.common import array_msg
 from grf_modal.reference import thesis_stance
+from grf_modal.rows import fit_row
 from grf_modal.stance import Stance
 rclpy.init()
 n = rclpy.create_node('bad_pub')

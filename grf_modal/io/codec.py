@@ -12,6 +12,7 @@ from grf_modal.errors import CodecError
 from grf_modal.fit_status import STATUSES
 from grf_modal.modal_model import FEATURE_NAMES
 from grf_modal.modal_model import PARAM_NAMES
+from grf_modal.stance import Stance
 from grf_modal.uncertainty import SE_NAMES
 
 WINDOW_HEAD = ('stream', 'index', 'touchdown_s', 'liftoff_s', 'rate_hz', 'offset_N', 'flags',
@@ -50,20 +51,28 @@ def decode(dims, data, expected: tuple[str, ...]) -> dict:
     return out
 
 
-def window_fields(stance, stream: int = 0) -> dict:
-    """stance/window fields; stream identifies the segmenter run (an integer < 2**53)."""
-    return {'stream': stream, 'index': stance.index, 'touchdown_s': stance.touchdown_s,
-            'liftoff_s': stance.liftoff_s, 'rate_hz': stance.rate_hz,
-            'offset_N': stance.offset_N, 'flags': stance.flags, 'foot': stance.foot,
-            'flight_noise_N': stance.flight_noise_N, 't_s': stance.t,
+def window_fields(stance, stream: int | None = None) -> dict:
+    """stance/window fields; stream identifies the segmenter run (an integer < 2**53; default
+    the stance's own)."""
+    return {'stream': stance.stream if stream is None else stream, 'index': stance.index,
+            'touchdown_s': stance.touchdown_s, 'liftoff_s': stance.liftoff_s,
+            'rate_hz': stance.rate_hz, 'offset_N': stance.offset_N, 'flags': stance.flags,
+            'foot': stance.foot, 'flight_noise_N': stance.flight_noise_N, 't_s': stance.t,
             'fz_N': stance.fz}
 
 
-def decode_window(dims, data) -> dict:
+def decode_window(dims, data) -> Stance:
+    """The Stance a stance/window message carries (CodecError if it is malformed)."""
     out = decode(dims, data, WINDOW_HEAD + WINDOW_ARRAYS)
     if out['t_s'].size != out['fz_N'].size:
         raise CodecError(f"t_s has {out['t_s'].size} values but fz_N {out['fz_N'].size}")
-    return out
+    if out['t_s'].size == 0:
+        raise CodecError('a window without samples')
+    return Stance(index=int(out['index']), t=out['t_s'], fz=out['fz_N'],
+                  offset_N=out['offset_N'], rate_hz=out['rate_hz'], flags=int(out['flags']),
+                  touchdown_s=out['touchdown_s'], liftoff_s=out['liftoff_s'],
+                  flight_noise_N=out['flight_noise_N'], foot=int(out['foot']),
+                  stream=int(out['stream']))
 
 
 def status_code(status: str) -> int:
@@ -75,18 +84,15 @@ def status_name(code: float) -> str:
     return STATUSES[i] if 0 <= i < len(STATUSES) else f'unknown({i})'
 
 
-def modes_fields(index, touchdown_s, liftoff_s, flags, fit, feats: dict | None,
-                 foot: int = 0) -> dict:
-    """stance/modes fields from a FitResult (NaN parameters when the fit failed)."""
-    params = fit.params.as_array() if fit.params is not None else np.full(12, np.nan)
-    out = {'index': index, 'touchdown_s': touchdown_s, 'liftoff_s': liftoff_s}
-    out.update(zip(PARAM_NAMES, params.tolist()))
-    out.update({'nrmse_pct': fit.nrmse_pct, 'rmse_N': fit.rmse_N,
-                'fit_ms': 1e3 * fit.wall_time_s, 'status': status_code(fit.status),
-                'iterations': fit.iterations, 'flags': flags, 'foot': foot})
-    feats = feats or {}
-    out.update({name: feats.get(name, float('nan')) for name in FEATURE_NAMES})
-    out.update({name: fit.se.get(name, float('nan')) for name in SE_NAMES})
-    out.update({'ambiguous': float(fit.ambiguous), 'prior': float(fit.prior),
-                'modes_used': float(fit.modes_used), 'bic_margin': fit.bic_margin})
+def modes_fields(row: dict, flags: int, fit) -> dict:
+    """stance/modes fields from a stance's row (grf_modal.rows.fit_row: NaN parameters and
+    features when the fit failed), its flags and its FitResult (rmse, iterations)."""
+    out = {k: row[k] for k in ('index', 'touchdown_s', 'liftoff_s', *PARAM_NAMES, 'nrmse_pct')}
+    out.update({'rmse_N': fit.rmse_N, 'fit_ms': row['fit_ms'],
+                'status': status_code(row['status']), 'iterations': fit.iterations,
+                'flags': flags, 'foot': row['foot']})
+    out.update({name: row.get(name, float('nan')) for name in FEATURE_NAMES})
+    out.update({name: row[name] for name in SE_NAMES})
+    out.update({'ambiguous': float(row['ambiguous']), 'prior': float(row['prior']),
+                'modes_used': float(row['modes_used']), 'bic_margin': row['bic_margin']})
     return out

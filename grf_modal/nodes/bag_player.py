@@ -21,10 +21,9 @@ from grf_modal.nodes.common import GrfNode
 from grf_modal.nodes.common import message_class
 from grf_modal.nodes.common import run
 from grf_modal.nodes.common import stream_qos
+from grf_modal.nodes.common import TICK_S
 from grf_modal.nodes.common import StreamPacer
 from grf_modal.stamps import split_ns
-
-TICK_S = 0.002
 
 
 @dataclass(frozen=True)

@@ -32,6 +32,8 @@ from std_msgs.msg import Float64MultiArray
 from std_msgs.msg import MultiArrayDimension
 
 from grf_modal.errors import ConfigError
+from grf_modal.io.wrench_cdr import pack
+from grf_modal.stamps import to_ns
 
 EXIT_CONFIG = 2
 
@@ -190,6 +192,7 @@ class GrfNode(Node):
             for k, v in sorted(values.items())))
 
 
+TICK_S = 0.002          # pacing timers' period (s): every sample due is published per tick
 LOG_EVERY = 1000        # a rejection reason is logged at its first and every 1000th count
 
 
@@ -274,6 +277,39 @@ class Pacer:
     @property
     def done(self) -> bool:
         return self.next >= self.times.size
+
+
+class SamplePlayer:
+    """Force-plate samples (t s, fz N) published on pub as WrenchStamped CDR bytes at their own
+    timing (a Pacer polled by a TICK_S timer: every sample due per tick), for the player and
+    the simulator's runner mode."""
+
+    def __init__(self, node, pub, t, fz, rate: float, frame_id: str,
+                 start_delay_s: float = 0.0):
+        self.node, self.pub, self.t, self.fz, self.frame_id = node, pub, t, fz, frame_id
+        self.pacer = Pacer(t, rate, start_delay_s)
+        self.started = time.monotonic()
+
+    def publish_due(self, offset_s: float = 0.0) -> None:
+        """Publish the samples due now, stamped t + offset_s."""
+        for i in self.pacer.due():
+            self.pub.publish(pack(to_ns(self.t[i] + offset_s), float(self.fz[i]),
+                                  self.frame_id))
+            self.node.diagnostics.count('samples_out')
+
+    @property
+    def done(self) -> bool:
+        return self.pacer.done
+
+    def finish(self, what: str) -> None:
+        """At the end: the achieved rate in /diagnostics, the subscribers' acknowledgements
+        awaited, the node finished with what and the time it took."""
+        if self.node.finished.done():
+            return
+        elapsed = time.monotonic() - self.started
+        self.node.diagnostics.counters['achieved_rate_hz'] = self.t.size / max(elapsed, 1e-9)
+        self.node.wait_acked([self.pub], 5.0)
+        self.node.finish(f'{what}, {self.t.size} samples in {elapsed:.2f} s')
 
 
 class StreamPacer:

@@ -31,16 +31,15 @@ from grf_modal.io.codec import modes_fields
 from grf_modal.ledger import default_path
 from grf_modal.ledger import Ledger
 from grf_modal.modal_model import evaluate
-from grf_modal.modal_model import features
 from grf_modal.nodes.common import array_dims
 from grf_modal.nodes.common import array_msg
 from grf_modal.nodes.common import declare_config
 from grf_modal.nodes.common import GrfNode
 from grf_modal.nodes.common import run
+from grf_modal.rows import fit_row
 from grf_modal.nodes.common import stance_qos
 from grf_modal.nodes.common import stream_qos
 from grf_modal.stamps import to_ns
-from grf_modal.stance import PARTIAL
 
 
 @dataclass(frozen=True)
@@ -138,23 +137,20 @@ class Decomposer(GrfNode):
         except CodecError as exc:
             self.diagnostics.reject('malformed_window', str(exc))
             return
-        key = (int(w['stream']), int(w['index']))
-        index, flags = key[1], int(w['flags'])
-        if flags & PARTIAL:
+        key = (w.stream, w.index)
+        index = w.index
+        if not w.complete:
             self.diagnostics.count('skipped_partial')
             return
         if key in self.ledger:
             self.diagnostics.count('skipped_already_published')
             return
-        foot = int(w['foot'])
-        fit = self.consensus.fit(w['t_s'], w['fz_N'], foot,
-                                 use_prior=self.config.prior == 'running',
+        fit = self.consensus.fit(w.t, w.fz, w.foot, use_prior=self.config.prior == 'running',
                                  method=self.config.method, max_nfev=self.config.max_nfev,
                                  modes=self.config.modes)
-        feats = features(fit.params, w['liftoff_s'] - w['touchdown_s']) if fit.ok else None
         self.ledger.add(key)             # first: a kill between the two loses, never repeats
-        self.modes_pub.publish(array_msg(encode(modes_fields(
-            index, w['touchdown_s'], w['liftoff_s'], flags, fit, feats, foot))))
+        row = fit_row(w, fit, identify=False)          # the message has no id_* fields
+        self.modes_pub.publish(array_msg(encode(modes_fields(row, w.flags, fit))))
         self.diagnostics.count('stances_fitted' if fit.ok else 'fit_failures')
         self.diagnostics.count('fit_ms_total', 1e3 * fit.wall_time_s)
         if not fit.ok:
@@ -164,8 +160,8 @@ class Decomposer(GrfNode):
         self.get_logger().info(f'stance {index}: NRMSE {fit.nrmse_pct:.2f} %, '
                                f'{1e3 * fit.wall_time_s:.1f} ms, {fit.status}')
         if self.config.publish_model:
-            t = w['t_s']
-            curve = evaluate(fit.params, t - t[0]) + w['offset_N']
+            t = w.t
+            curve = evaluate(fit.params, t - t[0]) + w.offset_N
             for ti, fi in zip(t, curve):
                 self.model_pub.publish(pack(to_ns(ti), float(fi), self.config.frame_id))
 

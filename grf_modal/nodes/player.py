@@ -10,7 +10,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import sys
-import time
 
 from geometry_msgs.msg import WrenchStamped
 
@@ -19,15 +18,12 @@ from grf_modal.errors import GrfModalError
 from grf_modal.io.recording import default_recording_path
 from grf_modal.io.recording import plate_options
 from grf_modal.io.recording import read_recording
-from grf_modal.io.wrench_cdr import pack
 from grf_modal.nodes.common import declare_config
 from grf_modal.nodes.common import GrfNode
-from grf_modal.nodes.common import Pacer
 from grf_modal.nodes.common import run
+from grf_modal.nodes.common import SamplePlayer
 from grf_modal.nodes.common import stream_qos
-from grf_modal.stamps import to_ns
-
-TICK_S = 0.002
+from grf_modal.nodes.common import TICK_S
 
 
 @dataclass(frozen=True)
@@ -95,27 +91,21 @@ class Player(GrfNode):
             f'playing {path}: {self.rec.t.size} samples at {self.rec.rate_hz:.1f} Hz, '
             f'rate x{cfg.rate:g}, loop={cfg.loop}')
         self.wait_for_subscriptions([self.pub], cfg.wait_for_subscribers, cfg.wait_timeout_s)
-        self.pacer = Pacer(self.rec.t, cfg.rate, cfg.start_delay_s)
+        self.samples = SamplePlayer(self, self.pub, self.rec.t, self.rec.fz, cfg.rate,
+                                    cfg.frame_id, cfg.start_delay_s)
         self._lap = 0
         self._lap_s = self.rec.duration_s + 1.0 / self.rec.rate_hz
-        self._started = time.monotonic()
         self.timer = self.create_timer(TICK_S, self._tick)
 
     def _tick(self):
-        rec, cfg = self.rec, self.config
-        offset = cfg.start_offset_s + self._lap * self._lap_s
-        for i in self.pacer.due():
-            self.pub.publish(pack(to_ns(rec.t[i] + offset), float(rec.fz[i]), cfg.frame_id))
-            self.diagnostics.count('samples_out')
-        if self.pacer.done:
+        cfg = self.config
+        self.samples.publish_due(cfg.start_offset_s + self._lap * self._lap_s)
+        if self.samples.done:
             if cfg.loop:
                 self._lap += 1
-                self.pacer.restart()
-            elif cfg.exit_at_end and not self.finished.done():
-                elapsed = time.monotonic() - self._started
-                self.diagnostics.counters['achieved_rate_hz'] = rec.t.size / max(elapsed, 1e-9)
-                self.wait_acked([self.pub], 5.0)
-                self.finish(f'finished: {rec.t.size} samples in {elapsed:.2f} s')
+                self.samples.pacer.restart()
+            elif cfg.exit_at_end:
+                self.samples.finish('finished')
 
 
 def main(args=None):

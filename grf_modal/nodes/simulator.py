@@ -13,7 +13,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 import sys
-import time
 
 from geometry_msgs.msg import WrenchStamped
 import numpy as np
@@ -41,15 +40,14 @@ from grf_modal.nodes.common import array_dims
 from grf_modal.nodes.common import array_msg
 from grf_modal.nodes.common import declare_config
 from grf_modal.nodes.common import GrfNode
-from grf_modal.nodes.common import Pacer
 from grf_modal.nodes.common import run
+from grf_modal.nodes.common import SamplePlayer
 from grf_modal.nodes.common import stance_qos
 from grf_modal.nodes.common import stream_qos
+from grf_modal.nodes.common import TICK_S
 from grf_modal.stamps import to_ns
-from grf_modal.stance import PARTIAL
 from grf_modal.synthetic import runner_stream
 
-TICK_S = 0.002
 IDENTIFIED = 'identified'      # the two-mass LPM identified from each stance's modes
 PENDING_MAX = 200              # stances kept waiting for their other half (window or modes)
 
@@ -140,21 +138,14 @@ class Simulator(GrfNode):
         self.pub = self.create_publisher(WrenchStamped, 'force_plate/wrench',
                                          stream_qos(cfg.qos_depth))
         self.wait_for_subscriptions([self.pub], cfg.wait_for_subscribers, 15.0)
-        self.pacer = Pacer(self.t, cfg.rate)
-        self._started = time.monotonic()
+        self.samples = SamplePlayer(self, self.pub, self.t, self.f, cfg.rate, cfg.frame_id)
         self.diagnostics.counters['stances_simulated'] = self.n_stances
         self.create_timer(TICK_S, self._tick)
 
     def _tick(self):
-        for i in self.pacer.due():
-            self.pub.publish(pack(to_ns(self.t[i]), float(self.f[i]), self.config.frame_id))
-            self.diagnostics.count('samples_out')
-        if self.pacer.done and not self.finished.done():
-            elapsed = time.monotonic() - self._started
-            self.diagnostics.counters['achieved_rate_hz'] = self.t.size / max(elapsed, 1e-9)
-            self.wait_acked([self.pub], 5.0)
-            self.finish(f'runner finished: {self.n_stances} stances, {self.t.size} samples in '
-                        f'{elapsed:.3f} s')
+        self.samples.publish_due()
+        if self.samples.done:
+            self.samples.finish(f'runner finished: {self.n_stances} stances')
 
     def _on_window(self, msg):
         try:
@@ -162,28 +153,28 @@ class Simulator(GrfNode):
         except CodecError as exc:
             self.diagnostics.reject('malformed_window', str(exc))
             return
-        if int(w['flags']) & PARTIAL:
+        if not w.complete:
             return
         self._trim()
-        index = int(w['index'])
+        index = w.index
         if self.model is None:
             self.windows[index] = w
             self._identified(index)
             return
-        t = w['t_s'] - w['t_s'][0]
+        t = w.t - w.t[0]
         if self.config.fit:
             build, start = fittable(self.config.model, self.config.body_mass_kg)
-            res = fit_lpm(build, start, t, w['fz_N'])
+            res = fit_lpm(build, start, t, w.fz)
             lpm = model_grf(build, list(res.params.values()), list(res.params), t)
         else:
-            tl, fl = self.model.stance(w['rate_hz'])
+            tl, fl = self.model.stance(w.rate_hz)
             lpm = np.interp(t, tl, fl, right=0.0)
         self._publish(w, lpm)
-        self.windows[index] = (w['touchdown_s'], nrmse_pct(w['fz_N'], lpm))
+        self.windows[index] = (w.touchdown_s, nrmse_pct(w.fz, lpm))
         self._compare(index)
 
     def _publish(self, w, lpm):
-        for ti, fi in zip(w['t_s'], lpm + w['offset_N']):
+        for ti, fi in zip(w.t, lpm + w.offset_N):
             self.lpm_pub.publish(pack(to_ns(ti), float(fi), self.config.frame_id))
 
     def _identified(self, index):
@@ -191,7 +182,7 @@ class Simulator(GrfNode):
         if index not in self.windows or index not in self.modal_params:
             return
         w, (params, modes_used) = self.windows.pop(index), self.modal_params.pop(index)
-        t = w['t_s'] - w['t_s'][0]
+        t = w.t - w.t[0]
         try:
             lpm = identify(params, modes_used).grf(t)
         except NotIdentifiable as exc:
@@ -199,7 +190,7 @@ class Simulator(GrfNode):
             self.diagnostics.reject('not_identifiable', f'stance {index}: {exc}')
             return
         self._publish(w, lpm)
-        self.windows[index] = (w['touchdown_s'], nrmse_pct(w['fz_N'], lpm))
+        self.windows[index] = (w.touchdown_s, nrmse_pct(w.fz, lpm))
         self._compare(index)
 
     def _on_modes(self, msg):

@@ -1,0 +1,47 @@
+"""One stance and its fit as named values: the row of `grf-modal fit --json`, the CSV/Parquet
+tables, and (grf_modal.io.codec) the stance/modes message, all from one function."""
+from __future__ import annotations
+
+import numpy as np
+
+from grf_modal.fitting import FitResult
+from grf_modal.identification import identified_row
+from grf_modal.identification import ROW_NAMES as ID_NAMES
+from grf_modal.modal_model import FEATURE_NAMES
+from grf_modal.modal_model import features
+from grf_modal.modal_model import PARAM_NAMES
+from grf_modal.stance import flag_names
+from grf_modal.stance import Stance
+from grf_modal.uncertainty import SE_NAMES
+
+STATUS_PARTIAL = 'partial'      # a stance cut by the recording's start or end: not fitted
+ROW_COLUMNS = ('index', 'foot', 'touchdown_s', 'liftoff_s', *PARAM_NAMES, *SE_NAMES,
+               'nrmse_pct', 'ambiguous', 'prior', 'modes_used', 'bic_margin', 'fit_ms',
+               'status', 'flags', 'offset_N', 'flight_noise_N', *FEATURE_NAMES, *ID_NAMES)
+
+
+def fit_row(s: Stance, f: FitResult | None, *, identify: bool = True) -> dict:
+    """index, foot, edges (s), the 12 parameters and their standard errors, nrmse_pct,
+    ambiguous, prior, modes_used, bic_margin, fit_ms, status, flags (names), offset_N,
+    flight_noise_N, then, for a fit with parameters, the features and (identify) the
+    identified LPM."""
+    row = {'index': s.index, 'foot': s.foot, 'touchdown_s': s.touchdown_s,
+           'liftoff_s': s.liftoff_s}
+    values = f.params.as_array() if f is not None and f.params else [np.nan] * 12
+    row.update(zip(PARAM_NAMES, map(float, values)))
+    row.update(f.se if f is not None and f.se else dict.fromkeys(SE_NAMES, np.nan))
+    row['nrmse_pct'] = f.nrmse_pct if f is not None else float('nan')
+    row['ambiguous'] = bool(f is not None and f.ambiguous)
+    row['prior'] = bool(f is not None and f.prior)
+    row['modes_used'] = f.modes_used if f is not None else 0
+    row['bic_margin'] = f.bic_margin if f is not None else float('nan')
+    row['fit_ms'] = 1e3 * f.wall_time_s if f is not None else 0.0
+    row['status'] = f.status if f is not None else STATUS_PARTIAL
+    row['flags'] = ','.join(flag_names(s.flags))
+    row['offset_N'] = s.offset_N
+    row['flight_noise_N'] = s.flight_noise_N
+    if f is not None and f.params:
+        row.update(features(f.params, s.liftoff_s - s.touchdown_s))
+    if f is not None and identify:
+        row.update(identified_row(f.params, f.modes_used))
+    return row
