@@ -1,14 +1,14 @@
 # Parameters of the decomposer node (ros2 run grf_modal decomposer --ros-args --params-file config/decomposer.yaml)
 decomposer:
   ros__parameters:
-    method: 'joint'  # 'joint' (default: stagewise then joint refinement) or 'stagewise' (thesis)
+    method: 'joint'  # 'joint': stagewise then joint refinement; 'stagewise': the thesis method; one of joint, stagewise
     publish_model: true  # publish the fitted curve on model/wrench
     frame_id: 'force_plate'  # header.frame_id of model/wrench
-    max_nfev: 500  # evaluation budget of each least-squares run
-    queue_depth: 1000  # windows the subscription holds while the fit kernels load (>= 100)
+    max_nfev: 500  # evaluation budget of each least-squares run; >= 10
+    queue_depth: 1000  # windows the subscription holds while the fit kernels load; >= 100
     ledger: ''  # file of the stances published ('' = $ROS_HOME/grf_modal/<node>.ledger, 'none' = memory only)
-    prior: 'running'  # 'running' (a weak prior toward each foot's consensus) or 'none' (free fit)
-    prior_window: 20  # stances of a foot in its running consensus
-    prior_min_stances: 5  # a foot is fitted free until it has this many stances
-    prior_weight: 0.25  # pull of the prior (one width costs weight x the free fit's sum of squares)
-    modes: 'auto'  # 'auto' (with or without the overdamped mode, by BIC) or '3' (always three)
+    prior: 'running'  # 'running': a weak prior toward each foot's consensus; 'none': the free fit; one of running, none
+    prior_window: 20  # stances of a foot in its running consensus; >= 1
+    prior_min_stances: 5  # a foot is fitted free until it has this many stances (<= prior_window); >= 1
+    prior_weight: 0.25  # pull of the prior (one width costs weight x the free fit's sum of squares); > 0
+    modes: 'auto'  # 'auto': with or without the overdamped mode, by BIC; '3': always three; one of auto, 3

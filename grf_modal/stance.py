@@ -56,6 +56,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from grf_modal.errors import ConfigError
+from grf_modal.params import check
+from grf_modal.params import param
 from grf_modal.stamps import NS
 from grf_modal.stamps import to_ns
 
@@ -85,62 +87,69 @@ def flag_names(flags: int) -> list[str]:
 class SegmenterConfig:
     """Segmenter settings; forces in N (or body weights, see threshold_unit), times in s."""
 
-    touchdown: float = 60.0           # least rise above baseline that opens a contact
-    liftoff: float = 30.0             # least level (above baseline) that ends a contact
-    edge: float = 20.0                # event level: touchdown/liftoff are its crossings
-    threshold_unit: str = 'N'         # 'N' or 'BW' (multiples of body_weight_N)
-    body_weight_N: float = 0.0        # needed when threshold_unit == 'BW'
-    adapt_to_noise: bool = True       # levels = max(level, k * flight noise)
-    noise_k_touchdown: float = 6.0
-    noise_k_liftoff: float = 4.0
-    noise_window: int = 256           # flight samples in the noise estimate
-    max_smooth_s: float = 0.005       # longest span of the edge moving average
-    warmup_s: float = 0.02            # stream start measured before a contact can open
-    min_contact_s: float = 0.08
-    max_contact_s: float = 1.0
-    min_flight_s: float = 0.03
-    liftoff_confirm_s: float = 0.005  # the force must stay below liftoff this long after edge
-    guard_s: float = 0.015            # flight samples this close to an edge do not update b
-    baseline_tau_s: float = 0.04      # time constant of the baseline's moving average
-    pretrigger_s: float = 0.1         # history kept to find touchdown back at the edge
-    max_gap_samples: int = 5
-    restart_jump_s: float = 1.0       # a stamp this far back starts a new stream (a loop)
-    saturation_N: float = math.inf
-    max_abs_N: float = 50_000.0       # beyond any plate's range (a glitch, a wrong unit)
-    drift_warn_N: float = 50.0
-    initial_baseline_N: float = 0.0   # offset assumed to judge whether the stream starts loaded
-    foot: int = 0                     # 0: feet by alternation; 1 or 2: a plate under one foot
+    touchdown: float = param(60.0, 'rise above the baseline that opens a contact', 'N, or BW',
+                             gt=0)
+    liftoff: float = param(30.0, 'fall below this above the baseline ends a contact; '
+                           '< touchdown', 'N, or BW', gt=0)
+    edge: float = param(20.0, 'touchdown and liftoff are the crossings of this level above '
+                        'the baseline; < liftoff', 'N, or BW', gt=0)
+    threshold_unit: str = param('N', 'thresholds in N, or in multiples of body_weight_N',
+                                choices=('N', 'BW'))
+    body_weight_N: float = param(0.0, "body weight for BW thresholds (> 0 with 'BW')", 'N',
+                                 min=0)
+    adapt_to_noise: bool = param(True, 'levels become max(level, k * flight noise SD)')
+    noise_k_touchdown: float = param(6.0, 'k of the touchdown level; > noise_k_liftoff',
+                                     'flight noise SDs', gt=0)
+    noise_k_liftoff: float = param(4.0, 'k of the liftoff level', 'flight noise SDs', gt=0)
+    noise_window: int = param(256, 'flight samples in the robust noise estimate', 'samples',
+                              min=16)
+    max_smooth_s: float = param(0.005, 'longest span of the moving average edges use on '
+                                'white noise', 's', min=0)
+    warmup_s: float = param(0.02, 'stream start measured (baseline, noise) before a contact '
+                            'can open', 's', min=0)
+    min_contact_s: float = param(0.08, 'shorter contacts are rejected as taps', 's', gt=0)
+    max_contact_s: float = param(1.0, 'longer contacts are rejected (standing, walking); '
+                                 '> min_contact_s', 's', gt=0)
+    min_flight_s: float = param(0.03, 'a touchdown needs this much flight since the last '
+                                'liftoff', 's', min=0)
+    liftoff_confirm_s: float = param(0.005, 'the force must stay below liftoff this long '
+                                     'after the edge; < min_flight_s', 's', min=0)
+    guard_s: float = param(0.015, 'flight samples this close to an edge do not update the '
+                           'baseline; >= liftoff_confirm_s', 's', min=0)
+    baseline_tau_s: float = param(0.04, 'time constant of the flight baseline average', 's',
+                                  gt=0)
+    pretrigger_s: float = param(0.1, 'history kept to refine a touchdown back to the '
+                                'baseline', 's', gt=0)
+    max_gap_samples: int = param(5, 'longest gap inside a contact that is interpolated',
+                                 'samples', min=0)
+    restart_jump_s: float = param(1.0, 'a stamp this far back restarts the stream, e.g. a '
+                                  'looped bag', 's', gt=0)
+    saturation_N: float = param(math.inf, 'samples at or above this are flagged saturated',
+                                'N', gt=0)
+    max_abs_N: float = param(50_000.0, 'samples beyond +-this are dropped as impossible (a '
+                             "glitch, a wrong unit: beyond any plate's range)", 'N', gt=0)
+    drift_warn_N: float = param(50.0, 'baseline change between stances that flags drift',
+                                'N', gt=0)
+    initial_baseline_N: float = param(0.0, 'offset assumed to judge whether the stream '
+                                      'starts loaded', 'N')
+    foot: int = param(0, '0: feet by alternation; 1 or 2: every stance is this foot (a '
+                      'plate or belt under one foot)', choices=(0, 1, 2))
 
     def validate(self) -> SegmenterConfig:
         """Raise ConfigError naming the first parameter that breaks its rule."""
+        check(self)
         rules = [
-            ('touchdown', self.touchdown > 0, 'must be > 0'),
-            ('liftoff', 0 < self.liftoff < self.touchdown, 'must be > 0 and < touchdown'),
-            ('edge', 0 < self.edge < self.liftoff, 'must be > 0 and < liftoff'),
-            ('threshold_unit', self.threshold_unit in ('N', 'BW'), "must be 'N' or 'BW'"),
+            ('liftoff', self.liftoff < self.touchdown, 'must be > 0 and < touchdown'),
+            ('edge', self.edge < self.liftoff, 'must be > 0 and < liftoff'),
             ('body_weight_N', self.threshold_unit != 'BW' or self.body_weight_N > 0,
              "must be > 0 when threshold_unit is 'BW'"),
             ('noise_k_touchdown', self.noise_k_touchdown > self.noise_k_liftoff,
              'must be > noise_k_liftoff'),
-            ('noise_k_liftoff', self.noise_k_liftoff > 0, 'must be > 0'),
-            ('noise_window', self.noise_window >= 16, 'must be >= 16'),
-            ('max_smooth_s', self.max_smooth_s >= 0, 'must be >= 0'),
-            ('warmup_s', self.warmup_s >= 0, 'must be >= 0'),
-            ('min_contact_s', self.min_contact_s > 0, 'must be > 0'),
             ('max_contact_s', self.max_contact_s > self.min_contact_s, 'must be > min_contact_s'),
-            ('min_flight_s', self.min_flight_s >= 0, 'must be >= 0'),
-            ('liftoff_confirm_s', 0 <= self.liftoff_confirm_s < self.min_flight_s,
+            ('liftoff_confirm_s', self.liftoff_confirm_s < self.min_flight_s,
              'must be >= 0 and < min_flight_s'),
             ('guard_s', self.guard_s >= self.liftoff_confirm_s, 'must be >= liftoff_confirm_s'),
-            ('baseline_tau_s', self.baseline_tau_s > 0, 'must be > 0'),
-            ('pretrigger_s', self.pretrigger_s > 0, 'must be > 0'),
-            ('max_gap_samples', self.max_gap_samples >= 0, 'must be >= 0'),
-            ('restart_jump_s', self.restart_jump_s > 0, 'must be > 0'),
-            ('saturation_N', self.saturation_N > 0, 'must be > 0'),
-            ('max_abs_N', self.max_abs_N > 0, 'must be > 0'),
-            ('drift_warn_N', self.drift_warn_N > 0, 'must be > 0'),
             ('initial_baseline_N', math.isfinite(self.initial_baseline_N), 'must be finite'),
-            ('foot', self.foot in (0, 1, 2), 'must be 0 (alternation), 1 or 2'),
         ]
         for name, ok, rule in rules:
             if not ok:

@@ -14,3 +14,29 @@ def test_config_file_is_generated_from_the_node_dataclass(node):
     assert text == render(node), 'run: python -m grf_modal.ros.config_yaml'
     params = yaml.safe_load(text)[node]['ros__parameters']
     assert params                                   # parses as ROS parameters
+
+
+@pytest.mark.parametrize('node', sorted(NODES))
+def test_the_schema_and_the_validation_agree(node):
+    """Every parameter is described; a bounded one's default keeps its rule, and a value
+    just beyond the bound is refused by validate() naming the rule (the descriptor's range and
+    the validation come from the same field)."""
+    import dataclasses
+    import importlib
+    import math
+    import re
+    from grf_modal.errors import ConfigError
+    from grf_modal.params import rule_text
+    cls = getattr(importlib.import_module(f'grf_modal.nodes.{node}'), NODES[node])
+    base = cls(**({'bag': 'x'} if node == 'bag_player' else {}))
+    base.validate()
+    for f in dataclasses.fields(cls):
+        assert f.metadata.get('description'), f.name
+        m = f.metadata
+        for bound, beyond in (('gt', lambda v: v), ('min', lambda v: v - 1),
+                              ('max', lambda v: v + 1)):
+            if m.get(bound) is None or not math.isfinite(m[bound]):
+                continue
+            value = type(getattr(base, f.name))(beyond(m[bound]))
+            with pytest.raises(ConfigError, match=re.escape(f'{f.name} must be {rule_text(f)}')):
+                dataclasses.replace(base, **{f.name: value}).validate()

@@ -53,14 +53,35 @@ def test_run_time_set_is_validated_and_the_old_value_kept(tmp_path):
             return subprocess.run([sys.executable, '-m', 'grf_modal.ros.param_set', '/segmenter',
                                    name, value], env=g.env, capture_output=True, text=True,
                                   timeout=30)
-        bad = set_param('touchdown', '-3.0')
-        assert bad.returncode == 1 and 'touchdown must be > 0' in bad.stdout
+        bad = set_param('touchdown', '-3.0')              # outside the descriptor's range
+        assert bad.returncode == 1 and 'touchdown out of range' in bad.stdout
+        zero = set_param('touchdown', '0.0')              # on its edge, refused by the rule
+        assert zero.returncode == 1 and 'touchdown must be > 0' in zero.stdout
         ok = set_param('touchdown', '80.0')
         assert ok.returncode == 0, ok.stdout + ok.stderr
         worse = set_param('liftoff', '90.0')          # > the touchdown just set
         assert worse.returncode == 1 and 'liftoff must be > 0 and < touchdown' in worse.stdout
     finally:
         g.close()
+
+
+def test_parameters_show_their_unit_rule_and_range_as_ros_param_describe_does(tmp_path):
+    g = Graph(tmp_path)
+    try:
+        g.start('segmenter')
+        g.wait_for_log('segmenter', 'segmenting')
+        out = subprocess.run([sys.executable, '-m', 'grf_modal.ros.param_describe',
+                              '/segmenter', 'touchdown', 'noise_window', 'threshold_unit'],
+                             env=g.env, capture_output=True, text=True, timeout=30)
+    finally:
+        g.close()
+    assert out.returncode == 0, out.stderr
+    blocks = out.stdout.split('Parameter name: ')[1:]
+    touchdown, window, unit = blocks
+    assert '(N, or BW); > 0' in touchdown and 'Min value: 0.0' in touchdown
+    assert 'Max value: inf' in touchdown
+    assert 'Constraints: >= 16' in window and 'Min value: 16' in window
+    assert 'Constraints: one of N, BW' in unit and 'Min value' not in unit
 
 
 def test_recorder_killed_loses_at_most_a_second_and_repair_opens_it(tmp_path):

@@ -181,7 +181,7 @@ def test_body_weight_thresholds():
 @pytest.mark.parametrize('change, message', [
     ({'touchdown': -1.0}, 'touchdown must be > 0'),
     ({'liftoff': 80.0}, 'liftoff must be > 0 and < touchdown'),
-    ({'threshold_unit': 'kg'}, "threshold_unit must be 'N' or 'BW'"),
+    ({'threshold_unit': 'kg'}, "threshold_unit must be one of N, BW"),
     ({'threshold_unit': 'BW'}, 'body_weight_N must be > 0'),
     ({'min_contact_s': 0.0}, 'min_contact_s must be > 0'),
 ])
@@ -378,5 +378,5 @@ def test_paused_publisher_in_flight_loses_no_stance():
 def test_a_plate_under_one_foot_labels_every_stance_with_it(treadmill):
     stances = segment(treadmill.t, treadmill.fz, config=SegmenterConfig(foot=2))
     assert len(stances) == 96 and {s.foot for s in stances} == {2}
-    with pytest.raises(ConfigError, match='foot must be 0'):
+    with pytest.raises(ConfigError, match='foot must be one of 0, 1, 2'):
         SegmenterConfig(foot=3).validate()

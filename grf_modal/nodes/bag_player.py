@@ -17,6 +17,8 @@ from grf_modal.errors import BagError
 from grf_modal.errors import ConfigError
 from grf_modal.io.bag_reader import RawBag
 from grf_modal.nodes.common import declare_config
+from grf_modal.params import check
+from grf_modal.params import param
 from grf_modal.nodes.common import GrfNode
 from grf_modal.nodes.common import message_class
 from grf_modal.nodes.common import run
@@ -28,48 +30,28 @@ from grf_modal.stamps import split_ns
 
 @dataclass(frozen=True)
 class BagPlayerConfig:
-    bag: str = ''
-    rate: float = 1.0
-    loop: bool = False
-    topics: tuple = ('',)
-    start_offset_s: float = 0.0
-    clock: bool = False
-    wait_for_subscribers: int = 0
-    wait_timeout_s: float = 15.0
-    qos_depth: int = 1000
-    ack_timeout_s: float = 5.0
-    exit_at_end: bool = True
+    bag: str = param('', 'bag directory (rosbag2, metadata.yaml + .mcap files) or a single '
+                     '.mcap file')
+    rate: float = param(1.0, 'replay speed factor (1 = original timing; 0 = as fast as '
+                        'possible)', min=0)
+    loop: bool = param(False, 'replay again at the end')
+    topics: tuple = param(('',), "topics to replay; [''] = all")
+    start_offset_s: float = param(0.0, 'skip this much of the bag from its start', 's', min=0)
+    clock: bool = param(False, 'publish /clock from the bag time (for use_sim_time nodes)')
+    wait_for_subscribers: int = param(0, 'wait until every replayed topic has this many '
+                                      'subscriptions', min=0)
+    wait_timeout_s: float = param(15.0, 'give up waiting for subscribers after this long',
+                                  's', gt=0)
+    qos_depth: int = param(1000, 'history depth of each reliable publisher', min=2)
+    ack_timeout_s: float = param(5.0, 'longest wait for subscribers to acknowledge a burst',
+                                 's', gt=0)
+    exit_at_end: bool = param(True, 'exit when the bag has been replayed (ignored with loop)')
 
     def validate(self) -> BagPlayerConfig:
         if not self.bag:
             raise ConfigError('bag must name a bag directory or .mcap file')
-        if not self.rate >= 0:
-            raise ConfigError(f'rate must be >= 0 (0 = as fast as possible), got {self.rate}')
-        if self.start_offset_s < 0:
-            raise ConfigError(f'start_offset_s must be >= 0, got {self.start_offset_s}')
-        if self.wait_for_subscribers < 0:
-            raise ConfigError(f'wait_for_subscribers must be >= 0, got '
-                              f'{self.wait_for_subscribers}')
-        if self.qos_depth < 2:
-            raise ConfigError(f'qos_depth must be >= 2, got {self.qos_depth}')
-        if not self.ack_timeout_s > 0:
-            raise ConfigError(f'ack_timeout_s must be > 0, got {self.ack_timeout_s}')
+        check(self)
         return self
-
-
-DESCRIPTIONS = {
-    'bag': 'bag directory (rosbag2, metadata.yaml + .mcap files) or a single .mcap file',
-    'rate': 'replay speed factor (1 = original timing; 0 = as fast as possible)',
-    'loop': 'replay again at the end',
-    'topics': "topics to replay; [''] = all",
-    'start_offset_s': 'skip this much of the bag from its start (s)',
-    'clock': 'publish /clock from the bag time (for use_sim_time nodes)',
-    'wait_for_subscribers': 'wait until every replayed topic has this many subscriptions',
-    'wait_timeout_s': 'give up waiting for subscribers after this long (s)',
-    'qos_depth': 'history depth of each reliable publisher',
-    'ack_timeout_s': 'longest wait for subscribers to acknowledge a burst (s)',
-    'exit_at_end': 'exit when the bag has been replayed (ignored with loop)',
-}
 
 
 class BagPlayer(GrfNode):
@@ -77,7 +59,7 @@ class BagPlayer(GrfNode):
 
     def __init__(self):
         super().__init__('bag_player')
-        self.config = cfg = declare_config(self, BagPlayerConfig, DESCRIPTIONS)
+        self.config = cfg = declare_config(self, BagPlayerConfig)
         wanted = {t for t in cfg.topics if t} or None
         self.bag = RawBag(cfg.bag, wanted)
         try:

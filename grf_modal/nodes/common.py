@@ -15,6 +15,8 @@ from diagnostic_msgs.msg import DiagnosticArray
 from diagnostic_msgs.msg import DiagnosticStatus
 from diagnostic_msgs.msg import KeyValue
 import numpy as np
+from rcl_interfaces.msg import FloatingPointRange
+from rcl_interfaces.msg import IntegerRange
 from rcl_interfaces.msg import ParameterDescriptor
 from rcl_interfaces.msg import SetParametersResult
 import rclpy
@@ -22,6 +24,7 @@ from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.task import Future
 from rclpy.event_handler import PublisherEventCallbacks
+from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy
 from rclpy.qos import HistoryPolicy
@@ -33,6 +36,9 @@ from std_msgs.msg import MultiArrayDimension
 
 from grf_modal.errors import ConfigError
 from grf_modal.io.wrench_cdr import pack
+from grf_modal.params import bounds
+from grf_modal.params import describe
+from grf_modal.params import rule_text
 from grf_modal.stamps import to_ns
 
 EXIT_CONFIG = 2
@@ -67,17 +73,21 @@ def offered_qos(node, topic: str, depth: int) -> QoSProfile:
     return qos
 
 
-def declare_config(node, cls, descriptions: dict[str, str]):
-    """Declare every field of config dataclass cls as a parameter (descriptor with the field's
-    description), build and validate the config; run-time sets are validated the same way and
-    refused (old value kept) with the rule in the reason."""
+def declare_config(node, cls):
+    """Declare every field of config dataclass cls as a parameter, its descriptor from the
+    field's schema (grf_modal.params: description, unit, rule; a FloatingPointRange or
+    IntegerRange where it has bounds, so that `ros2 param describe` lists them), build and
+    validate the config; run-time sets are validated the same way and refused (old value
+    kept) with the rule in the reason."""
     defaults = cls()
     for f in fields(cls):
         # dynamic typing so that `-p rate:=2` (an integer) is accepted for a double;
         # types are checked by _check_types with a message naming the parameter
-        node.declare_parameter(f.name, getattr(defaults, f.name),
-                               ParameterDescriptor(description=descriptions.get(f.name, ''),
-                                                   dynamic_typing=True))
+        try:
+            node.declare_parameter(f.name, getattr(defaults, f.name),
+                                   descriptor(f, getattr(defaults, f.name)))
+        except InvalidParameterValueException as exc:
+            _raise_rule(cls, f, exc)
 
     def current():
         return cls(**{f.name: _coerce(cls, f.name, node.get_parameter(f.name).value)
@@ -100,6 +110,29 @@ def declare_config(node, cls, descriptions: dict[str, str]):
 
     node.add_on_set_parameters_callback(on_set)
     return cfg
+
+
+INT64 = (-2 ** 63, 2 ** 63 - 1)       # an integer range's open ends
+
+
+def descriptor(f, default) -> ParameterDescriptor:
+    """The ROS descriptor of a config field: description with unit and rule, the range."""
+    d = ParameterDescriptor(description=describe(f), dynamic_typing=True,
+                            additional_constraints=rule_text(f))
+    limits = bounds(f)
+    if limits is not None and isinstance(default, float):
+        d.floating_point_range = [FloatingPointRange(from_value=float(limits[0]),
+                                                     to_value=float(limits[1]), step=0.0)]
+    elif limits is not None and isinstance(default, int) and not isinstance(default, bool):
+        low, high = (int(v) if math.isfinite(v) else INT64[v > 0] for v in limits)
+        d.integer_range = [IntegerRange(from_value=low, to_value=high, step=1)]
+    return d
+
+
+def _raise_rule(cls, f, exc):
+    """A value given at start-up that breaks the descriptor's range: ConfigError with the
+    field's rule (rclpy's own exception names neither)."""
+    raise ConfigError(f'{f.name} must be {rule_text(f)} ({exc})') from None
 
 
 def _coerce(cls, name, value):

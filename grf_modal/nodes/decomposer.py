@@ -34,6 +34,8 @@ from grf_modal.modal_model import evaluate
 from grf_modal.nodes.common import array_dims
 from grf_modal.nodes.common import array_msg
 from grf_modal.nodes.common import declare_config
+from grf_modal.params import check
+from grf_modal.params import param
 from grf_modal.nodes.common import GrfNode
 from grf_modal.nodes.common import run
 from grf_modal.rows import fit_row
@@ -44,53 +46,31 @@ from grf_modal.stamps import to_ns
 
 @dataclass(frozen=True)
 class DecomposerConfig:
-    method: str = 'joint'
-    publish_model: bool = True
-    frame_id: str = 'force_plate'
-    max_nfev: int = 500
-    queue_depth: int = 1000
-    ledger: str = ''
-    prior: str = 'running'
-    prior_window: int = 20
-    prior_min_stances: int = 5
-    prior_weight: float = Prior.weight
-    modes: str = 'auto'
+    method: str = param('joint', "'joint': stagewise then joint refinement; 'stagewise': "
+                        'the thesis method', choices=METHODS)
+    publish_model: bool = param(True, 'publish the fitted curve on model/wrench')
+    frame_id: str = param('force_plate', 'header.frame_id of model/wrench')
+    max_nfev: int = param(500, 'evaluation budget of each least-squares run', min=10)
+    queue_depth: int = param(1000, 'windows the subscription holds while the fit kernels '
+                             'load', min=100)
+    ledger: str = param('', "file of the stances published ('' = "
+                        "$ROS_HOME/grf_modal/<node>.ledger, 'none' = memory only)")
+    prior: str = param('running', "'running': a weak prior toward each foot's consensus; "
+                       "'none': the free fit", choices=('running', 'none'))
+    prior_window: int = param(20, 'stances of a foot in its running consensus', min=1)
+    prior_min_stances: int = param(5, 'a foot is fitted free until it has this many stances '
+                                   '(<= prior_window)', min=1)
+    prior_weight: float = param(Prior.weight, "pull of the prior (one width costs weight x "
+                                "the free fit's sum of squares)", gt=0)
+    modes: str = param('auto', "'auto': with or without the overdamped mode, by BIC; '3': "
+                       'always three', choices=MODES)
 
     def validate(self) -> DecomposerConfig:
-        if self.method not in METHODS:
-            raise ConfigError(f"method must be one of {', '.join(METHODS)}, got {self.method!r}")
-        if self.max_nfev < 10:
-            raise ConfigError(f'max_nfev must be >= 10, got {self.max_nfev}')
-        if self.queue_depth < 100:
-            raise ConfigError(f'queue_depth must be >= 100, got {self.queue_depth}')
-        if self.prior not in ('running', 'none'):
-            raise ConfigError(f"prior must be 'running' or 'none', got {self.prior!r}")
-        if self.prior_window < 1:
-            raise ConfigError(f'prior_window must be >= 1, got {self.prior_window}')
-        if not 1 <= self.prior_min_stances <= self.prior_window:
+        check(self)
+        if self.prior_min_stances > self.prior_window:
             raise ConfigError(f'prior_min_stances must be >= 1 and <= prior_window, got '
                               f'{self.prior_min_stances}')
-        if self.modes not in MODES:
-            raise ConfigError(f"modes must be one of {', '.join(MODES)}, got {self.modes!r}")
-        if not self.prior_weight > 0:
-            raise ConfigError(f'prior_weight must be > 0, got {self.prior_weight}')
         return self
-
-
-DESCRIPTIONS = {
-    'method': "'joint' (default: stagewise then joint refinement) or 'stagewise' (thesis)",
-    'publish_model': 'publish the fitted curve on model/wrench',
-    'frame_id': 'header.frame_id of model/wrench',
-    'max_nfev': 'evaluation budget of each least-squares run',
-    'queue_depth': 'windows the subscription holds while the fit kernels load (>= 100)',
-    'ledger': "file of the stances published ('' = $ROS_HOME/grf_modal/<node>.ledger, "
-              "'none' = memory only)",
-    'prior': "'running' (a weak prior toward each foot's consensus) or 'none' (free fit)",
-    'prior_window': 'stances of a foot in its running consensus',
-    'prior_min_stances': 'a foot is fitted free until it has this many stances',
-    'prior_weight': "pull of the prior (one width costs weight x the free fit's sum of squares)",
-    'modes': "'auto' (with or without the overdamped mode, by BIC) or '3' (always three)",
-}
 
 
 class Decomposer(GrfNode):
@@ -98,7 +78,7 @@ class Decomposer(GrfNode):
 
     def __init__(self):
         super().__init__('decomposer')
-        self.config = cfg = declare_config(self, DecomposerConfig, DESCRIPTIONS)
+        self.config = cfg = declare_config(self, DecomposerConfig)
         path = (None if cfg.ledger == 'none' else
                 Path(cfg.ledger) if cfg.ledger else default_path(self.get_fully_qualified_name()))
         try:

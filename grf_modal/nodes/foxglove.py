@@ -28,6 +28,8 @@ from grf_modal.modal_model import ModalParams
 from grf_modal.modal_model import PARAM_NAMES
 from grf_modal.nodes.common import array_dims
 from grf_modal.nodes.common import declare_config
+from grf_modal.params import check
+from grf_modal.params import param
 from grf_modal.nodes.common import GrfNode
 from grf_modal.nodes.common import message_class
 from grf_modal.nodes.common import queued
@@ -49,28 +51,19 @@ VALUE_NAMES = ('index', 'foot', 'touchdown_s', 'liftoff_s', 'nrmse_pct', 'modes_
 
 @dataclass(frozen=True)
 class FoxgloveConfig:
-    address: str = '127.0.0.1'
-    port: int = 8765
-    topics: tuple = tuple(PIPELINE)
-    qos_depth: int = 1000
+    address: str = param('127.0.0.1', 'interface the WebSocket server listens on (0.0.0.0 = '
+                         'every interface)')
+    port: int = param(8765, 'TCP port of the WebSocket server (0 = any free port, logged)',
+                      min=0, max=65535)
+    topics: tuple = param(tuple(PIPELINE), 'topics to forward (absolute names); ones outside '
+                          'the pipeline are typed from the graph once they appear')
+    qos_depth: int = param(1000, 'history depth of the stream subscriptions', min=1)
 
     def validate(self) -> FoxgloveConfig:
-        if not 0 <= self.port <= 65535:
-            raise ConfigError(f'port must be 0 (any free port) to 65535, got {self.port}')
+        check(self)
         if not self.topics or not all(t.startswith('/') for t in self.topics):
             raise ConfigError(f'topics must be absolute topic names, got {list(self.topics)}')
-        if self.qos_depth < 1:
-            raise ConfigError(f'qos_depth must be >= 1, got {self.qos_depth}')
         return self
-
-
-DESCRIPTIONS = {
-    'address': 'interface the WebSocket server listens on (0.0.0.0 = every interface)',
-    'port': 'TCP port of the WebSocket server (0 = any free port, logged)',
-    'topics': 'topics to forward (absolute names); ones outside the pipeline are typed '
-              'from the graph once they appear',
-    'qos_depth': 'history depth of the stream subscriptions',
-}
 
 
 def stance_values(m: dict) -> dict:
@@ -94,7 +87,7 @@ class Foxglove(GrfNode):
         super().__init__('foxglove')
         import foxglove
         self.fg = foxglove
-        self.config = cfg = declare_config(self, FoxgloveConfig, DESCRIPTIONS)
+        self.config = cfg = declare_config(self, FoxgloveConfig)
         try:
             self.server = foxglove.start_server(name='grf_modal', host=cfg.address,
                                                 port=cfg.port)

@@ -19,6 +19,8 @@ from grf_modal.io.recording import default_recording_path
 from grf_modal.io.recording import plate_options
 from grf_modal.io.recording import read_recording
 from grf_modal.nodes.common import declare_config
+from grf_modal.params import check
+from grf_modal.params import param
 from grf_modal.nodes.common import GrfNode
 from grf_modal.nodes.common import run
 from grf_modal.nodes.common import SamplePlayer
@@ -28,47 +30,29 @@ from grf_modal.nodes.common import TICK_S
 
 @dataclass(frozen=True)
 class PlayerConfig:
-    file: str = ''
-    plate: str = ''
-    rate: float = 1.0
-    loop: bool = False
-    start_delay_s: float = 0.0
-    start_offset_s: float = 0.0
-    wait_for_subscribers: int = 0
-    wait_timeout_s: float = 15.0
-    frame_id: str = 'force_plate'
-    qos_depth: int = 1000
-    exit_at_end: bool = True
+    file: str = param('', "recording to play (.csv, .mot, .sto, .c3d, bag); '' = the bundled "
+                      'treadmill data')
+    plate: str = param('', 'one plate of a multi-plate recording: a CSV/.mot column '
+                       "(fz_belt1), a C3D plate index (0, 1, ...) or a bag topic; '' = the "
+                       "file's vertical force (plates summed)")
+    rate: float = param(1.0, 'playback speed factor (1 = real time at the file rate; 0 = as '
+                        'fast as possible)', min=0)
+    loop: bool = param(False, 'start again at the end (stamps keep increasing by the '
+                       'recording length)')
+    start_delay_s: float = param(0.0, 'seconds to wait before the first sample', 's', min=0)
+    start_offset_s: float = param(0.0, 'added to the data time for header.stamp', 's', min=0)
+    wait_for_subscribers: int = param(0, 'wait until this many subscriptions have matched '
+                                      '(0 = no wait)', min=0)
+    wait_timeout_s: float = param(15.0, 'give up waiting for subscribers after this long',
+                                  's', gt=0)
+    frame_id: str = param('force_plate', 'header.frame_id of every sample')
+    qos_depth: int = param(1000, 'history depth of the reliable publisher', min=1)
+    exit_at_end: bool = param(True, 'exit when the recording has been played (ignored with '
+                              'loop)')
 
     def validate(self) -> PlayerConfig:
-        if not self.rate >= 0:
-            raise ConfigError(f'rate must be >= 0 (0 = as fast as possible), got {self.rate}')
-        if self.start_delay_s < 0:
-            raise ConfigError(f'start_delay_s must be >= 0, got {self.start_delay_s}')
-        if self.start_offset_s < 0:
-            raise ConfigError(f'start_offset_s must be >= 0, got {self.start_offset_s}')
-        if self.wait_for_subscribers < 0:
-            raise ConfigError(f'wait_for_subscribers must be >= 0, got '
-                              f'{self.wait_for_subscribers}')
-        if self.qos_depth < 1:
-            raise ConfigError(f'qos_depth must be >= 1, got {self.qos_depth}')
+        check(self)
         return self
-
-
-DESCRIPTIONS = {
-    'file': "recording to play (.csv, .mot, .sto, .c3d, bag); '' = bundled treadmill data",
-    'plate': "one plate of a multi-plate recording: a CSV/.mot column (fz_belt1), a C3D plate "
-             "index (0, 1, ...) or a bag topic; '' = the file's vertical force (plates summed)",
-    'rate': 'playback speed factor (1 = real time at the file rate; 0 = as fast as possible)',
-    'loop': 'start again at the end (stamps keep increasing by the recording length)',
-    'start_delay_s': 'seconds to wait before the first sample (s)',
-    'start_offset_s': 'added to the data time for header.stamp (s)',
-    'wait_for_subscribers': 'wait until this many subscriptions have matched (0 = no wait)',
-    'wait_timeout_s': 'give up waiting for subscribers after this long (s)',
-    'frame_id': 'header.frame_id of every sample',
-    'qos_depth': 'history depth of the reliable publisher',
-    'exit_at_end': 'exit when the recording has been played (ignored with loop)',
-}
 
 
 class Player(GrfNode):
@@ -76,7 +60,7 @@ class Player(GrfNode):
 
     def __init__(self):
         super().__init__('player')
-        self.config = cfg = declare_config(self, PlayerConfig, DESCRIPTIONS)
+        self.config = cfg = declare_config(self, PlayerConfig)
         try:
             path = cfg.file or str(default_recording_path())
             self.rec = read_recording(path, **plate_options(path, cfg.plate))

@@ -14,6 +14,8 @@ from grf_modal.errors import BagError
 from grf_modal.errors import ConfigError
 from grf_modal.io.bag_writer import BagWriter
 from grf_modal.nodes.common import declare_config
+from grf_modal.params import check
+from grf_modal.params import param
 from grf_modal.nodes.common import GrfNode
 from grf_modal.nodes.common import message_class
 from grf_modal.nodes.common import run
@@ -33,31 +35,22 @@ DEFAULT_TOPICS = list(KNOWN_TYPES)[:-1]
 
 @dataclass(frozen=True)
 class RecorderConfig:
-    output: str = ''
-    topics: tuple = tuple(DEFAULT_TOPICS)
-    flush_period_s: float = 0.5
-    qos_depth: int = 1000
-    discovery_period_s: float = 0.2
+    output: str = param('', "bag directory to create; '' = grf_modal_<date>_<time> in the "
+                        'working directory')
+    topics: tuple = param(tuple(DEFAULT_TOPICS), 'topics to record (relative names resolve '
+                          'in the node namespace)')
+    flush_period_s: float = param(0.5, 'close the chunk and flush the file this often: the '
+                                  'loss bound on kill', 's', gt=0, max=1)
+    qos_depth: int = param(1000, 'history depth of each subscription (>= 1000 for 2.5 kHz)',
+                           min=1)
+    discovery_period_s: float = param(0.2, 'how often to look for the recorded topics in the '
+                                      'graph', 's', gt=0)
 
     def validate(self) -> RecorderConfig:
-        if not 0 < self.flush_period_s <= 1.0:
-            raise ConfigError(f'flush_period_s must be in (0, 1] s, got {self.flush_period_s}')
+        check(self)
         if not self.topics:
             raise ConfigError('topics must name at least one topic')
-        if self.qos_depth < 1:
-            raise ConfigError(f'qos_depth must be >= 1, got {self.qos_depth}')
-        if self.discovery_period_s <= 0:
-            raise ConfigError(f'discovery_period_s must be > 0, got {self.discovery_period_s}')
         return self
-
-
-DESCRIPTIONS = {
-    'output': "bag directory to create; '' = grf_modal_<date>_<time> in the working directory",
-    'topics': 'topics to record (relative names resolve in the node namespace)',
-    'flush_period_s': 'close the chunk and flush the file this often (s): the loss bound on kill',
-    'qos_depth': 'history depth of each subscription (>= 1000 for 2.5 kHz)',
-    'discovery_period_s': 'how often to look for the recorded topics in the graph (s)',
-}
 
 
 class Recorder(GrfNode):
@@ -65,7 +58,7 @@ class Recorder(GrfNode):
 
     def __init__(self):
         super().__init__('recorder')
-        self.config = cfg = declare_config(self, RecorderConfig, DESCRIPTIONS)
+        self.config = cfg = declare_config(self, RecorderConfig)
         out = cfg.output or datetime.now().strftime('grf_modal_%Y%m%d_%H%M%S')
         try:
             self.bag = BagWriter(out, flush_period_s=cfg.flush_period_s)

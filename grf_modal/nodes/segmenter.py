@@ -15,12 +15,12 @@ from geometry_msgs.msg import WrenchStamped
 from std_msgs.msg import Float64MultiArray
 
 from grf_modal.errors import CodecError
-from grf_modal.errors import ConfigError
 from grf_modal.io.codec import encode
 from grf_modal.io.codec import window_fields
 from grf_modal.io.wrench_cdr import unpack_stamp_fz
 from grf_modal.nodes.common import array_msg
 from grf_modal.nodes.common import declare_config
+from grf_modal.params import param
 from grf_modal.nodes.common import GrfNode
 from grf_modal.nodes.common import queued
 from grf_modal.nodes.common import run
@@ -33,55 +33,18 @@ from grf_modal.stance import StanceSegmenter
 
 @dataclass(frozen=True)
 class SegmenterNodeConfig(SegmenterConfig):
-    saturation_N: float = 1e12          # a finite default: ROS parameters have no inf
-    rate_hz: float = 0.0
-    qos_depth: int = 1000
-    publish_partial: bool = True
-
-    def validate(self) -> SegmenterNodeConfig:
-        super().validate()
-        if self.rate_hz < 0:
-            raise ConfigError(f'rate_hz must be >= 0 (0 = estimate), got {self.rate_hz}')
-        if self.qos_depth < 1:
-            raise ConfigError(f'qos_depth must be >= 1, got {self.qos_depth}')
-        return self
+    saturation_N: float = param(1e12, 'samples at or above this are flagged saturated (a '
+                                'finite default: ROS parameters have no inf)', 'N', gt=0)
+    rate_hz: float = param(0.0, 'nominal sample rate; 0 = estimated from the stamps', 'Hz',
+                           min=0)
+    qos_depth: int = param(1000, 'history depth of the wrench subscription (>= 1000 for '
+                           '2.5 kHz)', min=1)
+    publish_partial: bool = param(True, 'publish stances cut by the start or end of the '
+                                  'stream (flagged)')
 
     def core(self) -> SegmenterConfig:
         names = {f.name for f in fields(SegmenterConfig)}
         return SegmenterConfig(**{n: getattr(self, n) for n in names})
-
-
-DESCRIPTIONS = {
-    'touchdown': 'rise above the baseline that opens a contact (N, or BW)',
-    'liftoff': 'fall below this above the baseline ends a contact (N, or BW; < touchdown)',
-    'edge': 'touchdown and liftoff are the crossings of this level above the baseline (N, or BW)',
-    'adapt_to_noise': 'levels become max(level, k * flight noise SD)',
-    'noise_k_touchdown': 'k of the touchdown level (flight noise SDs)',
-    'noise_k_liftoff': 'k of the liftoff level (flight noise SDs; < noise_k_touchdown)',
-    'noise_window': 'flight samples in the robust noise estimate (samples)',
-    'max_smooth_s': 'longest span of the moving average edges use on white noise (s)',
-    'warmup_s': 'stream start measured (baseline, noise) before a contact can open (s)',
-    'threshold_unit': "'N' or 'BW' (thresholds in multiples of body_weight_N)",
-    'body_weight_N': 'body weight for BW thresholds (N)',
-    'min_contact_s': 'shorter contacts are rejected as taps (s)',
-    'max_contact_s': 'longer contacts are rejected (standing, walking) (s)',
-    'min_flight_s': 'a touchdown needs this much flight since the last liftoff (s)',
-    'liftoff_confirm_s': 'the force must stay below liftoff this long after the edge (s)',
-    'guard_s': 'flight samples this close to an edge do not update the baseline (s)',
-    'baseline_tau_s': 'time constant of the flight baseline average (s)',
-    'pretrigger_s': 'history kept to refine a touchdown back to the baseline (s)',
-    'max_gap_samples': 'longest gap inside a contact that is interpolated (samples)',
-    'restart_jump_s': 'a stamp this far back restarts the stream, e.g. a looped bag (s)',
-    'saturation_N': 'samples at or above this are flagged saturated (N)',
-    'max_abs_N': 'samples beyond +-this are dropped as impossible (N)',
-    'drift_warn_N': 'baseline change between stances that flags drift (N)',
-    'initial_baseline_N': 'offset assumed to judge whether the stream starts loaded (N)',
-    'foot': '0: feet by alternation; 1 or 2: every stance is this foot (a plate or belt '
-            'under one foot)',
-    'rate_hz': 'nominal sample rate (Hz); 0 = estimated from the stamps',
-    'qos_depth': 'history depth of the wrench subscription (>= 1000 for 2.5 kHz)',
-    'publish_partial': 'publish stances cut by the start or end of the stream (flagged)',
-}
 
 
 class Segmenter(GrfNode):
@@ -89,7 +52,7 @@ class Segmenter(GrfNode):
 
     def __init__(self):
         super().__init__('segmenter')
-        self.config = declare_config(self, SegmenterNodeConfig, DESCRIPTIONS)
+        self.config = declare_config(self, SegmenterNodeConfig)
         self.seg = StanceSegmenter(self.config.core(), rate_hz=self.config.rate_hz)
         self.pub = self.matched_publisher(Float64MultiArray, 'stance/window', stance_qos())
         self.sub = self.create_subscription(WrenchStamped, 'force_plate/wrench', self._on_wrench,

@@ -39,6 +39,8 @@ from grf_modal.modal_model import PARAM_NAMES
 from grf_modal.nodes.common import array_dims
 from grf_modal.nodes.common import array_msg
 from grf_modal.nodes.common import declare_config
+from grf_modal.params import check
+from grf_modal.params import param
 from grf_modal.nodes.common import GrfNode
 from grf_modal.nodes.common import run
 from grf_modal.nodes.common import SamplePlayer
@@ -54,56 +56,30 @@ PENDING_MAX = 200              # stances kept waiting for their other half (wind
 
 @dataclass(frozen=True)
 class SimulatorConfig:
-    mode: str = 'compare'
-    model: str = 'lpm3_soft'
-    fit: bool = False
-    body_mass_kg: float = 75.08
-    step_frequency_hz: float = 2.8
-    sample_rate_hz: float = 1000.0
-    n_steps: int = 20
-    noise_N: float = 0.0
-    seed: int = 0
-    rate: float = 1.0
-    frame_id: str = 'force_plate'
-    wait_for_subscribers: int = 0
-    qos_depth: int = 1000
+    mode: str = param('compare', "'compare': an LPM beside each measured stance; 'runner': a "
+                      'synthetic stream', choices=('compare', 'runner'))
+    model: str = param('lpm3_soft', "LPM of the catalogue (grf-modal models lists them), or "
+                       "'identified': the two-mass LPM identified from each stance's modes",
+                       choices=(*sorted(MODELS), IDENTIFIED))
+    fit: bool = param(False, "compare mode: fit the model's free parameters to each stance")
+    body_mass_kg: float = param(75.08, 'runner body mass for fitted models', 'kg', gt=0)
+    step_frequency_hz: float = param(2.8, 'runner mode: steps per second', 'Hz', gt=0)
+    sample_rate_hz: float = param(1000.0, 'runner mode: force-plate sample rate', 'Hz', gt=0)
+    n_steps: int = param(20, 'runner mode: number of stances to publish', min=1)
+    noise_N: float = param(0.0, 'runner mode: white noise SD added to every sample', 'N',
+                           min=0)
+    seed: int = param(0, 'runner mode: noise seed')
+    rate: float = param(1.0, 'runner mode: speed factor (1 = real time)', min=0)
+    frame_id: str = param('force_plate', 'header.frame_id of published wrenches')
+    wait_for_subscribers: int = param(0, 'runner mode: wait for this many subscriptions '
+                                      'first', min=0)
+    qos_depth: int = param(1000, 'history depth of the reliable wrench publishers', min=1)
 
     def validate(self) -> SimulatorConfig:
-        if self.mode not in ('compare', 'runner'):
-            raise ConfigError(f"mode must be 'compare' or 'runner', got {self.mode!r}")
-        if self.model not in MODELS and self.model != IDENTIFIED:
-            raise ConfigError(f"model must be one of {', '.join(sorted(MODELS))} or "
-                              f"{IDENTIFIED!r}, got {self.model!r}")
+        check(self)
         if self.model == IDENTIFIED and (self.mode != 'compare' or self.fit):
             raise ConfigError(f"model {IDENTIFIED!r} is for compare mode without fit")
-        for name in ('body_mass_kg', 'step_frequency_hz', 'sample_rate_hz'):
-            if not getattr(self, name) > 0:
-                raise ConfigError(f'{name} must be > 0, got {getattr(self, name)}')
-        if self.n_steps < 1:
-            raise ConfigError(f'n_steps must be >= 1, got {self.n_steps}')
-        if self.noise_N < 0:
-            raise ConfigError(f'noise_N must be >= 0, got {self.noise_N}')
-        if not self.rate >= 0:
-            raise ConfigError(f'rate must be >= 0, got {self.rate}')
         return self
-
-
-DESCRIPTIONS = {
-    'mode': "'compare' (LPM beside each measured stance) or 'runner' (synthetic stream)",
-    'model': "LPM of the catalogue (grf-modal models lists them), or 'identified': the "
-             "two-mass LPM identified from each stance's modes",
-    'fit': "compare mode: fit the model's free parameters to each stance",
-    'body_mass_kg': 'runner body mass for fitted models (kg)',
-    'step_frequency_hz': 'runner mode: steps per second (Hz)',
-    'sample_rate_hz': 'runner mode: force-plate sample rate (Hz)',
-    'n_steps': 'runner mode: number of stances to publish',
-    'noise_N': 'runner mode: white noise SD added to every sample (N)',
-    'seed': 'runner mode: noise seed',
-    'rate': 'runner mode: speed factor (1 = real time)',
-    'frame_id': 'header.frame_id of published wrenches',
-    'wait_for_subscribers': 'runner mode: wait for this many subscriptions first',
-    'qos_depth': 'history depth of the reliable wrench publishers',
-}
 
 
 class Simulator(GrfNode):
@@ -111,7 +87,7 @@ class Simulator(GrfNode):
 
     def __init__(self):
         super().__init__('simulator')
-        self.config = cfg = declare_config(self, SimulatorConfig, DESCRIPTIONS)
+        self.config = cfg = declare_config(self, SimulatorConfig)
         self.model = get_model(cfg.model) if cfg.model != IDENTIFIED else None
         if cfg.mode == 'runner':
             self._start_runner()

@@ -1,12 +1,14 @@
-"""config/<node>.yaml from each node's config dataclass and descriptions, so that the three
-never disagree (test_config.py checks the files; `python -m grf_modal.ros.config_yaml`
-rewrites them)."""
+"""config/<node>.yaml from each node's config dataclass (its fields' schema: description,
+unit, rule), so that the two never disagree (test_config.py checks the files;
+`python -m grf_modal.ros.config_yaml` rewrites them)."""
 from __future__ import annotations
 
 from dataclasses import fields
 import importlib
 from pathlib import Path
 import sys
+
+from grf_modal.params import describe
 
 NODES = {'player': 'PlayerConfig', 'segmenter': 'SegmenterNodeConfig',
          'decomposer': 'DecomposerConfig', 'simulator': 'SimulatorConfig',
@@ -26,11 +28,11 @@ def _value(v) -> str:
 def render(node: str) -> str:
     """The parameter file of node: every field, its default and its description."""
     module = importlib.import_module(f'grf_modal.nodes.{node}')
-    cls, descriptions = getattr(module, NODES[node]), module.DESCRIPTIONS
+    cls = getattr(module, NODES[node])
     defaults = cls()
     lines = [f'# Parameters of the {node} node (ros2 run grf_modal {node} --ros-args '
              f'--params-file config/{node}.yaml)', f'{node}:', '  ros__parameters:']
-    lines += [f'    {f.name}: {_value(getattr(defaults, f.name))}  # {descriptions[f.name]}'
+    lines += [f'    {f.name}: {_value(getattr(defaults, f.name))}  # {describe(f)}'
               for f in fields(cls)]
     return '\n'.join(lines) + '\n'
 
