@@ -172,3 +172,43 @@ def test_bag_info_counts_a_cut_bag_from_its_records(tmp_path):
     assert out.returncode == 0
     assert 'force_plate/wrench' in out.stdout and 'truncated record' in out.stderr
     assert len(out.stderr.strip().splitlines()) == 1
+
+
+def run_on_a_terminal(args, timeout=120):
+    """(exit code, what the command wrote to stderr) with stderr a pseudo-terminal."""
+    import fcntl
+    import pty
+    import struct
+    import termios
+    master, slave = pty.openpty()
+    fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack('HHHH', 40, 160, 0, 0))  # 160 columns
+    proc = subprocess.Popen([sys.executable, '-m', 'grf_modal.cli', *map(str, args)],
+                            stdout=subprocess.DEVNULL, stderr=slave)
+    os.close(slave)
+    chunks = []
+    while True:
+        try:
+            data = os.read(master, 4096)
+        except OSError:                       # the other end closed
+            break
+        if not data:
+            break
+        chunks.append(data)
+    os.close(master)
+    return proc.wait(timeout=timeout), b''.join(chunks).decode(errors='replace')
+
+
+def test_a_terminal_shows_a_progress_bar_with_the_stances_found(three_minutes):
+    code, err = run_on_a_terminal(['fit', '--json', '--prior', 'none', three_minutes])
+    assert code == 0, err
+    counts = [int(n) for n in __import__('re').findall(r'(\d+) stances found', err)]
+    assert len(counts) >= 2 and counts == sorted(counts) and counts[-1] > 500
+    assert '100%' in err
+
+
+def test_batch_shows_a_progress_bar_of_recordings(tmp_path):
+    code, err = run_on_a_terminal(['batch', ROOT / 'test' / 'data' / 'treadmill_3s.csv',
+                                   ROOT / 'bags' / 'sample_treadmill_3s',
+                                   '--out', tmp_path / 'o'])
+    assert code == 0, err
+    assert '2/2' in err and '18 stances' in err
