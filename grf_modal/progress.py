@@ -12,13 +12,15 @@ class Progress:
     def __init__(self, stream, passes: int = 1, label: str = ''):
         from tqdm import tqdm
         self.stream, self.passes = stream, passes
-        self.bar = tqdm(total=100.0, file=sys.stderr, desc=label, leave=True,
-                        bar_format='{desc} {percentage:3.0f}%|{bar}| {postfix} [{elapsed}]')
+        self.label = label
+        self.bar = tqdm(total=100.0, file=sys.stderr, leave=True,
+                        bar_format='{percentage:3.0f}%|{bar}| {desc} [{elapsed}]')
 
     def __call__(self, found: int, fitted: int, total: int | None) -> None:
         share = fitted / total if total else self.stream.fraction() / self.passes
         self.bar.n = round(100.0 * min(share, 1.0), 1)
-        self.bar.set_postfix_str(f'{found} stances found, {fitted} fits', refresh=False)
+        self.bar.set_description_str(f'{self.label}{found} stances found, {fitted} fits',
+                                     refresh=False)
         self.bar.refresh() if self.bar.n >= 100.0 else self.bar.update(0)
 
     def close(self) -> None:
