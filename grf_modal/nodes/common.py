@@ -313,21 +313,24 @@ class Pacer:
 
 
 class SamplePlayer:
-    """Force-plate samples (t s, fz N) published on pub as WrenchStamped CDR bytes at their own
-    timing (a Pacer polled by a TICK_S timer: every sample due per tick), for the player and
-    the simulator's runner mode."""
+    """Force-plate samples published on pub as WrenchStamped CDR bytes at their own timing (a
+    StreamPacer polled by a TICK_S timer: every sample due per tick), read one ahead from
+    make() -- an iterable of (t s, fz N) -- so a recording of any length plays in bounded
+    memory; for the player and the simulator's runner mode."""
 
-    def __init__(self, node, pub, t, fz, rate: float, frame_id: str,
+    def __init__(self, node, pub, make, rate: float, frame_id: str,
                  start_delay_s: float = 0.0):
-        self.node, self.pub, self.t, self.fz, self.frame_id = node, pub, t, fz, frame_id
-        self.pacer = Pacer(t, rate, start_delay_s)
+        self.node, self.pub, self.frame_id = node, pub, frame_id
+        self.pacer = StreamPacer(lambda: ((t, (t, f)) for t, f in make()), rate,
+                                 start_delay_s=start_delay_s)
         self.started = time.monotonic()
+        self.published = 0
 
     def publish_due(self, offset_s: float = 0.0) -> None:
         """Publish the samples due now, stamped t + offset_s."""
-        for i in self.pacer.due():
-            self.pub.publish(pack(to_ns(self.t[i] + offset_s), float(self.fz[i]),
-                                  self.frame_id))
+        for t, f in self.pacer.due():
+            self.pub.publish(pack(to_ns(t + offset_s), float(f), self.frame_id))
+            self.published += 1
             self.node.diagnostics.count('samples_out')
 
     @property
@@ -340,9 +343,10 @@ class SamplePlayer:
         if self.node.finished.done():
             return
         elapsed = time.monotonic() - self.started
-        self.node.diagnostics.counters['achieved_rate_hz'] = self.t.size / max(elapsed, 1e-9)
+        self.node.diagnostics.counters['achieved_rate_hz'] = self.published / max(elapsed,
+                                                                                  1e-9)
         self.node.wait_acked([self.pub], 5.0)
-        self.node.finish(f'{what}, {self.t.size} samples in {elapsed:.2f} s')
+        self.node.finish(f'{what}, {self.published} samples in {elapsed:.2f} s')
 
 
 class StreamPacer:
@@ -351,21 +355,23 @@ class StreamPacer:
     stream. make() gives a fresh iterable (again on restart). rate 0 releases as fast as the
     caller takes them, at most burst per call."""
 
-    def __init__(self, make, rate: float, burst: int = 5000):
+    def __init__(self, make, rate: float, burst: int = 5000, start_delay_s: float = 0.0):
         self.make, self.rate, self.burst = make, rate, burst
-        self.restart()
+        self.restart(start_delay_s)
 
-    def restart(self) -> None:
+    def restart(self, start_delay_s: float = 0.0) -> None:
         self._items = iter(self.make())
         self._head = next(self._items, None)
         self._first = self._head[0] if self._head is not None else 0.0
-        self._t0 = time.monotonic()
+        self._t0 = time.monotonic() + start_delay_s
         self.released = 0
 
     def due(self):
         """The items due now, in order (advances as they are taken)."""
-        limit = (time.monotonic() - self._t0) * self.rate + self._first if self.rate > 0 \
-            else math.inf
+        now = time.monotonic() - self._t0
+        if now < 0:
+            return
+        limit = now * self.rate + self._first if self.rate > 0 else math.inf
         n = 0
         while self._head is not None and self._head[0] <= limit and (
                 self.rate > 0 or n < self.burst):

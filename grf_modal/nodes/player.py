@@ -1,7 +1,8 @@
 """player: publish a force-plate recording as force_plate/wrench (WrenchStamped), in real time.
 
 header.stamp = the data's own time + start_offset_s; force in N, z up, frame force_plate.
-One player per plate of a multi-plate recording (plate parameter), each in its own namespace
+The file is read as it plays (bounded memory for any length). One player per plate of a
+multi-plate recording (plate parameter), each in its own namespace
 (-r __ns:=/plate1), feeds one pipeline per plate.
 Samples are released by the clock from a 500 Hz timer (every sample due is published in the
 tick), which holds 2.5 kHz where one message per timer tick cannot.
@@ -9,15 +10,17 @@ tick), which holds 2.5 kHz where one message per timer tick cannot.
 from __future__ import annotations
 
 from dataclasses import dataclass
+import math
 import sys
 
 from geometry_msgs.msg import WrenchStamped
+import numpy as np
 
 from grf_modal.errors import ConfigError
 from grf_modal.errors import GrfModalError
 from grf_modal.io.recording import default_recording_path
+from grf_modal.io.recording import open_recording
 from grf_modal.io.recording import plate_options
-from grf_modal.io.recording import read_recording
 from grf_modal.nodes.common import declare_config
 from grf_modal.params import check
 from grf_modal.params import param
@@ -61,32 +64,52 @@ class Player(GrfNode):
     def __init__(self):
         super().__init__('player')
         self.config = cfg = declare_config(self, PlayerConfig)
-        try:
-            path = cfg.file or str(default_recording_path())
-            self.rec = read_recording(path, **plate_options(path, cfg.plate))
-        except GrfModalError as exc:
-            raise ConfigError(f'file: {exc}') from None
-        for warning in self.rec.warnings:
-            self.diagnostics.count('reader_warnings')
-            self.get_logger().warning(warning)
+        try:                    # the first block now: a file that cannot be read fails here
+            self.path = cfg.file or str(default_recording_path())
+            stream = self._open()
+            first = next(iter(stream))
+        except (GrfModalError, StopIteration) as exc:
+            raise ConfigError(f'file: {exc or "no samples"}') from None
+        rate = 1.0 / float(np.median(np.diff(first.t))) if first.t.size > 1 else float('nan')
         self.pub = self.create_publisher(WrenchStamped, 'force_plate/wrench',
                                          stream_qos(cfg.qos_depth))
-        self.get_logger().info(
-            f'playing {path}: {self.rec.t.size} samples at {self.rec.rate_hz:.1f} Hz, '
-            f'rate x{cfg.rate:g}, loop={cfg.loop}')
+        self.get_logger().info(f'playing {self.path} (read as it plays): {rate:.1f} Hz, '
+                               f'rate x{cfg.rate:g}, loop={cfg.loop}')
         self.wait_for_subscriptions([self.pub], cfg.wait_for_subscribers, cfg.wait_timeout_s)
-        self.samples = SamplePlayer(self, self.pub, self.rec.t, self.rec.fz, cfg.rate,
-                                    cfg.frame_id, cfg.start_delay_s)
-        self._lap = 0
-        self._lap_s = self.rec.duration_s + 1.0 / self.rec.rate_hz
+        self._lap, self._lap_s, self._span = 0, 0.0, [math.inf, -math.inf, 0]
+        self.samples = SamplePlayer(self, self.pub, self._samples, cfg.rate, cfg.frame_id,
+                                    cfg.start_delay_s)
         self.timer = self.create_timer(TICK_S, self._tick)
+
+    def _open(self):
+        return open_recording(self.path, **plate_options(self.path, self.config.plate))
+
+    def _samples(self):
+        """(t, fz) of one pass over the recording, block by block; its warnings logged and
+        counted at the end of the pass, its span kept for the next lap's stamps."""
+        stream = self._open()
+        first, last, n = math.inf, -math.inf, 0
+        try:
+            for block in stream:
+                first, last, n = min(first, block.t[0]), block.t[-1], n + block.t.size
+                yield from zip(block.t.tolist(), block.fz.tolist())
+        except GrfModalError as exc:            # a file that changed or broke while playing
+            self.diagnostics.reject('read_error', str(exc))
+        if self._lap == 0:
+            for warning in stream.warnings:
+                self.diagnostics.count('reader_warnings')
+                self.get_logger().warning(warning)
+        self._span = [first, last, n]
 
     def _tick(self):
         cfg = self.config
-        self.samples.publish_due(cfg.start_offset_s + self._lap * self._lap_s)
+        self.samples.publish_due(cfg.start_offset_s + self._lap_s)
         if self.samples.done:
             if cfg.loop:
+                first, last, n = self._span
+                period = (last - first) / max(n - 1, 1)
                 self._lap += 1
+                self._lap_s += last - first + period      # stamps go on increasing
                 self.samples.pacer.restart()
             elif cfg.exit_at_end:
                 self.samples.finish('finished')

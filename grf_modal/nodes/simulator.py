@@ -114,7 +114,8 @@ class Simulator(GrfNode):
         self.pub = self.create_publisher(WrenchStamped, 'force_plate/wrench',
                                          stream_qos(cfg.qos_depth))
         self.wait_for_subscriptions([self.pub], cfg.wait_for_subscribers, 15.0)
-        self.samples = SamplePlayer(self, self.pub, self.t, self.f, cfg.rate, cfg.frame_id)
+        self.samples = SamplePlayer(self, self.pub, lambda: zip(self.t.tolist(), self.f.tolist()),
+                                    cfg.rate, cfg.frame_id)
         self.diagnostics.counters['stances_simulated'] = self.n_stances
         self.create_timer(TICK_S, self._tick)
 
