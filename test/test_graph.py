@@ -261,3 +261,26 @@ def test_two_plates_run_two_namespaced_pipelines_in_one_domain(tmp_path, treadmi
         np.testing.assert_allclose(sorted(f['touchdown_s'] for f in fields), expected,
                                    atol=2e-3)
         assert {f['foot'] for f in fields} == {k}
+
+
+def test_a_looping_player_keeps_its_stamps_increasing_by_one_sample_across_laps(tmp_path):
+    """loop:=true on the 3.2 s file at 4x: the second lap's first stamp is the first lap's
+    last one plus one sample period (the file is re-read lap by lap)."""
+    g = Graph(tmp_path)
+    bag = tmp_path / 'bag'
+    try:
+        g.start('recorder', f'output:={bag}', 'topics:=["force_plate/wrench"]')
+        wait_graph(g.env, {'/force_plate/wrench': 1})
+        g.start('player', f'file:={ROOT / "test" / "data" / "treadmill_3s.csv"}', 'loop:=true',
+                'rate:=4.0', 'wait_for_subscribers:=1')
+        g.wait_for_log('player', 'playing', timeout=30)
+        time.sleep(2.5)           # a loop never ends: ~10 s of data at 4x, more than two laps
+        assert g.stop('player') == 0, g.log('player')
+        assert g.stop('recorder', sig=signal.SIGTERM) == 0, g.log('recorder')
+    finally:
+        g.close()
+    stamps = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
+                       for m in read_bag(bag)['/force_plate/wrench']])
+    steps = np.diff(stamps)
+    assert stamps.size > 3200 and np.all(steps > 0)
+    np.testing.assert_allclose(steps, 0.001, atol=2e-6)
