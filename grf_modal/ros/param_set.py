@@ -29,27 +29,35 @@ def parameter_value(text: str) -> ParameterValue:
     return pv
 
 
-def main(argv=None) -> int:
-    node_name, name, text = (argv or sys.argv[1:])[:3]
+def call(node_name: str, srv_type, service: str, request):
+    """The response of a running node's parameter service (the ROS CLI's way), or None after
+    saying on stderr why there is none (no service, no answer within 10 s)."""
     rclpy.init()
-    node = rclpy.create_node('grf_modal_param_set')
+    node = rclpy.create_node('grf_modal_param_client')
     try:
-        client = node.create_client(SetParameters, f'{node_name}/set_parameters')
+        client = node.create_client(srv_type, f'{node_name}/{service}')
         if not client.wait_for_service(timeout_sec=10.0):
             print(f'{node_name}: no parameter service', file=sys.stderr)
-            return 2
-        future = client.call_async(SetParameters.Request(
-            parameters=[Parameter(name=name, value=parameter_value(text))]))
+            return None
+        future = client.call_async(request)
         rclpy.spin_until_future_complete(node, future, timeout_sec=10.0)
         if future.result() is None:
             print(f'{node_name}: no answer', file=sys.stderr)
-            return 2
-        result = future.result().results[0]
-        print('accepted' if result.successful else f'refused: {result.reason}')
-        return 0 if result.successful else 1
+        return future.result()
     finally:
         node.destroy_node()
         rclpy.try_shutdown()
+
+
+def main(argv=None) -> int:
+    node_name, name, text = (argv or sys.argv[1:])[:3]
+    response = call(node_name, SetParameters, 'set_parameters', SetParameters.Request(
+        parameters=[Parameter(name=name, value=parameter_value(text))]))
+    if response is None:
+        return 2
+    result = response.results[0]
+    print('accepted' if result.successful else f'refused: {result.reason}')
+    return 0 if result.successful else 1
 
 
 if __name__ == '__main__':
