@@ -14,7 +14,7 @@ so every fit is a separable least-squares problem (variable projection, Golub & 
 decay rates and angular frequencies are nonlinear unknowns; for each trial of those the linear
 coefficients are the least-squares solution. Starts come from screens of the projected cost over
 grids of the nonlinear parameters; a Levenberg-Marquardt compiled with numba
-(grf_modal.varpro) runs the multi-start, and ``scipy.optimize.least_squares`` (MINPACK LM,
+(grf_modal.varpro) runs the multi-start, and MINPACK's LM (``scipy.optimize.leastsq``,
 Kaufman's analytic Jacobian of the projected residual) has the last word on the joint fit.
 
 Degeneracy: E1 and E2 enter the total only as their sum, so the joint model has 11 identifiable
@@ -32,7 +32,7 @@ import time
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import least_squares
+from scipy.optimize import leastsq
 from scipy.signal import find_peaks
 
 from grf_modal import varpro
@@ -180,7 +180,7 @@ class FitResult:
 
 class _Projection:
     """Residual, Kaufman Jacobian (n, p) and coefficients of the projected problem, for
-    scipy.optimize.least_squares; the last theta's values are cached (MINPACK asks for the
+    MINPACK's LM; the last theta's values are cached (MINPACK asks for the
     Jacobian at the point it has just evaluated)."""
 
     def __init__(self, t, dt, y, kinds):
@@ -229,7 +229,7 @@ def _inside(theta, lower, upper, margin):
 
 
 def _polish(t, dt, y, kinds, theta0, lower, upper, max_nfev, prior=None):
-    """scipy.optimize.least_squares (MINPACK LM, Kaufman Jacobian) from theta0, the final word
+    """MINPACK's LM (scipy.optimize.leastsq, Kaufman Jacobian) from theta0, the final word
     on the joint fit, with the prior residuals w (theta - mu) appended: returns (theta, coef,
     cost, nfev, converged)."""
     prob = _Projection(t, dt, y, kinds)
@@ -244,12 +244,14 @@ def _polish(t, dt, y, kinds, theta0, lower, upper, max_nfev, prior=None):
         return np.vstack([prob.jacobian(box.to_external(u)) * box.scale(u),
                           np.diag(w * box.scale(u))])
     # Start inside the box: on a bound the transform's slope is zero and LM cannot move.
-    sol = least_squares(residual, box.to_internal(_inside(theta0, lower, upper, 1e-6)),
-                        jac=jacobian,
-                        method='lm', x_scale='jac', max_nfev=max_nfev,
-                        ftol=TOL, xtol=TOL, gtol=TOL)
-    theta = box.to_external(sol.x)
-    return theta, prob.coefficients(theta), 2.0 * sol.cost, sol.nfev, sol.status > 0
+    # MINPACK's lmder through leastsq: what least_squares(method='lm', x_scale='jac') calls,
+    # without its per-evaluation wrapping (~0.3 ms a polish).
+    x, _, info, _, ier = leastsq(residual, box.to_internal(_inside(theta0, lower, upper, 1e-6)),
+                                 Dfun=jacobian, full_output=True, ftol=TOL, xtol=TOL,
+                                 gtol=TOL, maxfev=max_nfev, factor=100.0)
+    theta = box.to_external(x)
+    f = info['fvec']
+    return theta, prob.coefficients(theta), float(f @ f), info['nfev'], ier in (1, 2, 3, 4)
 
 
 def _lm(t, dt, y, kinds, theta0, lower, upper, budget, prior=None):
@@ -429,7 +431,7 @@ def _params(th, coef, e2) -> ModalParams:
 def _joint_free(t, dt, f, stage, stage_ok, stage_nfev, max_nfev,
                 probe_nfev=PROBE_NFEV) -> FreeFit:
     """Two-phase multi-start (every start gets probe_nfev evaluations, the best runs on to
-    convergence: most starts lead to the same basin), then least_squares from the best: the
+    convergence: most starts lead to the same basin), then MINPACK's LM from the best: the
     free fit. Ambiguous when the best materially different run, taken to convergence, fits
     within AMBIGUOUS_PTS of the free fit's NRMSE."""
     lo, hi = _joint_bounds(stage.w1, stage.w2)
@@ -453,7 +455,7 @@ def _joint_free(t, dt, f, stage, stage_ok, stage_nfev, max_nfev,
 def _joint_prior(t, dt, f, free: FreeFit, prior: Prior, max_nfev, probe_nfev=PROBE_NFEV):
     """With a prior, a multi-start of the augmented cost from the free fit, the consensus and
     the two best materially different free runs, in the box split at the consensus
-    frequencies, polished by least_squares. Returns (params, evaluations, converged)."""
+    frequencies, polished by MINPACK's LM. Returns (params, evaluations, converged)."""
     lo, hi = _joint_bounds(prior.mu[1], prior.mu[3])
     pri = (prior.mu, prior.weights(free.rss))
     starts = np.vstack([free.theta, prior.mu, *free.others])
