@@ -58,13 +58,6 @@ class Table:
         self._cols = {k: array('d') for k in NUMERIC}
         self._ok = array('b')
 
-    @classmethod
-    def of(cls, rows) -> Table:
-        table = cls()
-        for r in rows:
-            table.add(r)
-        return table
-
     def add(self, row: dict) -> None:
         for k, col in self._cols.items():
             v = row.get(k)

@@ -12,7 +12,7 @@ import yaml
 
 from grf_modal.errors import BagError
 from grf_modal.io.bag_reader import iter_raw
-from grf_modal.io.bag_reader import read_raw
+from grf_modal.io.bag_reader import RawBag
 from grf_modal.io.bag_reader import read_wrench_bag
 from grf_modal.io.bag_repair import repair_bag
 from grf_modal.io.bag_writer import BagWriter
@@ -25,6 +25,12 @@ Header = STORE.types['std_msgs/msg/Header']
 Time = STORE.types['builtin_interfaces/msg/Time']
 Vec = STORE.types['geometry_msgs/msg/Vector3']
 WrenchT = STORE.types['geometry_msgs/msg/Wrench']
+
+
+def read_raw(path):
+    """(every record of the bag, its warnings)."""
+    bag = RawBag(path)
+    return list(bag), bag.warnings
 
 
 def cdr_wrench(i: int) -> bytes:

@@ -124,13 +124,6 @@ class RawBag:
                 yield known[0], known[1], m.log_time, m.data
 
 
-def read_raw(path, topics=None) -> tuple[list, list[str]]:
-    """(every record of RawBag(path, topics), its warnings)."""
-    bag = RawBag(path, topics)
-    records = list(bag)
-    return records, list(bag.warnings)
-
-
 REORDER = 4096       # messages held to put header stamps in order (a recorder's jitter)
 
 

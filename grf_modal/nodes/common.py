@@ -14,7 +14,6 @@ import time
 from diagnostic_msgs.msg import DiagnosticArray
 from diagnostic_msgs.msg import DiagnosticStatus
 from diagnostic_msgs.msg import KeyValue
-import numpy as np
 from rcl_interfaces.msg import FloatingPointRange
 from rcl_interfaces.msg import IntegerRange
 from rcl_interfaces.msg import ParameterDescriptor
@@ -87,7 +86,8 @@ def declare_config(node, cls):
             node.declare_parameter(f.name, getattr(defaults, f.name),
                                    descriptor(f, getattr(defaults, f.name)))
         except InvalidParameterValueException as exc:
-            _raise_rule(cls, f, exc)
+            # rclpy's own exception names neither the parameter's rule nor its value
+            raise ConfigError(f'{f.name} must be {rule_text(f)} ({exc})') from None
 
     def current():
         return cls(**{f.name: _coerce(cls, f.name, node.get_parameter(f.name).value)
@@ -127,12 +127,6 @@ def descriptor(f, default) -> ParameterDescriptor:
         low, high = (int(v) if math.isfinite(v) else INT64[v > 0] for v in limits)
         d.integer_range = [IntegerRange(from_value=low, to_value=high, step=1)]
     return d
-
-
-def _raise_rule(cls, f, exc):
-    """A value given at start-up that breaks the descriptor's range: ConfigError with the
-    field's rule (rclpy's own exception names neither)."""
-    raise ConfigError(f'{f.name} must be {rule_text(f)} ({exc})') from None
 
 
 def _coerce(cls, name, value):
@@ -277,39 +271,6 @@ class Diagnostics:
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = self.node.get_clock().now().to_msg()
         self._pub.publish(msg)
-
-
-class Pacer:
-    """Release items at their times (s from the first) scaled by 1/rate on the monotonic clock;
-    rate 0 releases everything at once. Polled from a ~500 Hz timer: publish all that is due."""
-
-    def __init__(self, times_s, rate: float, start_delay_s: float = 0.0):
-        self.times = np.asarray(times_s, dtype=float) - float(times_s[0]) if len(times_s) else \
-            np.zeros(0)
-        self.rate = rate
-        self.next = 0
-        self._t0 = time.monotonic() + start_delay_s
-
-    def restart(self) -> None:
-        self.next = 0
-        self._t0 = time.monotonic()
-
-    def due(self) -> range:
-        """Indices due now (advances)."""
-        now = time.monotonic() - self._t0
-        if now < 0:
-            return range(self.next, self.next)
-        if self.rate <= 0:
-            end = self.times.size
-        else:
-            end = int(np.searchsorted(self.times, now * self.rate, side='right'))
-        out = range(self.next, end)
-        self.next = end
-        return out
-
-    @property
-    def done(self) -> bool:
-        return self.next >= self.times.size
 
 
 class SamplePlayer:
