@@ -125,9 +125,8 @@ def analyse_stream(blocks, *, config: SegmenterConfig | None = None, method: str
             s, free = item if second_pass else (item, None)
             if not s.complete:
                 return None
-            if second_pass:
-                options.update(prior=priors.get(s.foot), free=free)
-            return (s.t, s.fz, {'method': method, 'modes': modes, **options})
+            extra = {'prior': priors.get(s.foot), 'free': free} if second_pass else {}
+            return (s.t, s.fz, {'method': method, 'modes': modes, **options, **extra})
         return make
 
     priors: dict = {}

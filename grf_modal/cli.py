@@ -142,34 +142,34 @@ def stream_rows(rows, output_for, *, empty_error=None, keep=None):
     accepts: rows before it wait, so a run with none writes nothing and raises empty_error()).
     Ctrl-C is taken between stances; on it or an error the output is closed validly, saying
     so, and the exception re-raised."""
+    from grf_modal.io.results import ended_by
     out, waiting = None, []
+
+    def opened():
+        nonlocal out
+        out = output_for()
+        for w in waiting:
+            out.write(w)
+        waiting.clear()
+
     try:
         with DeferredInterrupt():
             for row in rows:
                 if out is None and (keep is None or keep(row)):
-                    out = output_for()
-                    for w in waiting:
-                        out.write(w)
-                    waiting = []
+                    opened()
                 if out is None:
                     waiting.append(row)
                 else:
                     out.write(row)
                 interrupt.check()
-    except KeyboardInterrupt:
+    except BaseException as exc:
         if out is not None:
-            out.close(interrupted=True)
-        raise
-    except Exception as exc:
-        if out is not None:
-            out.close(error=str(exc))
+            out.close(**ended_by(exc))
         raise
     if out is None:
         if empty_error is not None:
             raise empty_error()
-        out = output_for()
-        for w in waiting:
-            out.write(w)
+        opened()
     out.close()
 
 

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from dataclasses import field
+from dataclasses import replace
 
 import numpy as np
 from numpy.typing import NDArray
@@ -154,6 +155,7 @@ def identify(params: ModalParams, modes_used: int = 0) -> TwoMassLPM:
     if not three:                                # s^4 + d s^3 + (A + L + q) s^2 + A d s + A q
         d = p[1]
         A = p[3] / d
+        _require(A > 0, 'the leg frequency k1/m1 would be negative')
         q = p[4] / A
         L = p[2] - A - q
         per_m2 = {'k1': L, 'k2': q, 'c2': d, 'k3': np.inf}
@@ -167,7 +169,6 @@ def identify(params: ModalParams, modes_used: int = 0) -> TwoMassLPM:
         q = p[5] / (A * b)
         L = s2 - q - A
         per_m2 = {'k1': L, 'k2': q, 'c2': r / b, 'k3': r}
-    _require(A > 0, 'the leg frequency k1/m1 would be negative')
     _require(per_m2['k1'] > 0, f'the mass ratio m1/m2 would be {per_m2["k1"] / A:.3g} '
                                '(not positive)')
     _require(per_m2['k2'] >= 0, f'the ground stiffness would be negative '
@@ -193,8 +194,7 @@ def _with_touchdown_state(model: TwoMassLPM, poles, beta) -> TwoMassLPM:
     y0 = y_p + phi[:, match] @ (beta / out)
     _require(np.max(np.abs(y0.imag)) <= 1e-6 * max(1e-9, np.max(np.abs(y0.real))),
              'the touchdown state would not be real')
-    return TwoMassLPM(model.kind, model.m1, model.m2, model.k1, model.k2, model.c2,
-                      model.k3, tuple(float(v) for v in y0.real))
+    return replace(model, y0=tuple(float(v) for v in y0.real))
 
 
 ROW_NAMES = ('id_model', *(f'id_{n}' for n in VALUE_NAMES), 'id_reason')

@@ -20,6 +20,7 @@ from grf_modal.interrupt import DeferredInterrupt
 from grf_modal.io.recording import open_recording
 from grf_modal.io.recording import read_recording
 from grf_modal.io.results import CsvRows
+from grf_modal.io.results import ended_by
 from grf_modal.io.results import JsonRows
 from grf_modal.lpm import fittable
 from grf_modal.lpm.network import GRAVITY
@@ -137,7 +138,7 @@ def write_report(path, out_dir, *, workers: int = 0, stance: int = -1,
                              progress=bar, prior=prior, modes=modes)
     paths = [out / 'stances.csv', out / 'stances.json', out / 'summary.json']
     table, fitted = Table(), Spool()
-    tail = {}
+    tail: dict = {}
     with paths[0].open('w', newline='') as fc, paths[1].open('w') as fj, fitted:
         csv_rows = CsvRows(fc, ROW_COLUMNS)
         json_rows = JsonRows(fj, {'source': str(path), 'method': method})
@@ -145,11 +146,8 @@ def write_report(path, out_dir, *, workers: int = 0, stance: int = -1,
             with DeferredInterrupt():
                 for r in results:
                     _add(r, csv_rows, json_rows, table, fitted)
-        except KeyboardInterrupt:
-            tail = {'interrupted': True}
-            raise
-        except Exception as exc:
-            tail = {'error': str(exc)}
+        except BaseException as exc:
+            tail = ended_by(exc)
             raise
         finally:
             json_rows.close(**tail)

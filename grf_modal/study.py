@@ -91,6 +91,24 @@ def _table(rows, schema):
     return pa.Table.from_pydict(cols, schema=schema)
 
 
+MISSING = 'missing-'           # key prefix of a recording that cannot be read to be hashed
+
+
+def summary_of(source: str, status: str = 'ok', error: str = '', **values) -> dict:
+    """A recording's summary, every column of files.csv (zeros until measured)."""
+    return {'source': source, 'file_key': '', 'status': status, 'error': error, 'stances': 0,
+            'fitted': 0, 'seconds': 0.0, 'attempts': 1, 'warnings': '', **values}
+
+
+def file_key(path: str) -> tuple[str, str]:
+    """(content_key(path), ''), or for a recording that cannot be read (a key from its name,
+    why not)."""
+    try:
+        return content_key(path), ''
+    except OSError as exc:
+        return MISSING + _path_hash(path), f'{path}: {exc.strerror or exc}'
+
+
 def analyse_file(path: str, out: str, options: dict, attempt: int = 1) -> dict:
     """Analyse one recording into out/stances/part-<key>.parquet and out/files/<key>.json
     (each written to a temporary name, then renamed: complete or absent); its summary.
@@ -99,14 +117,10 @@ def analyse_file(path: str, out: str, options: dict, attempt: int = 1) -> dict:
     import pyarrow.parquet as pq
     start = time.perf_counter()
     out_dir = Path(out)
-    summary = {'source': path, 'file_key': '', 'status': 'ok', 'error': '', 'stances': 0,
-               'fitted': 0, 'seconds': 0.0, 'attempts': attempt, 'warnings': ''}
-    try:
-        key = content_key(path)
-    except OSError as exc:
-        key = 'missing-' + _path_hash(path)
-        summary.update(status=STATUS_FILE_ERROR, error=f'{path}: {exc.strerror or exc}')
-    summary['file_key'] = key
+    key, unreadable = file_key(path)
+    summary = summary_of(path, file_key=key, attempts=attempt)
+    if unreadable:
+        summary.update(status=STATUS_FILE_ERROR, error=unreadable)
     part = out_dir / 'stances' / f'part-{key}.parquet'
     tmp = part.with_name(part.name + f'.{os.getpid()}.tmp')
     schema = _schema()
@@ -202,10 +216,8 @@ def _local(paths, out, options, workers, done):
                 elif attempt < 2:
                     todo.append((path, attempt + 1))
                 else:
-                    done({'source': path, 'file_key': '', 'status': DIED, 'attempts': attempt,
-                          'error': f'{path}: the worker process died twice (exit code '
-                          f'{proc.exitcode})', 'stances': 0, 'fitted': 0, 'seconds': 0.0,
-                          'warnings': ''})
+                    done(summary_of(path, DIED, f'{path}: the worker process died twice (exit '
+                                    f'code {proc.exitcode})', attempts=attempt))
     finally:
         for proc, _, _ in running.values():
             proc.terminate()
@@ -223,9 +235,8 @@ def _dask(paths, out, options, address, done):
                 done(future.result())
             except Exception as exc:       # KilledWorker and the like: the cluster's report
                 path = futures[future]
-                done({'source': path, 'file_key': '', 'status': DIED, 'attempts': 2,
-                      'error': f'{path}: {type(exc).__name__}: {exc}', 'stances': 0,
-                      'fitted': 0, 'seconds': 0.0, 'warnings': ''})
+                done(summary_of(path, DIED, f'{path}: {type(exc).__name__}: {exc}',
+                                attempts=2))
 
 
 def run_batch(inputs, out, *, options: dict, workers: int = 0, scheduler: str = '',
@@ -239,24 +250,24 @@ def run_batch(inputs, out, *, options: dict, workers: int = 0, scheduler: str = 
                             'or choose another directory')
     for sub in ('stances', 'files'):
         (out_dir / sub).mkdir(parents=True, exist_ok=True)
-    keyed = [(p, _key_or_none(p)) for p in expand(inputs)]
+    keyed = [(p, file_key(p)[0]) for p in expand(inputs)]
     have = set()
-    if resume:
+    if resume:                  # done before: not died, not a copy, not an unreadable name
         for f in (out_dir / 'files').glob('*.json'):
             summary = json.loads(f.read_text())
-            if summary['status'] not in (DIED, DUPLICATE):
+            if summary['status'] not in (DIED, DUPLICATE) and \
+                    not summary['file_key'].startswith(MISSING):
                 have.add(summary['file_key'])
     first: dict = {}
     for path, key in keyed:            # the same content twice: analysed once, said twice
-        if key is not None and key in first:
-            _write_json(out_dir / 'files' / f'dup-{_path_hash(path)}.json', {
-                'source': path, 'file_key': key, 'status': DUPLICATE, 'attempts': 1,
-                'error': f'{path}: the same content as {first[key]}', 'stances': 0,
-                'fitted': 0, 'seconds': 0.0, 'warnings': ''})
-        elif key is None or key not in have:
-            first.setdefault(key, path)
-    paths = [p for k, p in first.items()] + [p for p, k in keyed if k is None]
-    paths = list(dict.fromkeys(paths))
+        if key in first:
+            if not key.startswith(MISSING):
+                _write_json(out_dir / 'files' / f'dup-{_path_hash(path)}.json', summary_of(
+                    path, DUPLICATE, f'{path}: the same content as {first[key]}',
+                    file_key=key))
+        elif key not in have:
+            first[key] = path
+    paths = list(first.values())
     n_done = 0
     if progress:
         progress(None, 0, len(paths))
@@ -265,7 +276,7 @@ def run_batch(inputs, out, *, options: dict, workers: int = 0, scheduler: str = 
         nonlocal n_done
         n_done += 1
         if summary['status'] == DIED:        # recorded, and run again by --resume
-            key = _key_or_none(summary['source']) or 'missing-' + _path_hash(summary['source'])
+            key = file_key(summary['source'])[0]
             _write_json(out_dir / 'files' / f'{key}.json', {**summary, 'file_key': key})
         if progress:
             progress(summary, n_done, len(paths))
@@ -285,13 +296,6 @@ def _path_hash(path: str) -> str:
     return hashlib.sha256(path.encode()).hexdigest()[:12]
 
 
-def _key_or_none(path):
-    try:
-        return content_key(path)
-    except OSError:
-        return None
-
-
 def write_file_table(out_dir: Path) -> list[dict]:
     """out/files.csv and files.parquet from every recording's summary; the summaries, by
     source."""
@@ -300,8 +304,7 @@ def write_file_table(out_dir: Path) -> list[dict]:
     import pyarrow.parquet as pq
     rows = sorted((json.loads(f.read_text()) for f in (out_dir / 'files').glob('*.json')),
                   key=lambda s: s['source'])
-    names = ['source', 'file_key', 'status', 'error', 'stances', 'fitted', 'seconds',
-             'attempts', 'warnings']
+    names = list(summary_of(''))
     with (out_dir / 'files.csv').open('w', newline='') as fh:
         w = csv.DictWriter(fh, fieldnames=names, extrasaction='ignore')
         w.writeheader()

@@ -13,8 +13,8 @@ from grf_modal.errors import DataError
 from grf_modal.io.recording import Block
 from grf_modal.io.recording import Recording
 from grf_modal.io.recording import RecordingStream
-from grf_modal.io.text_rows import increasing
 from grf_modal.io.text_rows import RowReader
+from grf_modal.io.text_rows import recording_rows
 
 _SCALES = {'N': 1.0, 'kN': 1000.0}
 
@@ -37,7 +37,6 @@ def csv_blocks(stream, path, *, vertical: str = 'fz', column: str | None = None,
     refuses the file at the first."""
     path = Path(path)
     with path.open('rb') as fh:
-        stream.total = path.stat().st_size
         try:
             first = fh.readline().decode()
         except UnicodeDecodeError:
@@ -57,16 +56,10 @@ def csv_blocks(stream, path, *, vertical: str = 'fz', column: str | None = None,
         columns = [header.index('time_s'), i_fz] + [i for i, _ in extra.values()]
         scales = np.array([1.0, s_fz] + [s for _, s in extra.values()])
         rows = RowReader(fh, columns, first_line=2, delimiter=',', name=str(path), strict=strict)
-        n = 0
-        for data in increasing(rows, 'time_s'):
+        for data in recording_rows(stream, rows, 'time_s'):
             data = data * scales
-            stream.done = rows.bytes_read
             cols = dict(zip(extra, data[:, 2:].T))
-            n += data.shape[0]
             yield Block(data[:, 0], data[:, 1], cols.get('fx'), cols.get('fy'))
-        stream.warnings.extend(rows.warnings())
-    if not n:
-        raise DataError(f'{path}: no data rows')
 
 
 def read_csv(path, **options) -> Recording:

@@ -13,8 +13,8 @@ from grf_modal.errors import DataError
 from grf_modal.io.recording import Block
 from grf_modal.io.recording import Recording
 from grf_modal.io.recording import RecordingStream
-from grf_modal.io.text_rows import increasing
 from grf_modal.io.text_rows import RowReader
+from grf_modal.io.text_rows import recording_rows
 
 
 def mot_blocks(stream, path, *, column: str | None = None,
@@ -23,7 +23,6 @@ def mot_blocks(stream, path, *, column: str | None = None,
     skipped and reported in one warning line (strict=True refuses the file at the first)."""
     path = Path(path)
     with path.open('rb') as fh:
-        stream.total = path.stat().st_size
         head, lineno = [], 0
         for raw in fh:
             lineno += 1
@@ -50,14 +49,8 @@ def mot_blocks(stream, path, *, column: str | None = None,
         columns = [names.index('time')] + [names.index(n) for n in picked]
         rows = RowReader(fh, columns, first_line=lineno + 2, delimiter=None, name=str(path),
                          strict=strict)
-        n = 0
-        for data in increasing(rows, 'time'):
-            stream.done = rows.bytes_read
-            n += data.shape[0]
+        for data in recording_rows(stream, rows, 'time'):
             yield Block(data[:, 0], data[:, 1:].sum(axis=1) * scale)
-        stream.warnings.extend(rows.warnings())
-    if not n:
-        raise DataError(f'{path}: no data rows')
 
 
 def read_mot(path, **options) -> Recording:

@@ -18,6 +18,14 @@ def _nested(value) -> str:
     return json.dumps(value, indent=1).replace('\n', '\n ')
 
 
+def ended_by(exc: BaseException) -> dict:
+    """What an output closed early says of why: {'interrupted': True} after Ctrl-C, {'error':
+    the message} after an error."""
+    if isinstance(exc, KeyboardInterrupt):
+        return {'interrupted': True}
+    return {'error': str(exc)} if isinstance(exc, Exception) else {}
+
+
 class JsonRows:
     """{head..., key: [rows...], tail...} written row by row, laid out as json.dump(obj,
     indent=1) lays it out."""

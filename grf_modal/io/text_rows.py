@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import csv
 import io
+import os
 
 import numpy as np
 
@@ -100,6 +101,21 @@ class RowReader:
         if self.cut_line:
             out.append(f'{self.name}: the file ends mid-row (line {self.cut_line}, skipped)')
         return tuple(out)
+
+
+def recording_rows(stream, rows: RowReader, label: str):
+    """increasing(rows, label) for a RecordingStream's reader: its progress kept in
+    stream.done/total (bytes), the rows' warnings added to it at the end, and DataError when
+    the file has no data row."""
+    stream.total = os.fstat(rows.fh.fileno()).st_size
+    n = 0
+    for data in increasing(rows, label):
+        stream.done = rows.bytes_read
+        n += data.shape[0]
+        yield data
+    stream.warnings.extend(rows.warnings())
+    if not n:
+        raise DataError(f'{rows.name}: no data rows')
 
 
 def increasing(rows: RowReader, label: str):

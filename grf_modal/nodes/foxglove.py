@@ -24,6 +24,7 @@ from grf_modal.io.bag_writer import ros2msg_schema
 from grf_modal.io.codec import decode
 from grf_modal.io.codec import MODES_FIELDS
 from grf_modal.io.codec import status_name
+from grf_modal.io.results import finite
 from grf_modal.modal_model import ModalParams
 from grf_modal.modal_model import PARAM_NAMES
 from grf_modal.nodes.common import array_dims
@@ -76,8 +77,7 @@ def stance_values(m: dict) -> dict:
     out.update(identified_row(params, int(m['modes_used'])))
     for k in ('index', 'foot', 'modes_used'):
         out[k] = int(out[k])
-    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
-            for k, v in out.items()}
+    return finite(out)
 
 
 class Foxglove(GrfNode):
@@ -125,17 +125,15 @@ class Foxglove(GrfNode):
         self.channels[topic] = channel
         stance = topic.startswith('/stance/') or topic == '/lpm/comparison'
         qos = stance_qos() if stance else stream_qos(self.config.qos_depth)
-        holder = {}
 
         def on_message(data: bytes):
             now = time.time_ns()
-            for msg in (data, *queued(holder['sub'])):
+            for msg in (data, *queued(self.subs[topic])):
                 channel.log(msg, log_time=now)
                 self.diagnostics.count(f'forwarded[{topic}]')
                 if topic == '/stance/modes':
                     self._values(msg, now)
-        holder['sub'] = self.create_subscription(cls, topic, on_message, qos, raw=True)
-        self.subs[topic] = holder['sub']
+        self.subs[topic] = self.create_subscription(cls, topic, on_message, qos, raw=True)
 
     def _values(self, data: bytes, now: int):
         from rclpy.serialization import deserialize_message

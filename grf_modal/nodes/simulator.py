@@ -96,7 +96,10 @@ class Simulator(GrfNode):
                                                  stream_qos(cfg.qos_depth))
             self.cmp_pub = self.create_publisher(Float64MultiArray, 'lpm/comparison',
                                                  stance_qos())
-            self.windows, self.modal, self.modal_params = {}, {}, {}
+            # per stance index: the LPM's (touchdown, NRMSE) and the modal fit's NRMSE, paired
+            # by _compare; with model identified, windows and fits wait for each other
+            self.lpm_nrmse, self.modal = {}, {}
+            self.windows, self.modal_params = {}, {}
             self.create_subscription(Float64MultiArray, 'stance/window', self._on_window,
                                      stance_qos())
             self.create_subscription(Float64MultiArray, 'stance/modes', self._on_modes,
@@ -147,12 +150,14 @@ class Simulator(GrfNode):
             tl, fl = self.model.stance(w.rate_hz)
             lpm = np.interp(t, tl, fl, right=0.0)
         self._publish(w, lpm)
-        self.windows[index] = (w.touchdown_s, nrmse_pct(w.fz, lpm))
-        self._compare(index)
 
     def _publish(self, w, lpm):
+        """The LPM's GRF of stance w on lpm/wrench at its stamps, and its half of the
+        comparison."""
         for ti, fi in zip(w.t, lpm + w.offset_N):
             self.lpm_pub.publish(pack(to_ns(ti), float(fi), self.config.frame_id))
+        self.lpm_nrmse[w.index] = (w.touchdown_s, nrmse_pct(w.fz, lpm))
+        self._compare(w.index)
 
     def _identified(self, index):
         """The identified LPM of a stance whose window and modes have both arrived."""
@@ -167,8 +172,6 @@ class Simulator(GrfNode):
             self.diagnostics.reject('not_identifiable', f'stance {index}: {exc}')
             return
         self._publish(w, lpm)
-        self.windows[index] = (w.touchdown_s, nrmse_pct(w.fz, lpm))
-        self._compare(index)
 
     def _on_modes(self, msg):
         try:
@@ -192,14 +195,14 @@ class Simulator(GrfNode):
 
     def _trim(self):
         """Forget the oldest stances whose other half never came (bounded memory)."""
-        for pending in (self.windows, self.modal, self.modal_params):
+        for pending in (self.lpm_nrmse, self.modal, self.windows, self.modal_params):
             while len(pending) > PENDING_MAX:
                 pending.pop(min(pending))
 
     def _compare(self, index):
-        if index not in self.windows or index not in self.modal:
+        if index not in self.lpm_nrmse or index not in self.modal:
             return
-        touchdown, lpm_nrmse = self.windows.pop(index)
+        touchdown, lpm_nrmse = self.lpm_nrmse.pop(index)
         fields = dict(zip(COMPARISON_FIELDS,
                           (index, touchdown, lpm_nrmse, self.modal.pop(index))))
         self.cmp_pub.publish(array_msg(encode(fields)))
