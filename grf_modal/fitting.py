@@ -14,8 +14,9 @@ so every fit is a separable least-squares problem (variable projection, Golub & 
 decay rates and angular frequencies are nonlinear unknowns; for each trial of those the linear
 coefficients are the least-squares solution. Starts come from screens of the projected cost over
 grids of the nonlinear parameters; a Levenberg-Marquardt compiled with numba
-(grf_modal.varpro) runs the multi-start, and MINPACK's LM (``scipy.optimize.leastsq``,
-Kaufman's analytic Jacobian of the projected residual) has the last word on the joint fit.
+(grf_modal.varpro: MINPACK lmder's scaling and tests, Kaufman's analytic Jacobian of the
+projected residual) runs the multi-start, and a fresh run of it from the best start has the
+last word. Nothing of scipy is imported here: a process fitting one file starts faster.
 
 Degeneracy: E1 and E2 enter the total only as their sum, so the joint model has 11 identifiable
 parameters. The joint fit estimates the sum E = E1 + E2 as one linear coefficient and keeps E2 at
@@ -32,8 +33,6 @@ import time
 
 import numpy as np
 from numpy.typing import NDArray
-from scipy.optimize import leastsq
-from scipy.signal import find_peaks
 
 from grf_modal import varpro
 from grf_modal.fit_status import STATUS_ERROR
@@ -178,50 +177,6 @@ class FitResult:
 # 'exp' (nonlinear a; column e^{at}); a constant column is always appended. The numerics are
 # compiled in grf_modal.varpro; this module chooses starts, bounds and the order of the fits.
 
-class _Projection:
-    """Residual, Kaufman Jacobian (n, p) and coefficients of the projected problem, for
-    MINPACK's LM; the last theta's values are cached (MINPACK asks for the
-    Jacobian at the point it has just evaluated)."""
-
-    def __init__(self, t, dt, y, kinds):
-        self.args = (t, dt, y)
-        self.n_osc, self.n_exp = kinds.count('osc'), kinds.count('exp')
-        self._key = None
-
-    def _at(self, theta):
-        key = theta.tobytes()
-        if key != self._key:
-            self._value = varpro.residual_jacobian(*self.args, theta, self.n_osc, self.n_exp)
-            self._key = key
-        return self._value
-
-    def residual(self, theta):
-        return self._at(theta)[0]
-
-    def jacobian(self, theta):
-        return self._at(theta)[1].T
-
-    def coefficients(self, theta):
-        return self._at(theta)[2]
-
-
-class _Bounded:
-    """Box bounds by the MINUIT/lmfit sine transform, so MINPACK's unbounded LM can be used:
-    x = lo + (hi - lo) (sin u + 1) / 2."""
-
-    def __init__(self, lower, upper):
-        self.lo, self.half = lower, (upper - lower) / 2.0
-
-    def to_internal(self, x):
-        return np.arcsin(np.clip((x - self.lo) / self.half - 1.0, -1.0, 1.0))
-
-    def to_external(self, u):
-        return self.lo + self.half * (np.sin(u) + 1.0)
-
-    def scale(self, u):
-        return self.half * np.cos(u)
-
-
 def _inside(theta, lower, upper, margin):
     """theta moved at least margin * (upper - lower) inside the box."""
     gap = margin * (upper - lower)
@@ -229,29 +184,15 @@ def _inside(theta, lower, upper, margin):
 
 
 def _polish(t, dt, y, kinds, theta0, lower, upper, max_nfev, prior=None):
-    """MINPACK's LM (scipy.optimize.leastsq, Kaufman Jacobian) from theta0, the final word
-    on the joint fit, with the prior residuals w (theta - mu) appended: returns (theta, coef,
-    cost, nfev, converged)."""
-    prob = _Projection(t, dt, y, kinds)
-    box = _Bounded(lower, upper)
-    mu, w = prior or (np.zeros(lower.size), np.zeros(lower.size))
-
-    def residual(u):
-        theta = box.to_external(u)
-        return np.concatenate([prob.residual(theta), w * (theta - mu)])
-
-    def jacobian(u):
-        return np.vstack([prob.jacobian(box.to_external(u)) * box.scale(u),
-                          np.diag(w * box.scale(u))])
-    # Start inside the box: on a bound the transform's slope is zero and LM cannot move.
-    # MINPACK's lmder through leastsq: what least_squares(method='lm', x_scale='jac') calls,
-    # without its per-evaluation wrapping (~0.3 ms a polish).
-    x, _, info, _, ier = leastsq(residual, box.to_internal(_inside(theta0, lower, upper, 1e-6)),
-                                 Dfun=jacobian, full_output=True, ftol=TOL, xtol=TOL,
-                                 gtol=TOL, maxfev=max_nfev, factor=100.0)
-    theta = box.to_external(x)
-    f = info['fvec']
-    return theta, prob.coefficients(theta), float(f @ f), info['nfev'], ier in (1, 2, 3, 4)
+    """The final word on a fit: a fresh compiled VarPro LM run (damping reset) from theta0, a
+    converged multi-start best, moved only 1e-6 of the box inside it (on a bound the sine
+    transform's slope is zero and LM cannot move). Returns (theta, coef, cost, nfev,
+    converged); cost includes the prior residuals."""
+    prior = prior or (np.zeros(lower.size), np.zeros(lower.size))
+    return varpro.levenberg_marquardt(
+        t, dt, y, kinds.count('osc'), kinds.count('exp'),
+        _inside(np.asarray(theta0, float), lower, upper, 1e-6), lower, upper, max_nfev,
+        TOL, TOL, TOL, prior[0], prior[1])
 
 
 def _lm(t, dt, y, kinds, theta0, lower, upper, budget, prior=None):
@@ -323,6 +264,28 @@ def _smooth(f, n):
     return np.convolve(pad, kernel, mode='same')[n:-n]
 
 
+def _prominent_maxima(x: NDArray[np.float64], height: float,
+                      prominence: float) -> NDArray[np.int64]:
+    """Indices of the local maxima of x at least height high and prominence prominent, as
+    scipy.signal.find_peaks(x, height=, prominence=) gives them (a flat maximum at its middle,
+    rounded down; the ends are never maxima; a maximum's prominence is its height above the
+    higher of the lowest points between it and the nearest higher sample on either side)."""
+    start = np.flatnonzero(np.r_[True, x[1:] != x[:-1]])      # runs of equal values
+    value = x[start]
+    end = np.r_[start[1:] - 1, x.size - 1]
+    top = np.flatnonzero((value[1:-1] > value[:-2]) & (value[1:-1] > value[2:])) + 1
+    found = []
+    for k in top[value[top] >= height]:
+        i, v = (start[k] + end[k]) // 2, value[k]
+        higher_left = np.flatnonzero(x[:i] > v)
+        higher_right = np.flatnonzero(x[i:] > v)
+        left = x[higher_left[-1] + 1 if higher_left.size else 0:i + 1].min()
+        right = x[i:i + higher_right[0] if higher_right.size else x.size].min()
+        if v - max(left, right) >= prominence:
+            found.append(i)
+    return np.array(found, dtype=np.int64)
+
+
 def active_region_start(t: NDArray[np.float64], f: NDArray[np.float64]) -> int:
     """Index of the dip between impact and active peak (0 when the stance has no impact peak).
 
@@ -333,7 +296,7 @@ def active_region_start(t: NDArray[np.float64], f: NDArray[np.float64]) -> int:
     dt = float(np.median(np.diff(t)))
     fs = _smooth(f, max(1, int(round(0.010 / dt))))
     peak = float(np.max(fs))
-    maxima, _ = find_peaks(fs, height=0.3 * peak, prominence=0.02 * peak)
+    maxima = _prominent_maxima(fs, height=0.3 * peak, prominence=0.02 * peak)
     if maxima.size < 2:
         return 0
     return int(maxima[0] + np.argmin(fs[maxima[0]:maxima[1] + 1]))
@@ -490,7 +453,7 @@ def _fit_two(t, dt, f, stage, three, max_nfev, prior: Prior | None = None,
     best, nfev, _ = _multistart(t, dt, f, _TWO_KINDS, np.clip(starts, lo, hi), lo, hi,
                                 max_nfev, probe_nfev, pri)
     th, coef, _, n, ok = _polish(t, dt, f, _TWO_KINDS, best[0], lo, hi, max_nfev, pri)
-    rss = float(np.sum(_Projection(t, dt, f, _TWO_KINDS).residual(th) ** 2))
+    rss = float(np.sum(varpro.residual_jacobian(t, dt, f, th, 2, 0)[0] ** 2))
     return _params(th, coef, stage.E2), rss, nfev + n, ok
 
 

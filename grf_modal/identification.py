@@ -30,7 +30,7 @@ from dataclasses import replace
 import numpy as np
 from numpy.typing import NDArray
 
-from grf_modal.lpm.network import GRAVITY
+from grf_modal.gravity import GRAVITY
 from grf_modal.modal_model import ModalParams
 
 UNDAMPED = 1e-6         # damping ratio below which a fitted mode counts as undamped

@@ -15,6 +15,7 @@ import numpy as np
 from grf_modal import interrupt
 from grf_modal.batch import analyse_stream
 from grf_modal.fitting import fit_stance
+from grf_modal.gravity import GRAVITY
 from grf_modal.identification import VALUE_NAMES
 from grf_modal.interrupt import DeferredInterrupt
 from grf_modal.io.recording import open_recording
@@ -23,7 +24,6 @@ from grf_modal.io.results import CsvRows
 from grf_modal.io.results import ended_by
 from grf_modal.io.results import JsonRows
 from grf_modal.lpm import fittable
-from grf_modal.lpm.network import GRAVITY
 from grf_modal.lpm.fitting import fit_lpm
 from grf_modal.modal_model import evaluate
 from grf_modal.modal_model import FEATURE_NAMES

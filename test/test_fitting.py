@@ -2,6 +2,7 @@
 import numpy as np
 import pytest
 
+from grf_modal.fitting import _prominent_maxima
 from grf_modal.fitting import active_region_start
 from grf_modal.fitting import fit_stance
 from grf_modal.modal_model import evaluate
@@ -62,6 +63,19 @@ def test_active_region_starts_at_the_dip_after_an_impact_peak():
     assert 0.02 < t[i0] < 0.06
     t2, f2, _ = thesis_stance('wojtusch_female_2mps')
     assert active_region_start(t2, f2) == 0
+
+
+def test_prominent_maxima_are_those_of_scipy_find_peaks():
+    """The dip finder's own peak search (scipy.signal is not imported on the fitting path)
+    gives find_peaks' indices, flat maxima (integer-valued series) included."""
+    from scipy.signal import find_peaks
+    rng = np.random.default_rng(1)
+    for k in range(3000):
+        n = int(rng.integers(3, 60))
+        x = rng.integers(0, 6, n).astype(float) if k % 2 else rng.normal(size=n).cumsum()
+        height, prominence = rng.uniform(x.min(), x.max()), rng.uniform(0.0, 2.0)
+        expected = find_peaks(x, height=height, prominence=prominence)[0]
+        assert np.array_equal(_prominent_maxima(x, height, prominence), expected), x
 
 
 @pytest.mark.parametrize('t, f, status', [

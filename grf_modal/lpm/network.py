@@ -16,11 +16,11 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.integrate import solve_ivp
 
+from grf_modal.gravity import GRAVITY
 from grf_modal.modal_analysis import analyse
 from grf_modal.modal_analysis import ModalAnalysis
 from grf_modal.modal_analysis import Mode
 
-GRAVITY = 9.81   # m/s^2, as in the thesis
 GROUND = -1
 
 

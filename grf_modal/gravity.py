@@ -1,0 +1,4 @@
+"""The gravitational acceleration of every model and of every weight (m/s^2, as in the thesis),
+in a module of its own so that the fitting path does not import the LPM catalogue."""
+
+GRAVITY = 9.81
