@@ -132,6 +132,7 @@ class FreeFit:
     materially different runs -- kept so that refitting the stance with a prior (the trial
     consensus' second pass) does not redo it; the result is the same as a fit from scratch."""
 
+    active_start: int                  # index of the active region's start (the dip)
     stage: ModalParams
     stage_ok: bool
     stage_nfev: int
@@ -391,7 +392,7 @@ def _params(th, coef, e2) -> ModalParams:
     return ModalParams(g1, a1, w1, p1, float(coef[-1]) - e2, g2, a2, w2, p2, e2, g3, a3)
 
 
-def _joint_free(t, dt, f, stage, stage_ok, stage_nfev, max_nfev,
+def _joint_free(t, dt, f, i0, stage, stage_ok, stage_nfev, max_nfev,
                 probe_nfev=PROBE_NFEV) -> FreeFit:
     """Two-phase multi-start (every start gets probe_nfev evaluations, the best runs on to
     convergence: most starts lead to the same basin), then MINPACK's LM from the best: the
@@ -410,7 +411,7 @@ def _joint_free(t, dt, f, stage, stage_ok, stage_nfev, max_nfev,
         nfev += n
         gap = 100.0 * (np.sqrt(alt / t.size) - np.sqrt(rss / t.size)) / float(np.max(f))
         ambiguous = bool(gap <= AMBIGUOUS_PTS)
-    return FreeFit(stage, stage_ok, stage_nfev, th, _params(th, coef, stage.E2), rss,
+    return FreeFit(i0, stage, stage_ok, stage_nfev, th, _params(th, coef, stage.E2), rss,
                    np.array([r[0] for r in others[:2]]).reshape(-1, th.size), ok, ambiguous,
                    nfev)
 
@@ -434,18 +435,14 @@ _TWO_KINDS = ('osc', 'osc')
 def _fit_two(t, dt, f, stage, three, max_nfev, prior: Prior | None = None,
              rss_free: float = 0.0, probe_nfev=PROBE_NFEV):
     """Modes 1 and 2 without the overdamped one (G3 = a3 = 0, as thesis Tables 16-19 print),
-    from the three-mode fit, the stagewise fit and the two-mode screens; with the prior's
-    first four components when given. Returns (params, residual sum of squares, evaluations,
-    converged)."""
+    from the three-mode fit's and the stagewise fit's modes 1 and 2, and the prior's when
+    given (with its first four components). A screen of mode 2 added starts that never won:
+    the fits of the bundled trial and of three stress cases were the same without it.
+    Returns (params, residual sum of squares, evaluations, converged)."""
     w1, w2 = (prior.mu[1], prior.mu[3]) if prior else (stage.w1, stage.w2)
     lo, hi = (b[:4] for b in _joint_bounds(w1, w2))
-    contact = t[-1]
-    screen = [np.array([[stage.a1, stage.w1], [three.a1, three.w1]]),
-              _pairs([-1.0, -6.0, -20.0, -60.0],
-                     TWO_PI * np.arange(W2_MIN / TWO_PI, 70.0, 0.4 / contact))]
-    starts = np.vstack([[three.a1, three.w1, three.a2, three.w2],
-                        [stage.a1, stage.w1, stage.a2, stage.w2],
-                        _best_starts(t, dt, f, _TWO_KINDS, screen, lo, hi, 3)])
+    starts = np.array([[three.a1, three.w1, three.a2, three.w2],
+                       [stage.a1, stage.w1, stage.a2, stage.w2]])
     pri = None
     if prior is not None:
         starts = np.vstack([prior.mu[:4], starts])
@@ -537,16 +534,16 @@ def fit_stance(t: NDArray[np.float64], f: NDArray[np.float64], *, method: str = 
         ts, fs = t, f
     try:
         tf, dt = _uniform(ts)
-        i0 = active_region_start(ts, fs)
         if free is None:
+            i0 = active_region_start(ts, fs)
             stage, nfev, ok = _fit_stagewise(tf, dt, fs, i0, max_nfev)
         else:
-            stage, nfev, ok = free.stage, free.stage_nfev, free.stage_ok
+            i0, stage, nfev, ok = free.active_start, free.stage, free.stage_nfev, free.stage_ok
         ambiguous, used, margin = False, 3, float('nan')
         free_params = None
         if method == 'joint':
             if free is None:
-                free = _joint_free(tf, dt, fs, stage, ok, nfev, max_nfev)
+                free = _joint_free(tf, dt, fs, i0, stage, ok, nfev, max_nfev)
             free_params, rss_free, ambiguous = free.free, free.rss, free.ambiguous
             params, ok, nfev = free.free, free.ok, nfev + free.nfev
             if prior is not None and not free_only:
