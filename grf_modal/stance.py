@@ -285,7 +285,7 @@ class StanceSegmenter:
         if self.rate_hz > 0:
             return to_ns(1.0 / self.rate_hz)
         if self._n % 64 == 1 or not self._period_cache:
-            self._period_cache = int(np.median(self._dts)) if self._dts else 0
+            self._period_cache = int(_median(sorted(self._dts))) if self._dts else 0
         return self._period_cache
 
     def feed(self, stamps_s, fz_N) -> list[Stance]:
@@ -405,10 +405,8 @@ class StanceSegmenter:
     def _update_noise(self):
         d = np.asarray(self._deviations)
         if d.size >= 8:
-            self._noise = MAD_TO_SD * float(np.median(np.abs(d - np.median(d))))
-            step = np.diff(d)
-            self._white = min(self._noise, MAD_TO_SD / math.sqrt(2) * float(
-                np.median(np.abs(step - np.median(step)))))
+            self._noise = MAD_TO_SD * _mad(d)
+            self._white = min(self._noise, MAD_TO_SD / math.sqrt(2) * _mad(np.diff(d)))
 
     def _levels(self) -> tuple[float, float]:
         """(touchdown, liftoff) levels (N) at the current flight noise."""
@@ -642,6 +640,18 @@ class StanceSegmenter:
                     self._steps.append(step)
         self._foot = foot or 1
         return self._foot
+
+
+def _median(ordered) -> float:
+    """The median of a sorted sequence, as numpy.median gives it (the mean of the middle two
+    of an even count); np.median's own overhead is most of the segmenter's noise update."""
+    n = len(ordered)
+    return float(ordered[n // 2] if n % 2 else (ordered[n // 2 - 1] + ordered[n // 2]) / 2)
+
+
+def _mad(x) -> float:
+    """Median absolute deviation from the median."""
+    return _median(np.sort(np.abs(x - _median(np.sort(x)))))
 
 
 def _mean(f, j, half) -> float:
