@@ -8,7 +8,6 @@ t (s) is measured from touchdown, G and E in N, a in 1/s, w in rad/s (f = w / 2 
 """
 from __future__ import annotations
 
-from dataclasses import astuple
 from dataclasses import dataclass
 from dataclasses import fields
 
@@ -53,7 +52,7 @@ class ModalParams:
 
     def as_array(self) -> NDArray[np.float64]:
         """The 12 values in PARAM_NAMES order."""
-        return np.array(astuple(self), dtype=float)
+        return np.array([getattr(self, name) for name in PARAM_NAMES], dtype=float)
 
     def as_dict(self) -> dict[str, float]:
         """Parameter name -> value."""
