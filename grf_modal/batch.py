@@ -7,7 +7,9 @@ from __future__ import annotations
 from collections import Counter
 from collections import deque
 from concurrent.futures import ProcessPoolExecutor
+from contextlib import contextmanager
 from dataclasses import dataclass
+from multiprocessing import get_context
 import signal
 from typing import Iterator
 
@@ -18,6 +20,7 @@ from grf_modal.consensus import TrialConsensus
 from grf_modal.fitting import fit_stance
 from grf_modal.fitting import FitResult
 from grf_modal.fitting import Prior
+from grf_modal.fitting import warm_up
 from grf_modal.io.recording import Block
 from grf_modal.io.recording import Recording
 from grf_modal.rows import fit_row
@@ -58,35 +61,48 @@ def _ignore_sigint():
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
-def _in_order(items, job, workers: int) -> Iterator[tuple]:
-    """(item, job(item)'s fit or None) in the order of items, fitted in workers processes with
-    a bounded queue (items are consumed as the fits keep up, never all at once)."""
-    if workers <= 1:
+def _in_order(items, job, pool, workers: int) -> Iterator[tuple]:
+    """(item, job(item)'s fit or None) in the order of items, fitted in the pool's processes
+    (here when pool is None; workers is its size) with a bounded queue (items are consumed
+    as the fits keep up, never all at once)."""
+    if pool is None:
         for item in items:
             args = job(item)
             yield item, _fit_chunk([args])[0]
         return
     pending: deque = deque()
-    with ProcessPoolExecutor(max_workers=workers, initializer=_ignore_sigint) as pool:
-        chunk: list = []
+    chunk: list = []
 
-        def submit():
-            jobs = [job(x) for x in chunk]
-            pending.append((list(chunk), pool.submit(_fit_chunk, jobs)))
-            chunk.clear()
+    def submit():
+        jobs = [job(x) for x in chunk]
+        pending.append((list(chunk), pool.submit(_fit_chunk, jobs)))
+        chunk.clear()
 
-        for item in items:
-            chunk.append(item)
-            if len(chunk) == CHUNK:
-                submit()
-            while len(pending) > IN_FLIGHT * workers:
-                done, future = pending.popleft()
-                yield from zip(done, future.result())
-        if chunk:
+    for item in items:
+        chunk.append(item)
+        if len(chunk) == CHUNK:
             submit()
-        while pending:
+        while len(pending) > IN_FLIGHT * workers:
             done, future = pending.popleft()
             yield from zip(done, future.result())
+    if chunk:
+        submit()
+    while pending:
+        done, future = pending.popleft()
+        yield from zip(done, future.result())
+
+
+@contextmanager
+def _pool(workers: int):
+    """None for one worker, else a pool of forked processes that inherit the compiled fit
+    kernels, loaded here first (each process would otherwise load them: ~0.4 s apiece)."""
+    if workers <= 1:
+        yield None
+        return
+    warm_up()
+    with ProcessPoolExecutor(max_workers=workers, mp_context=get_context('fork'),
+                             initializer=_ignore_sigint) as pool:
+        yield pool
 
 
 def analyse_stream(blocks, *, config: SegmenterConfig | None = None, method: str = 'joint',
@@ -139,25 +155,27 @@ def analyse_stream(blocks, *, config: SegmenterConfig | None = None, method: str
             report()
             yield StanceFit(s, fit)
         return
-    if prior == 'none' or method != 'joint':
-        for s, fit in _in_order(found(stances), job(), workers):
-            count['fitted'] += fit is not None
-            report()
-            yield StanceFit(s, fit)
-        return
-    trial = TrialConsensus()
-    with Spool() as spool:       # each stance and its free fit, waiting for the second pass
-        for s, fit in _in_order(found(stances), job(free_only=True), workers):
-            count['fitted'] += fit is not None
-            trial.add(s.foot, fit)
-            spool.append((s, fit.free_fit if fit is not None else None))
-            report()
-        priors = trial.priors(prior_weight)
-        total = 2 * count['fitted']
-        for (s, _), fit in _in_order(iter(spool), job(second_pass=True), workers):
-            count['fitted'] += fit is not None
-            report(total)
-            yield StanceFit(s, fit)
+    with _pool(workers) as pool:
+        if prior == 'none' or method != 'joint':
+            for s, fit in _in_order(found(stances), job(), pool, workers):
+                count['fitted'] += fit is not None
+                report()
+                yield StanceFit(s, fit)
+            return
+        trial = TrialConsensus()
+        with Spool() as spool:     # each stance and its free fit, waiting for the second pass
+            for s, fit in _in_order(found(stances), job(free_only=True), pool, workers):
+                count['fitted'] += fit is not None
+                trial.add(s.foot, fit)
+                spool.append((s, fit.free_fit if fit is not None else None))
+                report()
+            priors = trial.priors(prior_weight)
+            total = 2 * count['fitted']
+            second = job(second_pass=True)
+            for (s, _), fit in _in_order(iter(spool), second, pool, workers):
+                count['fitted'] += fit is not None
+                report(total)
+                yield StanceFit(s, fit)
 
 
 def analyse(rec: Recording, **options) -> list[StanceFit]:
