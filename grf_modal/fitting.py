@@ -208,20 +208,18 @@ def _lm(t, dt, y, kinds, theta0, lower, upper, budget, prior=None):
 
 def _multistart(t, dt, y, kinds, starts, lower, upper, max_nfev, probe_nfev=None,
                 prior=None):
-    """Compiled VarPro LM (grf_modal.varpro) from each start; every start gets probe_nfev
-    evaluations (max_nfev when None) and the best then runs on to convergence.
+    """Compiled VarPro LM (grf_modal.varpro.multistart) from each start; every start gets
+    probe_nfev evaluations (max_nfev when None) and the best then runs on to convergence.
 
     Returns ((theta, coef, cost, converged) of the lowest cost, evaluations of all runs, the
-    (theta, coef, cost, converged) of every run).
+    (theta, cost) of every run).
     """
-    runs = [_lm(t, dt, y, kinds, start, lower, upper, probe_nfev or max_nfev, prior)
-            for start in starts]
-    nfev_total = sum(n for _, n in runs)
-    best = min((r for r, _ in runs), key=lambda r: r[2])
-    if probe_nfev is not None and not best[3]:
-        best, nfev = _lm(t, dt, y, kinds, best[0], lower, upper, max_nfev, prior)
-        nfev_total += nfev
-    return best, nfev_total, [r for r, _ in runs]
+    prior = prior or (np.zeros(lower.size), np.zeros(lower.size))
+    theta, coef, cost, ok, nfev, thetas, costs = varpro.multistart(
+        t, dt, y, kinds.count('osc'), kinds.count('exp'),
+        np.ascontiguousarray(starts, dtype=float), lower, upper, 0.005,
+        probe_nfev or max_nfev, max_nfev, probe_nfev is not None, TOL, prior[0], prior[1])
+    return (theta, coef, cost, ok), nfev, list(zip(thetas, costs))
 
 
 def _best_starts(t, dt, y, kinds, candidates, lower, upper, n_best):
@@ -404,7 +402,7 @@ def _joint_free(t, dt, f, i0, stage, stage_ok, stage_nfev, max_nfev,
                                    probe_nfev)
     th, coef, rss, n, ok = _polish(t, dt, f, _JOINT_KINDS, best[0], lo, hi, max_nfev)
     nfev += n
-    others = sorted((r for r in runs if _different(th, r[0])), key=lambda r: r[2])
+    others = sorted((r for r in runs if _different(th, r[0])), key=lambda r: r[1])
     ambiguous = False
     if others:
         (_, _, alt, _), n = _lm(t, dt, f, _JOINT_KINDS, others[0][0], lo, hi, max_nfev)

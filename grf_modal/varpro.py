@@ -245,6 +245,40 @@ def levenberg_marquardt(t, dt, y, n_osc, n_exp, theta0, lo, hi, max_nfev, ftol, 
     return theta, coef, cost, nfev, converged
 
 
+@_jit
+def multistart(t, dt, y, n_osc, n_exp, starts, lo, hi, margin, probe_nfev, max_nfev, refine,
+               tol, mu_prior, w_prior):
+    """levenberg_marquardt from every row of starts, each moved margin (a share of the box)
+    inside [lo, hi], with probe_nfev evaluations; refine: the lowest-cost run, unless it has
+    converged, runs on from there (moved inside again) with max_nfev. One call, not one per
+    start: the per-call overhead of a compiled function is ~5 us.
+
+    Returns (theta, coef, cost, converged) of the best, the evaluations of all runs, and every
+    run's theta (k, p) and cost (k,)."""
+    k, p = starts.shape
+    gap = margin * (hi - lo)
+    thetas, costs = np.empty((k, p)), np.empty(k)
+    nfev, best = 0, 0
+    coef, ok = np.empty(0), False
+    for i in range(k):
+        start = np.minimum(np.maximum(starts[i], lo + gap), hi - gap)
+        th, c, cost, n, conv = levenberg_marquardt(t, dt, y, n_osc, n_exp, start, lo, hi,
+                                                   probe_nfev, tol, tol, tol, mu_prior,
+                                                   w_prior)
+        thetas[i], costs[i] = th, cost
+        nfev += n
+        if i == 0 or cost < costs[best]:
+            best, coef, ok = i, c, conv
+    theta, cost = thetas[best].copy(), costs[best]
+    if refine and not ok:
+        start = np.minimum(np.maximum(theta, lo + gap), hi - gap)
+        theta, coef, cost, n, ok = levenberg_marquardt(t, dt, y, n_osc, n_exp, start, lo, hi,
+                                                       max_nfev, tol, tol, tol, mu_prior,
+                                                       w_prior)
+        nfev += n
+    return theta, coef, cost, ok, nfev, thetas, costs
+
+
 OSC, EXP, CONST = 0, 1, 2      # term kinds of a screen
 
 
