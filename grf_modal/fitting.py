@@ -244,8 +244,9 @@ def _best_starts(t, dt, y, kinds, candidates, lower, upper, n_best):
 
 
 def _pairs(a, w):
-    """All (a, w) pairs of the two axes, as rows."""
-    return np.array([(x, y) for x in a for y in w], dtype=float)
+    """All (a, w) pairs of the two axes, as rows (a slowest)."""
+    a, w = np.asarray(a, dtype=float), np.asarray(w, dtype=float)
+    return np.column_stack([np.repeat(a, w.size), np.tile(w, a.size)])
 
 
 def _osc_params(a, w, coef_s, coef_c):

@@ -233,6 +233,7 @@ class StanceSegmenter:
         """New settings for the next samples; the stream state is kept."""
         self.config = config.validate()
         self._td, self._lo, self._edge = config.levels_N()
+        self._alpha_at = (None, 0.0)
         c = config
         self._ns = {name: to_ns(getattr(c, name)) for name in (
             'max_smooth_s', 'warmup_s', 'min_contact_s', 'max_contact_s', 'min_flight_s',
@@ -402,6 +403,15 @@ class StanceSegmenter:
         done = self._step(stamp, f)
         return open_contact[0] if open_contact else done
 
+    def _alpha(self) -> float:
+        """The flight baseline's moving-average weight of one sample at the current period
+        (computed again only when the period changes)."""
+        period = self._period()
+        if period != self._alpha_at[0]:
+            self._alpha_at = (period, 1.0 - math.exp(
+                -period / (self.config.baseline_tau_s * NS)))
+        return self._alpha_at[1]
+
     def _update_noise(self):
         d = np.asarray(self._deviations)
         if d.size >= 8:
@@ -431,7 +441,6 @@ class StanceSegmenter:
         return half, left > 0.75 * self._edge
 
     def _in_flight(self, stamp, f):
-        cfg = self.config
         h = self._history
         h.append((stamp, f))
         while h[0][0] < stamp - self._ns['pretrigger_s']:
@@ -456,8 +465,7 @@ class StanceSegmenter:
                 self._n_flight += 1
                 if self._n_flight % 16 == 0:
                     self._update_noise()
-                alpha = 1.0 - math.exp(-self._period() / (cfg.baseline_tau_s * NS))
-                self._baseline += alpha * (v - self._baseline)
+                self._baseline += self._alpha() * (v - self._baseline)
 
     def _open_contact(self, h, trigger, partial):
         """A contact from history h (stamp, force) whose sample `trigger` crossed the
@@ -529,7 +537,7 @@ class StanceSegmenter:
 
     def _judge(self, c, j):
         """Advance the contact's state with the moving average at sample j."""
-        above = _mean(c.f, j, c.half) - c.offset
+        above = (c.f[j] if c.half == 0 else _mean(c.f, j, c.half)) - c.offset
         c.smooth.append(above)
         if above > c.td_level:
             c.below, c.loaded = False, True
