@@ -154,21 +154,23 @@ def analyse_file(path: str, out: str, options: dict, attempt: int = 1) -> dict:
     return summary
 
 
-def _warm(options: dict) -> None:
-    """One task on a short synthetic recording, before the tasks fork, so that each forked
-    process starts with the kernels loaded and every lazy import done (pyarrow brings pandas:
-    ~0.25 s a process otherwise)."""
-    import tempfile
-    from grf_modal.io.csv_reader import write_csv
-    from grf_modal.lpm import get_model
-    from grf_modal.synthetic import runner_stream
-    t, f, _ = runner_stream(get_model('lpm3_soft'), 2.5, 1000.0, 3, noise_N=2.0)
-    with tempfile.TemporaryDirectory(prefix='grf_modal_warm_') as tmp:
-        for sub in ('stances', 'files'):
-            (Path(tmp) / sub).mkdir()
-        write_csv(Path(tmp) / 'warm.csv', t, f)
-        analyse_file(str(Path(tmp) / 'warm.csv'), tmp,
-                     {**options, 'reader': {}})
+def _warm(paths) -> None:
+    """Load the fit kernels and do the lazy imports of the tasks before they fork, so that
+    each forked process starts ready (each would otherwise load the kernels, ~0.4 s, import
+    pyarrow, which brings pandas, ~0.25 s, and its recordings' reader)."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+    from grf_modal.fitting import warm_up
+    warm_up()
+    pq.write_table(_table([], _schema()), pa.BufferOutputStream())
+    kinds = {}
+    for p in paths:
+        kinds.setdefault(Path(p).suffix.lower() or 'bag', p)
+    for p in kinds.values():
+        try:
+            open_recording(p)           # imports the reader; reads nothing
+        except GrfModalError:
+            pass                        # reported by the task
 
 
 def _write_json(path: Path, obj) -> None:
@@ -285,7 +287,7 @@ def run_batch(inputs, out, *, options: dict, workers: int = 0, scheduler: str = 
         if paths and scheduler:
             _dask(paths, str(out_dir), options, scheduler, done)
         elif paths:
-            _warm(options)
+            _warm(paths)
             _local(paths, str(out_dir), options, workers or os.cpu_count() or 1, done)
     finally:
         table = write_file_table(out_dir)
