@@ -40,3 +40,16 @@ def test_the_schema_and_the_validation_agree(node):
             value = type(getattr(base, f.name))(beyond(m[bound]))
             with pytest.raises(ConfigError, match=re.escape(f'{f.name} must be {rule_text(f)}')):
                 dataclasses.replace(base, **{f.name: value}).validate()
+
+
+def test_the_default_runner_runs_every_catalogue_model():
+    """simulator mode:=runner with its default step frequency leaves a flight after each
+    catalogue model's stance (2.8 Hz failed with the default model, whose stance is 0.38 s)."""
+    from grf_modal.lpm import get_model
+    from grf_modal.lpm import MODELS
+    from grf_modal.nodes.simulator import SimulatorConfig
+    from grf_modal.synthetic import runner_stream
+    cfg = SimulatorConfig()
+    for name in sorted(MODELS):
+        t, f, n = runner_stream(get_model(name), cfg.step_frequency_hz, cfg.sample_rate_hz, 3)
+        assert n == 3, name

@@ -84,6 +84,24 @@ def test_parameters_show_their_unit_rule_and_range_as_ros_param_describe_does(tm
     assert 'Constraints: one of N, BW' in unit and 'Min value' not in unit
 
 
+@pytest.mark.parametrize('node', ['player', 'simulator', 'bag_player'])
+def test_ctrl_c_while_waiting_for_subscribers_ends_at_once(tmp_path, node):
+    """A node told to wait for a subscriber that never comes logs what it waits for and keeps
+    spinning: SIGINT ends it with exit code 0 well before its 15 s wait is over."""
+    g = Graph(tmp_path)
+    extra = {'bag_player': [f'bag:={ROOT / "bags" / "sample_treadmill_3s"}'],
+             'simulator': ['mode:=runner']}.get(node, [])
+    try:
+        g.start(node, 'wait_for_subscribers:=1', *extra)
+        g.wait_for_log(node, 'waiting for 1 subscriber(s)', timeout=20)
+        start = time.monotonic()
+        assert g.stop(node) == 0, g.log(node)
+        assert time.monotonic() - start < 5.0
+    finally:
+        g.close()
+    assert 'publishing' not in g.log(node)
+
+
 def test_recorder_killed_loses_at_most_a_second_and_repair_opens_it(tmp_path):
     """SIGKILL once the segmenter has seen 12 stances (>= 3.9 s of 1 kHz data): after
     bag-repair the bag opens in rosbags and holds every sample from the first up to at most
@@ -289,7 +307,7 @@ def test_bag_player_replays_a_bag_the_recorder_is_still_writing(tmp_path):
         wait_graph(g.env, {'/force_plate/wrench': 1})
         g.start('simulator', 'mode:=runner', 'n_steps:=20', 'step_frequency_hz:=2.0',
                 'wait_for_subscribers:=1')
-        g.wait_for_log('simulator', 'runner mode with', timeout=30)   # streaming from now on
+        g.wait_for_log('simulator', 'matched: publishing', timeout=30)   # streaming from now on
         time.sleep(2.0)        # the fault is timed on purpose: read while it is being written
         g.start('bag_player', f'bag:={bag}', 'rate:=0.0', 'topics:=["/force_plate/wrench"]')
         assert g.wait('bag_player', timeout=60) == 0, g.log('bag_player')

@@ -263,9 +263,6 @@ def test_two_plates_run_two_namespaced_pipelines_in_one_domain(tmp_path, treadmi
         assert {f['foot'] for f in fields} == {k}
 
 
-@pytest.mark.xfail(strict=False, reason='known bug, not yet fixed: in loop mode with a subscriber '
-                   'matched, the player stops publishing after ~10-20 samples in about a third '
-                   'of starts (also before the player streamed its file); see the session note')
 def test_a_looping_player_keeps_its_stamps_increasing_by_one_sample_across_laps(tmp_path):
     """loop:=true on the 3.2 s file at 4x: the second lap's first stamp is the first lap's
     last one plus one sample period (the file is re-read lap by lap)."""
@@ -276,7 +273,7 @@ def test_a_looping_player_keeps_its_stamps_increasing_by_one_sample_across_laps(
         wait_graph(g.env, {'/force_plate/wrench': 1})
         g.start('player', f'file:={ROOT / "test" / "data" / "treadmill_3s.csv"}', 'loop:=true',
                 'rate:=4.0', 'wait_for_subscribers:=1')
-        g.wait_for_log('player', 'playing', timeout=30)
+        g.wait_for_log('player', 'subscriber(s) matched: publishing', timeout=30)
         time.sleep(2.5)           # a loop never ends: ~10 s of data at 4x, more than two laps
         assert g.stop('player') == 0, g.log('player')
         assert g.stop('recorder', sig=signal.SIGTERM) == 0, g.log('recorder')

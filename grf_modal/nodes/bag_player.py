@@ -25,6 +25,7 @@ from grf_modal.nodes.common import run
 from grf_modal.nodes.common import stream_qos
 from grf_modal.nodes.common import TICK_S
 from grf_modal.nodes.common import StreamPacer
+from grf_modal.nodes.common import SubscriberGate
 from grf_modal.stamps import split_ns
 
 
@@ -81,11 +82,10 @@ class BagPlayer(GrfNode):
         self.clock_pub = self.create_publisher(Clock, '/clock', 10) if cfg.clock else None
         self.get_logger().info(f'replaying {cfg.bag} on '
                                f'{sorted(t for t, p in self.pubs.items() if p)}')
-        self.wait_for_subscriptions([p for p in self.pubs.values() if p is not None],
-                                    cfg.wait_for_subscribers, cfg.wait_timeout_s)
-        self.pacer = StreamPacer(self._records, cfg.rate)
+        self.gate = SubscriberGate(self, self.pubs.values(), cfg.wait_for_subscribers,
+                                   cfg.wait_timeout_s)
+        self.pacer: StreamPacer | None = None          # from the moment the gate opens
         self.timer = self.create_timer(TICK_S, self._tick)
-        self._started = time.monotonic()
 
     def _records(self):
         """(log time s, record) of the replayed records, read from the bag as they are due;
@@ -102,6 +102,11 @@ class BagPlayer(GrfNode):
             self.get_logger().warning(text)
 
     def _tick(self):
+        if self.pacer is None:
+            if not self.gate.ready():
+                return
+            self.pacer = StreamPacer(self._records, self.config.rate)
+            self._started = time.monotonic()
         unacked: dict[str, int] = {}
         for topic, _, stamp, data in self.pacer.due():
             pub = self.pubs[topic]

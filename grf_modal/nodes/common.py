@@ -179,20 +179,6 @@ class GrfNode(Node):
         return self.create_publisher(msg_type, topic, qos,
                                      event_callbacks=PublisherEventCallbacks(matched=on_matched))
 
-    def wait_for_subscriptions(self, publishers, n: int, timeout_s: float) -> None:
-        """Block until every publisher has matched n subscriptions (or timeout_s passed, which
-        is logged): the first samples of a stream are not lost to discovery."""
-        if n <= 0 or not publishers:
-            return
-        deadline = time.monotonic() + timeout_s
-        while (min(p.get_subscription_count() for p in publishers) < n
-               and time.monotonic() < deadline):
-            time.sleep(0.01)
-        got = min(p.get_subscription_count() for p in publishers)
-        if got < n:
-            self.get_logger().warning(f'only {got} of {n} subscribers after {timeout_s} s; '
-                                      'publishing anyway')
-
     def wait_acked(self, publishers, timeout_s: float) -> None:
         """Block until every subscriber acknowledged every message of these reliable
         publishers (a writer that exits at once loses what is still in flight); a timeout is
@@ -271,6 +257,37 @@ class Diagnostics:
         msg = DiagnosticArray(status=[status])
         msg.header.stamp = self.node.get_clock().now().to_msg()
         self._pub.publish(msg)
+
+
+class SubscriberGate:
+    """Opens once every publisher has matched n subscriptions, or timeout_s after it was
+    made (a warning): the first samples of a stream are not lost to discovery (0.1-3 s).
+    Polled from the node's timer, never blocking, so the node spins while it waits and a
+    Ctrl-C is taken at once; what it waits for, and when it opens, is logged."""
+
+    def __init__(self, node, publishers, n: int, timeout_s: float):
+        self.node, self.n, self.timeout_s = node, n, timeout_s
+        self.pubs = [p for p in publishers if p is not None]
+        self.deadline = time.monotonic() + timeout_s
+        self.is_open = n <= 0 or not self.pubs
+        if not self.is_open:
+            node.get_logger().info(f'waiting for {n} subscriber(s) on '
+                                   f'{", ".join(p.topic_name for p in self.pubs)} (up to '
+                                   f'{timeout_s:g} s)')
+
+    def ready(self) -> bool:
+        """True from the moment the subscribers have matched or the time is up."""
+        if not self.is_open:
+            got = min(p.get_subscription_count() for p in self.pubs)
+            if got >= self.n:
+                self.is_open = True
+                self.node.get_logger().info(f'{got} subscriber(s) matched: publishing')
+            elif time.monotonic() >= self.deadline:
+                self.is_open = True
+                self.node.diagnostics.count('subscriber_wait_timeouts')
+                self.node.get_logger().warning(f'only {got} of {self.n} subscribers after '
+                                               f'{self.timeout_s:g} s; publishing anyway')
+        return self.is_open
 
 
 class SamplePlayer:

@@ -28,6 +28,7 @@ from grf_modal.nodes.common import GrfNode
 from grf_modal.nodes.common import run
 from grf_modal.nodes.common import SamplePlayer
 from grf_modal.nodes.common import stream_qos
+from grf_modal.nodes.common import SubscriberGate
 from grf_modal.nodes.common import TICK_S
 
 
@@ -75,10 +76,10 @@ class Player(GrfNode):
                                          stream_qos(cfg.qos_depth))
         self.get_logger().info(f'playing {self.path} (read as it plays): {rate:.1f} Hz, '
                                f'rate x{cfg.rate:g}, loop={cfg.loop}')
-        self.wait_for_subscriptions([self.pub], cfg.wait_for_subscribers, cfg.wait_timeout_s)
+        self.gate = SubscriberGate(self, [self.pub], cfg.wait_for_subscribers,
+                                   cfg.wait_timeout_s)
         self._lap, self._lap_s, self._span = 0, 0.0, [math.inf, -math.inf, 0]
-        self.samples = SamplePlayer(self, self.pub, self._samples, cfg.rate, cfg.frame_id,
-                                    cfg.start_delay_s)
+        self.samples: SamplePlayer | None = None       # from the moment the gate opens
         self.timer = self.create_timer(TICK_S, self._tick)
 
     def _open(self):
@@ -103,6 +104,11 @@ class Player(GrfNode):
 
     def _tick(self):
         cfg = self.config
+        if self.samples is None:
+            if not self.gate.ready():
+                return
+            self.samples = SamplePlayer(self, self.pub, self._samples, cfg.rate, cfg.frame_id,
+                                        cfg.start_delay_s)
         self.samples.publish_due(cfg.start_offset_s + self._lap_s)
         if self.samples.done:
             if cfg.loop:

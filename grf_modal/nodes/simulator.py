@@ -46,6 +46,7 @@ from grf_modal.nodes.common import run
 from grf_modal.nodes.common import SamplePlayer
 from grf_modal.nodes.common import stance_qos
 from grf_modal.nodes.common import stream_qos
+from grf_modal.nodes.common import SubscriberGate
 from grf_modal.nodes.common import TICK_S
 from grf_modal.stamps import to_ns
 from grf_modal.synthetic import runner_stream
@@ -63,7 +64,8 @@ class SimulatorConfig:
                        choices=(*sorted(MODELS), IDENTIFIED))
     fit: bool = param(False, "compare mode: fit the model's free parameters to each stance")
     body_mass_kg: float = param(75.08, 'runner body mass for fitted models', 'kg', gt=0)
-    step_frequency_hz: float = param(2.8, 'runner mode: steps per second', 'Hz', gt=0)
+    step_frequency_hz: float = param(2.0, 'runner mode: steps per second (2 leaves a flight '
+                                     'after the longest catalogue stance, 0.44 s)', 'Hz', gt=0)
     sample_rate_hz: float = param(1000.0, 'runner mode: force-plate sample rate', 'Hz', gt=0)
     n_steps: int = param(20, 'runner mode: number of stances to publish', min=1)
     noise_N: float = param(0.0, 'runner mode: white noise SD added to every sample', 'N',
@@ -116,13 +118,18 @@ class Simulator(GrfNode):
             raise ConfigError(f'step_frequency_hz: {exc}') from None
         self.pub = self.create_publisher(WrenchStamped, 'force_plate/wrench',
                                          stream_qos(cfg.qos_depth))
-        self.wait_for_subscriptions([self.pub], cfg.wait_for_subscribers, 15.0)
-        self.samples = SamplePlayer(self, self.pub, lambda: zip(self.t.tolist(), self.f.tolist()),
-                                    cfg.rate, cfg.frame_id)
+        self.gate = SubscriberGate(self, [self.pub], cfg.wait_for_subscribers, 15.0)
+        self.samples: SamplePlayer | None = None       # from the moment the gate opens
         self.diagnostics.counters['stances_simulated'] = self.n_stances
         self.create_timer(TICK_S, self._tick)
 
     def _tick(self):
+        if self.samples is None:
+            if not self.gate.ready():
+                return
+            self.samples = SamplePlayer(self, self.pub,
+                                        lambda: zip(self.t.tolist(), self.f.tolist()),
+                                        self.config.rate, self.config.frame_id)
         self.samples.publish_due()
         if self.samples.done:
             self.samples.finish(f'runner finished: {self.n_stances} stances')
