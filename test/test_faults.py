@@ -84,6 +84,43 @@ def test_parameters_show_their_unit_rule_and_range_as_ros_param_describe_does(tm
     assert 'Constraints: one of N, BW' in unit and 'Min value' not in unit
 
 
+BROKEN_NODE = """
+import sys
+from grf_modal.nodes.common import GrfNode
+from grf_modal.nodes.common import run
+
+
+class Broken(GrfNode):
+    NAME = 'broken'
+
+    def __init__(self):
+        super().__init__('broken')
+        self.create_timer(0.2, self._tick)
+
+    def _tick(self):
+        raise RuntimeError('a bug in a callback')
+
+
+sys.exit(run(Broken))
+"""
+
+
+def test_an_exception_in_a_callback_ends_the_node_with_exit_code_1(tmp_path):
+    """The executor stops when a callback raises; the node logs the error with its traceback,
+    closes in order (final counters) and exits 1, instead of sitting idle until stopped."""
+    script = tmp_path / 'broken.py'
+    script.write_text(BROKEN_NODE)
+    g = Graph(tmp_path)
+    try:
+        g.start('broken', script=script)
+        assert g.wait('broken', timeout=30) == 1, g.log('broken')
+    finally:
+        g.close()
+    log = g.log('broken')
+    assert 'stopped by an error in a callback: RuntimeError: a bug in a callback' in log
+    assert 'in _tick' in log and 'counters:' in log
+
+
 @pytest.mark.parametrize('node', ['player', 'simulator', 'bag_player'])
 def test_ctrl_c_while_waiting_for_subscribers_ends_at_once(tmp_path, node):
     """A node told to wait for a subscriber that never comes logs what it waits for and keeps

@@ -10,6 +10,7 @@ import sys
 import math
 import threading
 import time
+import traceback
 
 from diagnostic_msgs.msg import DiagnosticArray
 from diagnostic_msgs.msg import DiagnosticStatus
@@ -41,6 +42,7 @@ from grf_modal.params import rule_text
 from grf_modal.stamps import to_ns
 
 EXIT_CONFIG = 2
+EXIT_ERROR = 1                  # a callback raised: the node stopped
 
 
 def stream_qos(depth: int) -> QoSProfile:
@@ -409,7 +411,9 @@ def run(node_cls, args=None) -> int:
     """main() of every node: build it, spin it in a background thread, and wait in the main
     thread (where Python signal handlers run) for SIGINT/SIGTERM or node.finished. close() then
     runs while the context is still valid (final stances, diagnostics, the bag summary), and
-    only then is rclpy shut down. A ConfigError at start-up ends with exit code 2."""
+    only then is rclpy shut down. A ConfigError at start-up ends with exit code 2; an
+    exception in a callback (the executor stops) is logged with its traceback and ends the
+    node, still closed in order, with exit code 1 (it did not sit idle until stopped)."""
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
@@ -423,7 +427,20 @@ def run(node_cls, args=None) -> int:
         return EXIT_CONFIG
     executor = SingleThreadedExecutor()
     executor.add_node(node)
-    spinner = threading.Thread(target=executor.spin, daemon=True)
+    failed: list[BaseException] = []
+
+    def spin():
+        try:
+            executor.spin()
+        except Exception as exc:       # a callback raised: the node can no longer do its job
+            if not stop.is_set():
+                failed.append(exc)
+                node.get_logger().error(f'stopped by an error in a callback: '
+                                        f'{type(exc).__name__}: {exc}\n'
+                                        f'{"".join(traceback.format_tb(exc.__traceback__))}')
+                stop.set()
+
+    spinner = threading.Thread(target=spin, daemon=True)
     spinner.start()
     node.finished.add_done_callback(lambda _: stop.set())
     try:
@@ -435,4 +452,4 @@ def run(node_cls, args=None) -> int:
         node.close()
         node.destroy_node()
         rclpy.try_shutdown()
-    return 0
+    return EXIT_ERROR if failed else 0
