@@ -169,6 +169,28 @@ def test_runner_mode_feeds_the_graph_and_a_user_script_prints_modes(tmp_path):
         g.close()
 
 
+def test_windows_from_a_volatile_publisher_are_fitted_and_compared_once(tmp_path):
+    """A user's script publishing stance/window volatile (it cannot match the nodes'
+    transient_local subscriptions): the decomposer and the simulator subscribe volatile too,
+    and every window is fitted once and compared once."""
+    import json
+    g = Graph(tmp_path)
+    try:
+        g.start('decomposer')
+        g.start('simulator')
+        g.start('user', script=ROOT / 'test' / 'volatile_windows.py',
+                args=[str(ROOT / 'test' / 'data' / 'treadmill_3s.csv'), '2'])
+        assert g.wait('user', timeout=90) == 0, g.log('user')
+    finally:
+        g.close()
+    out = json.loads(g.log('user').strip().splitlines()[-1])
+    assert len(out['published']) >= 8
+    assert sorted(out['stance/modes']) == out['published'], g.log('decomposer')
+    assert sorted(out['lpm/comparison']) == out['published'], g.log('simulator')
+    assert 'subscribing volatile too' in g.log('decomposer')
+    assert 'subscribing volatile too' in g.log('simulator')
+
+
 def test_simulator_streams_the_identified_lpm_of_each_stance(tmp_path):
     """model:=identified: for each identifiable stance, lpm/wrench carries the two-mass LPM
     identified from its stance/modes at its window's stamps, and lpm/comparison an LPM NRMSE

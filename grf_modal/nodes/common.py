@@ -2,6 +2,7 @@
 message conversion and the main() of every node. No science here."""
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import fields
 from dataclasses import replace
 import importlib
@@ -24,6 +25,7 @@ from rclpy.duration import Duration
 from rclpy.node import Node
 from rclpy.task import Future
 from rclpy.event_handler import PublisherEventCallbacks
+from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.exceptions import InvalidParameterValueException
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy
@@ -61,6 +63,44 @@ def stance_qos(depth: int = STANCE_DEPTH) -> QoSProfile:
     return QoSProfile(depth=depth, history=HistoryPolicy.KEEP_LAST,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+class StanceSubscription:
+    """A per-stance topic subscribed reliable and transient_local (the recent stances of a
+    publisher started earlier), and volatile too from the moment a volatile publisher
+    appears (a user's script: it cannot match transient_local). A message that reaches both
+    subscriptions (a transient_local publisher matches both) is passed to callback once, by
+    its bytes among the last 4 * depth (counted as duplicates_dropped)."""
+
+    def __init__(self, node, msg_type, topic: str, callback, depth: int = STANCE_DEPTH,
+                 raw: bool = False):
+        self.node, self.msg_type, self.topic, self.callback = node, msg_type, topic, callback
+        self.depth, self.raw = depth, raw
+        self._recent: deque = deque()
+        self._seen: set = set()
+        self.subs = [node.create_subscription(
+            msg_type, topic, self._deliver, stance_qos(depth), raw=raw,
+            event_callbacks=SubscriptionEventCallbacks(incompatible_qos=self._add_volatile))]
+
+    def _add_volatile(self, _event):
+        if len(self.subs) == 1:
+            self.node.get_logger().info(f'{self.topic}: a volatile publisher; subscribing '
+                                        'volatile too')
+            self.subs.append(self.node.create_subscription(
+                self.msg_type, self.topic, self._deliver, stream_qos(self.depth),
+                raw=self.raw))
+
+    def _deliver(self, msg):
+        if len(self.subs) > 1:              # only then can a message arrive twice
+            key = msg if self.raw else bytes(msg.data)
+            if key in self._seen:
+                self.node.diagnostics.count('duplicates_dropped')
+                return
+            self._seen.add(key)
+            self._recent.append(key)
+            if len(self._recent) > 4 * self.depth:
+                self._seen.discard(self._recent.popleft())
+        self.callback(msg)
 
 
 def offered_qos(node, topic: str, depth: int) -> QoSProfile:

@@ -14,7 +14,6 @@ from pathlib import Path
 import sys
 
 from geometry_msgs.msg import WrenchStamped
-from rclpy.event_handler import SubscriptionEventCallbacks
 from std_msgs.msg import Float64MultiArray
 
 from grf_modal.errors import CodecError
@@ -40,6 +39,7 @@ from grf_modal.nodes.common import GrfNode
 from grf_modal.nodes.common import run
 from grf_modal.rows import fit_row
 from grf_modal.nodes.common import stance_qos
+from grf_modal.nodes.common import StanceSubscription
 from grf_modal.nodes.common import stream_qos
 from grf_modal.stamps import to_ns
 
@@ -89,9 +89,8 @@ class Decomposer(GrfNode):
                                           cfg.prior_weight)
         self.modes_pub = self.matched_publisher(Float64MultiArray, 'stance/modes', stance_qos())
         self.model_pub = self.matched_publisher(WrenchStamped, 'model/wrench', stream_qos(1000))
-        self.subs = [self.create_subscription(
-            Float64MultiArray, 'stance/window', self._on_window, stance_qos(cfg.queue_depth),
-            event_callbacks=SubscriptionEventCallbacks(incompatible_qos=self._on_volatile))]
+        self.windows = StanceSubscription(self, Float64MultiArray, 'stance/window',
+                                          self._on_window, cfg.queue_depth)
         self.get_logger().info(f'fit kernels ready in {warm_up():.2f} s')
         self.get_logger().info(f'fitting stance/window with the {cfg.method} method '
                                f'({len(self.ledger)} stances already published, ledger '
@@ -100,15 +99,6 @@ class Decomposer(GrfNode):
     def on_config(self, config):
         self.consensus.reconfigure(config.prior_window, config.prior_min_stances,
                                    config.prior_weight)
-
-    def _on_volatile(self, _event):
-        """A volatile publisher of windows (a user's script) cannot match the transient_local
-        subscription: add a volatile one (windows that reach both are fitted once)."""
-        if len(self.subs) == 1:
-            self.get_logger().info('stance/window: a volatile publisher; subscribing volatile too')
-            self.subs.append(self.create_subscription(
-                Float64MultiArray, 'stance/window', self._on_window,
-                stream_qos(self.config.queue_depth)))
 
     def _on_window(self, msg):
         self.diagnostics.count('windows_in')

@@ -35,7 +35,7 @@ from grf_modal.nodes.common import GrfNode
 from grf_modal.nodes.common import message_class
 from grf_modal.nodes.common import queued
 from grf_modal.nodes.common import run
-from grf_modal.nodes.common import stance_qos
+from grf_modal.nodes.common import StanceSubscription
 from grf_modal.nodes.common import stream_qos
 from grf_modal.uncertainty import SE_NAMES
 
@@ -123,17 +123,24 @@ class Foxglove(GrfNode):
             return
         channel = self.fg.Channel(topic, message_encoding='cdr', schema=schema)
         self.channels[topic] = channel
-        stance = topic.startswith('/stance/') or topic == '/lpm/comparison'
-        qos = stance_qos() if stance else stream_qos(self.config.qos_depth)
 
-        def on_message(data: bytes):
+        def forward(msg: bytes, now: int):
+            channel.log(msg, log_time=now)
+            self.diagnostics.count(f'forwarded[{topic}]')
+            if topic == '/stance/modes':
+                self._values(msg, now)
+
+        def on_sample(data: bytes):       # a stream: what is queued too, in one callback
             now = time.time_ns()
             for msg in (data, *queued(self.subs[topic])):
-                channel.log(msg, log_time=now)
-                self.diagnostics.count(f'forwarded[{topic}]')
-                if topic == '/stance/modes':
-                    self._values(msg, now)
-        self.subs[topic] = self.create_subscription(cls, topic, on_message, qos, raw=True)
+                forward(msg, now)
+        if topic.startswith('/stance/') or topic == '/lpm/comparison':
+            self.subs[topic] = StanceSubscription(self, cls, topic,
+                                                  lambda data: forward(data, time.time_ns()),
+                                                  raw=True)
+        else:
+            self.subs[topic] = self.create_subscription(
+                cls, topic, on_sample, stream_qos(self.config.qos_depth), raw=True)
 
     def _values(self, data: bytes, now: int):
         from rclpy.serialization import deserialize_message

@@ -45,6 +45,7 @@ from grf_modal.nodes.common import GrfNode
 from grf_modal.nodes.common import run
 from grf_modal.nodes.common import SamplePlayer
 from grf_modal.nodes.common import stance_qos
+from grf_modal.nodes.common import StanceSubscription
 from grf_modal.nodes.common import stream_qos
 from grf_modal.nodes.common import SubscriberGate
 from grf_modal.nodes.common import TICK_S
@@ -102,10 +103,9 @@ class Simulator(GrfNode):
             # by _compare; with model identified, windows and fits wait for each other
             self.lpm_nrmse, self.modal = {}, {}
             self.windows, self.modal_params = {}, {}
-            self.create_subscription(Float64MultiArray, 'stance/window', self._on_window,
-                                     stance_qos())
-            self.create_subscription(Float64MultiArray, 'stance/modes', self._on_modes,
-                                     stance_qos())
+            self.subs = [StanceSubscription(self, Float64MultiArray, topic, callback)
+                         for topic, callback in (('stance/window', self._on_window),
+                                                 ('stance/modes', self._on_modes))]
         self.get_logger().info(f'{cfg.mode} mode with {cfg.model}')
 
     def _start_runner(self):

@@ -1,0 +1,59 @@
+"""A user's script (test helper): publishes the complete stances of a recording on
+stance/window from a *volatile* publisher, once argv[2] subscriptions have matched it, and
+prints as JSON the stance indices that come back on stance/modes and lpm/comparison.
+
+    python test/volatile_windows.py RECORDING N_SUBSCRIPTIONS
+"""
+import json
+import sys
+import time
+
+import rclpy
+from rclpy.qos import DurabilityPolicy
+from rclpy.qos import QoSProfile
+from rclpy.qos import ReliabilityPolicy
+from std_msgs.msg import Float64MultiArray
+
+from grf_modal.io.codec import COMPARISON_FIELDS
+from grf_modal.io.codec import decode
+from grf_modal.io.codec import encode
+from grf_modal.io.codec import MODES_FIELDS
+from grf_modal.io.codec import window_fields
+from grf_modal.io.recording import read_recording
+from grf_modal.nodes.common import array_dims
+from grf_modal.nodes.common import array_msg
+from grf_modal.stance import segment
+
+
+def main():
+    rclpy.init()
+    node = rclpy.create_node('user_script')
+    qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                     durability=DurabilityPolicy.VOLATILE)
+    got = {'stance/modes': [], 'lpm/comparison': []}
+    for topic, names in (('stance/modes', MODES_FIELDS), ('lpm/comparison', COMPARISON_FIELDS)):
+        node.create_subscription(
+            Float64MultiArray, topic,
+            lambda m, t=topic, n=names: got[t].append(int(decode(array_dims(m), m.data,
+                                                                 n)['index'])), qos)
+    pub = node.create_publisher(Float64MultiArray, 'stance/window', qos)
+    rec = read_recording(sys.argv[1])
+    stances = [s for s in segment(rec.t, rec.fz) if s.complete]
+    deadline = time.monotonic() + 20
+    while pub.get_subscription_count() < int(sys.argv[2]) and time.monotonic() < deadline:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    for s in stances:
+        pub.publish(array_msg(encode(window_fields(s, 7))))
+    deadline = time.monotonic() + 60
+    while min(map(len, got.values())) < len(stances) and time.monotonic() < deadline:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    end = time.monotonic() + 1.0           # duplicates, if any, would arrive by now
+    while time.monotonic() < end:
+        rclpy.spin_once(node, timeout_sec=0.05)
+    print(json.dumps({'published': [s.index for s in stances], **got}), flush=True)
+    node.destroy_node()
+    rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()
