@@ -246,7 +246,7 @@ class StanceSegmenter:
         self._baseline = self.config.initial_baseline_N
         self._pending: deque = deque()
         self._warm: list | None = []
-        self._deviations: deque = deque(maxlen=self.config.noise_window)
+        self._deviations = _Recent(self.config.noise_window)
         self._noise = math.nan
         self._white = math.nan         # its white (sample-to-sample) part
         self._n_flight = 0             # flight samples seen (the noise is re-estimated every 16)
@@ -385,7 +385,8 @@ class StanceSegmenter:
             self._open_contact(samples, len(samples) - 1, partial=True)
             return
         self._baseline = med
-        self._deviations.extend((values - med).tolist())
+        for v in (values - med).tolist():
+            self._deviations.append(v)
         self._update_noise()
         for stamp, v in samples:
             if self._contact is None:
@@ -413,7 +414,7 @@ class StanceSegmenter:
         return self._alpha_at[1]
 
     def _update_noise(self):
-        d = np.asarray(self._deviations)
+        d = self._deviations.values()
         if d.size >= 8:
             self._noise = MAD_TO_SD * _mad(d)
             self._white = min(self._noise, MAD_TO_SD / math.sqrt(2) * _mad(np.diff(d)))
@@ -650,6 +651,25 @@ class StanceSegmenter:
         return self._foot
 
 
+class _Recent:
+    """The last `size` floats appended, in order of arrival, in a ring buffer (a deque of
+    Python floats cost ~14 us to turn into an array at every noise update)."""
+
+    def __init__(self, size: int):
+        self._buf = np.empty(size)
+        self._n = 0
+
+    def append(self, value: float) -> None:
+        self._buf[self._n % self._buf.size] = value
+        self._n += 1
+
+    def values(self) -> NDArray[np.float64]:
+        if self._n <= self._buf.size:
+            return self._buf[:self._n]
+        i = self._n % self._buf.size
+        return np.concatenate((self._buf[i:], self._buf[:i]))
+
+
 def _median(ordered) -> float:
     """The median of a sorted sequence, as numpy.median gives it (the mean of the middle two
     of an even count); np.median's own overhead is most of the segmenter's noise update."""
@@ -657,9 +677,18 @@ def _median(ordered) -> float:
     return float(ordered[n // 2] if n % 2 else (ordered[n // 2 - 1] + ordered[n // 2]) / 2)
 
 
+def _middle(x) -> float:
+    """numpy.median of an array, from a partition around its middle."""
+    n = x.size
+    if n % 2:
+        return float(np.partition(x, n // 2)[n // 2])
+    part = np.partition(x, (n // 2 - 1, n // 2))
+    return float((part[n // 2 - 1] + part[n // 2]) / 2)
+
+
 def _mad(x) -> float:
     """Median absolute deviation from the median."""
-    return _median(np.sort(np.abs(x - _median(np.sort(x)))))
+    return _middle(np.abs(x - _middle(x)))
 
 
 def _mean(f, j, half) -> float:
