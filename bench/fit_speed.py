@@ -5,22 +5,26 @@ times per method and its fastest run kept (as timeit does: the other runs measur
 load, not the method).
 
 The CLI rows are the per-stance cost of `grf-modal fit --json` through the command line
-(reading, segmenting, fitting, writing; start-up cancelled by the slope between two files).
+(reading, segmenting, fitting, writing; start-up cancelled by the slope between a 5-minute
+recording -- the bundled trial's running part tiled, samples unaltered -- and a 3 s one).
 
     python bench/fit_speed.py [--stances N] [--repeats K]
 """
 import argparse
 import json
+import math
 import os
 from pathlib import Path
 import subprocess
 import sys
+import tempfile
 import time
 
 import numpy as np
 from scipy.optimize import differential_evolution
 
 from grf_modal.fitting import active_region_start
+from grf_modal.io.csv_reader import write_csv
 from grf_modal.fitting import fit_stance
 from grf_modal.io.recording import default_recording_path
 from grf_modal.io.recording import read_recording
@@ -28,6 +32,7 @@ from grf_modal.modal_model import evaluate
 from grf_modal.modal_model import ModalParams
 from grf_modal.modal_model import nrmse_pct
 from grf_modal.stance import segment
+from grf_modal.synthetic import long_run
 
 TWO_PI = 2 * np.pi
 
@@ -68,23 +73,33 @@ def de_stagewise(t, f, seed=0, vectorized=True):
     return nrmse_pct(f, evaluate(params, t))
 
 
-def cli_ms_per_stance(prior: str) -> float:
+def cli_ms_per_stance(prior: str, long: Path, runs: int = 5) -> float:
     """Per-stance cost of `grf-modal fit --json` (reading, segmenting, fitting, writing), its
-    start-up cancelled: the slope between the bundled trial and its first 3 s."""
+    start-up cancelled: the slope between a long recording and the 3 s one, each run `runs`
+    times and its fastest kept (on this shared machine a process's start-up alone varies by
+    +-0.3 s: over ~1000 stances that is +-0.3 ms a stance, over the bundled 86 it was 3 ms)."""
     short = Path(__file__).resolve().parents[1] / 'test' / 'data' / 'treadmill_3s.csv'
     out = {}
-    for path in (default_recording_path(), short):
-        runs = []
-        for _ in range(3):
+    for path in (long, short):
+        best = math.inf
+        for _ in range(runs):
             start = time.perf_counter()
             doc = subprocess.run([sys.executable, '-m', 'grf_modal.cli', 'fit', '--json',
                                   '--prior', prior, str(path)], check=True,
                                  capture_output=True, text=True).stdout
-            runs.append(time.perf_counter() - start)
+            best = min(best, time.perf_counter() - start)
         n = sum(r['status'] != 'partial' for r in json.loads(doc)['stances'])
-        out[path] = (min(runs), n)
-    (t1, n1), (t0, n0) = out[default_recording_path()], out[short]
+        out[path] = (best, n)
+    (t1, n1), (t0, n0) = out[long], out[short]
     return 1e3 * (t1 - t0) / (n1 - n0)
+
+
+def long_recording(rec, path: Path, seconds: float) -> Path:
+    """The bundled trial's running part tiled to `seconds`, its samples unaltered."""
+    blocks = list(long_run(rec.t, rec.fz, seconds, gain_sd=0.0, noise_N=0.0))
+    write_csv(path, np.concatenate([b[0] for b in blocks]),
+              np.concatenate([b[1] for b in blocks]))
+    return path
 
 
 def timed(fn, repeats):
@@ -101,6 +116,8 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--stances', type=int, default=20, help='real stances to use')
     ap.add_argument('--repeats', type=int, default=3, help='timed runs per stance and method')
+    ap.add_argument('--cli-seconds', type=float, default=300.0,
+                    help='length of the long recording of the CLI rows')
     args = ap.parse_args()
     if hasattr(os, 'sched_setaffinity'):
         os.sched_setaffinity(0, {0})                 # one core
@@ -130,10 +147,12 @@ def main():
         e = np.array([x[1] for x in r])
         print(f'{name:36} {np.median(t):>10.1f} {np.percentile(t, 90):>8.1f} '
               f'{np.median(e):>15.3f} {base * 1e3 / np.median(t):>20.1f}x', flush=True)
-    for prior in ('trial', 'none'):
-        ms = cli_ms_per_stance(prior)
-        print(f'{"grf-modal fit --prior " + prior + " (CLI)":36} {ms:>10.1f} {"":>8} '
-              f'{"":>15} {base * 1e3 / ms:>20.1f}x')
+    with tempfile.TemporaryDirectory(prefix='grf_bench_fit_') as tmp:
+        long = long_recording(rec, Path(tmp) / 'long.csv', args.cli_seconds)
+        for prior in ('trial', 'none'):
+            ms = cli_ms_per_stance(prior, long)
+            print(f'{"grf-modal fit --prior " + prior + " (CLI)":36} {ms:>10.1f} {"":>8} '
+                  f'{"":>15} {base * 1e3 / ms:>20.1f}x', flush=True)
 
 
 if __name__ == '__main__':
