@@ -169,6 +169,25 @@ def test_runner_mode_feeds_the_graph_and_a_user_script_prints_modes(tmp_path):
         g.close()
 
 
+def test_a_stance_message_arriving_through_both_subscriptions_is_passed_on_once():
+    """StanceSubscription's rule, without DDS: a message's twin through the other subscription
+    is dropped, in any order; a message repeated through one subscription is passed on."""
+    from types import SimpleNamespace
+    from grf_modal.nodes.common import StanceSubscription
+    dropped = []
+    node = SimpleNamespace(create_subscription=lambda *a, **k: object(),
+                           get_logger=lambda: SimpleNamespace(info=lambda *_: None),
+                           diagnostics=SimpleNamespace(count=lambda key: dropped.append(key)))
+    got = []
+    sub = StanceSubscription(node, None, 'stance/window', got.append, raw=True)
+    sub._add_volatile(None)
+    for data, via in ((b'a', 0), (b'a', 0), (b'b', 1), (b'a', 1), (b'a', 1), (b'b', 0),
+                      (b'c', 1), (b'c', 1)):
+        sub._deliver(data, via)
+    assert got == [b'a', b'a', b'b', b'c', b'c']
+    assert len(dropped) == 3
+
+
 def test_windows_from_a_volatile_publisher_are_fitted_and_compared_once(tmp_path):
     """A user's script publishing stance/window volatile (it cannot match the nodes'
     transient_local subscriptions): the decomposer and the simulator subscribe volatile too,
@@ -286,17 +305,18 @@ def test_two_plates_run_two_namespaced_pipelines_in_one_domain(tmp_path, treadmi
 
 
 def test_a_looping_player_keeps_its_stamps_increasing_by_one_sample_across_laps(tmp_path):
-    """loop:=true on the 3.2 s file at 4x: the second lap's first stamp is the first lap's
-    last one plus one sample period (the file is re-read lap by lap)."""
+    """loop:=true on the 3.2 s file at 2x (2 kHz, within the recorder's tested 2.5 kHz): the
+    second lap's first stamp is the first lap's last one plus one sample period (the file is
+    re-read lap by lap), and no sample is lost or repeated."""
     g = Graph(tmp_path)
     bag = tmp_path / 'bag'
     try:
         g.start('recorder', f'output:={bag}', 'topics:=["force_plate/wrench"]')
         wait_graph(g.env, {'/force_plate/wrench': 1})
         g.start('player', f'file:={ROOT / "test" / "data" / "treadmill_3s.csv"}', 'loop:=true',
-                'rate:=4.0', 'wait_for_subscribers:=1')
+                'rate:=2.0', 'wait_for_subscribers:=1')
         g.wait_for_log('player', 'subscriber(s) matched: publishing', timeout=30)
-        time.sleep(2.5)           # a loop never ends: ~10 s of data at 4x, more than two laps
+        time.sleep(4.0)           # a loop never ends: ~8 s of data at 2x, two laps and more
         assert g.stop('player') == 0, g.log('player')
         assert g.stop('recorder', sig=signal.SIGTERM) == 0, g.log('recorder')
     finally:
@@ -304,5 +324,5 @@ def test_a_looping_player_keeps_its_stamps_increasing_by_one_sample_across_laps(
     stamps = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
                        for m in read_bag(bag)['/force_plate/wrench']])
     steps = np.diff(stamps)
-    assert stamps.size > 3200 and np.all(steps > 0)
+    assert stamps.size > 6400 and np.all(steps > 0)
     np.testing.assert_allclose(steps, 0.001, atol=2e-6)

@@ -2,7 +2,6 @@
 message conversion and the main() of every node. No science here."""
 from __future__ import annotations
 
-from collections import deque
 from dataclasses import fields
 from dataclasses import replace
 import importlib
@@ -68,18 +67,19 @@ def stance_qos(depth: int = STANCE_DEPTH) -> QoSProfile:
 class StanceSubscription:
     """A per-stance topic subscribed reliable and transient_local (the recent stances of a
     publisher started earlier), and volatile too from the moment a volatile publisher
-    appears (a user's script: it cannot match transient_local). A message that reaches both
-    subscriptions (a transient_local publisher matches both) is passed to callback once, by
-    its bytes among the last 4 * depth (counted as duplicates_dropped)."""
+    appears (a user's script: it cannot match transient_local). A transient_local publisher
+    matches both subscriptions, so each of its messages arrives twice: the second arrival of
+    a message, by its bytes, through the other subscription is dropped (counted as
+    duplicates_dropped); a message repeated through one subscription is a real repeat and is
+    passed on. The last 4 * depth distinct messages are remembered."""
 
     def __init__(self, node, msg_type, topic: str, callback, depth: int = STANCE_DEPTH,
                  raw: bool = False):
         self.node, self.msg_type, self.topic, self.callback = node, msg_type, topic, callback
         self.depth, self.raw = depth, raw
-        self._recent: deque = deque()
-        self._seen: set = set()
+        self._arrivals: dict = {}          # message bytes -> [arrivals via sub 0, via sub 1]
         self.subs = [node.create_subscription(
-            msg_type, topic, self._deliver, stance_qos(depth), raw=raw,
+            msg_type, topic, lambda m: self._deliver(m, 0), stance_qos(depth), raw=raw,
             event_callbacks=SubscriptionEventCallbacks(incompatible_qos=self._add_volatile))]
 
     def _add_volatile(self, _event):
@@ -87,19 +87,20 @@ class StanceSubscription:
             self.node.get_logger().info(f'{self.topic}: a volatile publisher; subscribing '
                                         'volatile too')
             self.subs.append(self.node.create_subscription(
-                self.msg_type, self.topic, self._deliver, stream_qos(self.depth),
-                raw=self.raw))
+                self.msg_type, self.topic, lambda m: self._deliver(m, 1),
+                stream_qos(self.depth), raw=self.raw))
 
-    def _deliver(self, msg):
+    def _deliver(self, msg, via: int):
         if len(self.subs) > 1:              # only then can a message arrive twice
             key = msg if self.raw else bytes(msg.data)
-            if key in self._seen:
+            seen = self._arrivals.pop(key, [0, 0])
+            seen[via] += 1
+            self._arrivals[key] = seen      # (re)inserted last: the oldest go first
+            while len(self._arrivals) > 4 * self.depth:
+                del self._arrivals[next(iter(self._arrivals))]
+            if seen[via] <= seen[1 - via]:  # its twin came through the other subscription
                 self.node.diagnostics.count('duplicates_dropped')
                 return
-            self._seen.add(key)
-            self._recent.append(key)
-            if len(self._recent) > 4 * self.depth:
-                self._seen.discard(self._recent.popleft())
         self.callback(msg)
 
 
