@@ -6,7 +6,9 @@ load, not the method).
 
 The CLI rows are the per-stance cost of `grf-modal fit --json` through the command line
 (reading, segmenting, fitting, writing; start-up cancelled by the slope between a 5-minute
-recording -- the bundled trial's running part tiled, samples unaltered -- and a 3 s one).
+recording -- the bundled trial's running part tiled, samples unaltered -- and a 3 s one): on
+one core like every other row, and with the default --workers 0 on all the machine's cores
+(wall time; its ratio is against the one-core baseline, so it is not like for like).
 
     python bench/fit_speed.py [--stances N] [--repeats K]
 """
@@ -35,6 +37,7 @@ from grf_modal.stance import segment
 from grf_modal.synthetic import long_run
 
 TWO_PI = 2 * np.pi
+ALL_CORES = os.sched_getaffinity(0)
 
 
 def de_stagewise(t, f, seed=0, vectorized=True):
@@ -73,20 +76,24 @@ def de_stagewise(t, f, seed=0, vectorized=True):
     return nrmse_pct(f, evaluate(params, t))
 
 
-def cli_ms_per_stance(prior: str, long: Path, runs: int = 5) -> float:
-    """Per-stance cost of `grf-modal fit --json` (reading, segmenting, fitting, writing), its
-    start-up cancelled: the slope between a long recording and the 3 s one, each run `runs`
-    times and its fastest kept (on this shared machine a process's start-up alone varies by
-    +-0.3 s: over ~1000 stances that is +-0.3 ms a stance, over the bundled 86 it was 3 ms)."""
+def cli_ms_per_stance(prior: str, long: Path, runs: int = 5, workers: int = 1) -> float:
+    """Per-stance cost of `grf-modal fit --json --workers N` (reading, segmenting, fitting,
+    writing), its start-up cancelled: the slope between a long recording and the 3 s one, each
+    run `runs` times and its fastest kept (on this shared machine a process's start-up alone
+    varies by +-0.3 s: over ~1000 stances that is +-0.3 ms a stance, over the bundled 86 it was
+    3 ms). workers 0 (all cores) runs on every core, not on the bench's one."""
     short = Path(__file__).resolve().parents[1] / 'test' / 'data' / 'treadmill_3s.csv'
+    cores = ALL_CORES if workers == 0 else None
     out = {}
     for path in (long, short):
         best = math.inf
         for _ in range(runs):
             start = time.perf_counter()
             doc = subprocess.run([sys.executable, '-m', 'grf_modal.cli', 'fit', '--json',
-                                  '--prior', prior, str(path)], check=True,
-                                 capture_output=True, text=True).stdout
+                                  '--prior', prior, '--workers', str(workers), str(path)],
+                                 check=True, capture_output=True, text=True,
+                                 preexec_fn=cores and (lambda: os.sched_setaffinity(0, cores))
+                                 ).stdout
             best = min(best, time.perf_counter() - start)
         n = sum(r['status'] != 'partial' for r in json.loads(doc)['stances'])
         out[path] = (best, n)
@@ -119,8 +126,7 @@ def main():
     ap.add_argument('--cli-seconds', type=float, default=300.0,
                     help='length of the long recording of the CLI rows')
     args = ap.parse_args()
-    if hasattr(os, 'sched_setaffinity'):
-        os.sched_setaffinity(0, {0})                 # one core
+    os.sched_setaffinity(0, {min(ALL_CORES)})          # one core
     rec = read_recording(default_recording_path())
     stances = [s for s in segment(rec.t, rec.fz) if s.complete][: args.stances]
     variants = {'joint, modes auto (default)': {},
@@ -149,10 +155,12 @@ def main():
               f'{np.median(e):>15.3f} {base * 1e3 / np.median(t):>20.1f}x', flush=True)
     with tempfile.TemporaryDirectory(prefix='grf_bench_fit_') as tmp:
         long = long_recording(rec, Path(tmp) / 'long.csv', args.cli_seconds)
-        for prior in ('trial', 'none'):
-            ms = cli_ms_per_stance(prior, long)
-            print(f'{"grf-modal fit --prior " + prior + " (CLI)":36} {ms:>10.1f} {"":>8} '
-                  f'{"":>15} {base * 1e3 / ms:>20.1f}x', flush=True)
+        for prior, workers, name in (('trial', 1, 'CLI, --prior trial, 1 core'),
+                                     ('none', 1, 'CLI, --prior none, 1 core'),
+                                     ('trial', 0, f'CLI, default, {len(ALL_CORES)} cores: wall')):
+            ms = cli_ms_per_stance(prior, long, workers=workers)
+            print(f'{name:36} {ms:>10.1f} {"":>8} {"":>15} {base * 1e3 / ms:>20.1f}x',
+                  flush=True)
 
 
 if __name__ == '__main__':

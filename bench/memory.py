@@ -143,7 +143,7 @@ def main():
         if not src.exists():
             synthesize(src, duration, rate)
         samples = int(round(duration * rate))
-        runs = {'fit': cli + ['fit', '--json', str(src)],
+        runs = {'fit': cli + ['fit', '--json', '--workers', '1', str(src)],   # as the baseline
                 'baseline': cli + ['fit', '--json', str(src)],
                 'segment': cli + ['segment', '--json', str(src)],
                 'report': cli + ['report', str(src), '--out', str(work / f'{case}_report')]}

@@ -9,6 +9,7 @@ from collections import deque
 from concurrent.futures import ProcessPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass
+from dataclasses import field
 from multiprocessing import get_context
 import signal
 from typing import Iterator
@@ -34,9 +35,12 @@ from grf_modal.stance import StanceSegmenter
 class StanceFit:
     stance: Stance
     fit: FitResult | None      # None for a partial stance (not fitted as if whole)
+    fitted_row: dict | None = field(default=None, repr=False, compare=False)  # by the fitter
 
     def row(self) -> dict:
-        """The stance's named values (grf_modal.rows.fit_row)."""
+        """The stance's named values (grf_modal.rows.fit_row), made where it was fitted."""
+        if self.fitted_row is not None:
+            return self.fitted_row
         return fit_row(self.stance, self.fit)
 
 
@@ -52,8 +56,17 @@ def stances_of(blocks, segmenter: StanceSegmenter) -> Iterator[Stance]:
 
 
 def _fit_chunk(jobs):
-    """FitResults of (t, fz, fit_stance options) jobs; None for a None job."""
-    return [fit_stance(job[0], job[1], **job[2]) if job is not None else None for job in jobs]
+    """(FitResult, its row or None) of (stance, fit_stance options, row wanted) jobs; None
+    for a None job. The row is made here, in the worker, not in the process that writes it."""
+    out = []
+    for job in jobs:
+        if job is None:
+            out.append(None)
+            continue
+        stance, options, with_row = job
+        fit = fit_stance(stance.t, stance.fz, **options)
+        out.append((fit, fit_row(stance, fit) if with_row else None))
+    return out
 
 
 def _ignore_sigint():
@@ -62,7 +75,7 @@ def _ignore_sigint():
 
 
 def _in_order(items, job, pool, workers: int) -> Iterator[tuple]:
-    """(item, job(item)'s fit or None) in the order of items, fitted in the pool's processes
+    """(item, job(item)'s (fit, row) or None) in the order of items, fitted in the pool's processes
     (here when pool is None; workers is its size) with a bounded queue (items are consumed
     as the fits keep up, never all at once)."""
     if pool is None:
@@ -136,14 +149,20 @@ def analyse_stream(blocks, *, config: SegmenterConfig | None = None, method: str
             yield s
 
     def job(second_pass: bool = False, **options):
-        """item -> fit job: a stance, or in the second pass (stance, its FreeFit or None)."""
+        """item -> fit job: a stance, or in the second pass (stance, its FreeFit or None); the
+        row is wanted for the fits that are yielded (not for a first pass of free fits)."""
         def make(item):
             s, free = item if second_pass else (item, None)
             if not s.complete:
                 return None
             extra = {'prior': priors.get(s.foot), 'free': free} if second_pass else {}
-            return (s.t, s.fz, {'method': method, 'modes': modes, **options, **extra})
+            return (s, {'method': method, 'modes': modes, **options, **extra},
+                    not options.get('free_only', False))
         return make
+
+    def fitted(s, result) -> StanceFit:
+        count['fitted'] += result is not None
+        return StanceFit(s, *(result or (None, None)))
 
     priors: dict = {}
     if prior == 'running':
@@ -157,25 +176,25 @@ def analyse_stream(blocks, *, config: SegmenterConfig | None = None, method: str
         return
     with _pool(workers) as pool:
         if prior == 'none' or method != 'joint':
-            for s, fit in _in_order(found(stances), job(), pool, workers):
-                count['fitted'] += fit is not None
+            for s, result in _in_order(found(stances), job(), pool, workers):
+                done = fitted(s, result)
                 report()
-                yield StanceFit(s, fit)
+                yield done
             return
         trial = TrialConsensus()
         with Spool() as spool:     # each stance and its free fit, waiting for the second pass
-            for s, fit in _in_order(found(stances), job(free_only=True), pool, workers):
-                count['fitted'] += fit is not None
+            for s, result in _in_order(found(stances), job(free_only=True), pool, workers):
+                fit = fitted(s, result).fit
                 trial.add(s.foot, fit)
                 spool.append((s, fit.free_fit if fit is not None else None))
                 report()
             priors = trial.priors(prior_weight)
             total = 2 * count['fitted']
             second = job(second_pass=True)
-            for (s, _), fit in _in_order(iter(spool), second, pool, workers):
-                count['fitted'] += fit is not None
+            for (s, _), result in _in_order(iter(spool), second, pool, workers):
+                done = fitted(s, result)
                 report(total)
-                yield StanceFit(s, fit)
+                yield done
 
 
 def analyse(rec: Recording, **options) -> list[StanceFit]:

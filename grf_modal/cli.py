@@ -1,8 +1,8 @@
 """grf-modal: the offline command-line tool (no ROS needed).
 
-  grf-modal fit PATH [--json] [--method joint|stagewise]
+  grf-modal fit PATH [--json] [--method joint|stagewise] [--workers N]
   grf-modal segment PATH [--json]
-  grf-modal identify PATH [--json]
+  grf-modal identify PATH [--json] [--workers N]
   grf-modal batch INPUTS... --out DIR [--workers N] [--scheduler ADDRESS] [--resume]
   grf-modal modal MODEL [--json]
   grf-modal simulate MODEL --out FILE.csv [--rate HZ]
@@ -12,7 +12,9 @@
   grf-modal lpm-compare PATH --model NAME [--body-mass KG]
 
 fit, segment and report take the segmenter's thresholds: --touchdown, --liftoff (N, or body
-weights with --body-weight N). Bad input ends with a one-line error and exit code 2.
+weights with --body-weight N). fit, identify, report and batch fit on all cores unless
+--workers N says otherwise (the results do not depend on it). Bad input ends with a one-line
+error and exit code 2.
 """
 from __future__ import annotations
 
@@ -188,14 +190,22 @@ def no_stance(args) -> GrfModalError:
     return GrfModalError(f'{args.path}: no complete stance found')
 
 
+def workers(n: int) -> int:
+    """Processes for fitting: n, or all cores for 0."""
+    if n < 0:
+        raise GrfModalError(f'--workers must be >= 0, got {n}')
+    return n or os.cpu_count() or 1
+
+
 def analysis(args, **options):
     """(stream, progress bar, StanceFits) of the recording named on the command line."""
     from grf_modal.batch import analyse_stream
     from grf_modal.progress import progress_for
     stream = open_input(args)
     bar = progress_for(stream, passes=2 if args.prior == 'trial' else 1)
-    results = analyse_stream(stream, config=segmenter_config(args), workers=args.workers,
-                             prior=args.prior, modes=args.modes, progress=bar, **options)
+    results = analyse_stream(stream, config=segmenter_config(args),
+                             workers=workers(args.workers), prior=args.prior, modes=args.modes,
+                             progress=bar, **options)
     return stream, bar, results
 
 
@@ -317,8 +327,7 @@ def cmd_batch(args) -> int:
     from grf_modal.study import DIED
     from grf_modal.study import run_batch
     from grf_modal.study import STATUS_FILE_ERROR
-    if args.workers < 0:
-        raise GrfModalError(f'--workers must be >= 0, got {args.workers}')
+    n_workers = workers(args.workers)
     options = {'reader': reader_options(args), 'config': segmenter_config(args),
                'method': args.method, 'prior': args.prior, 'modes': args.modes}
     bar, start, new = None, time.perf_counter(), []
@@ -336,7 +345,7 @@ def cmd_batch(args) -> int:
             bar.set_postfix_str(f'{sum(s["stances"] for s in new)} stances', refresh=False)
             bar.update(1)
     try:
-        rows = run_batch(args.inputs, args.out, options=options, workers=args.workers,
+        rows = run_batch(args.inputs, args.out, options=options, workers=n_workers,
                          scheduler=args.scheduler or '', resume=args.resume, progress=progress)
     finally:
         if bar is not None:
@@ -440,7 +449,7 @@ def cmd_bag_repair(args) -> int:
 
 def cmd_report(args) -> int:
     from grf_modal.report import write_report
-    paths = write_report(args.path, args.out, workers=args.workers, stance=args.stance,
+    paths = write_report(args.path, args.out, workers=workers(args.workers), stance=args.stance,
                          method=args.method, options=reader_options(args),
                          config=segmenter_config(args), prior=args.prior, modes=args.modes)
     for p in paths:
@@ -467,7 +476,8 @@ def build_parser() -> argparse.ArgumentParser:
     fit = sub.add_parser('fit', help='segment a recording and fit every stance')
     fit.add_argument('path')
     fit.add_argument('--json', action='store_true')
-    fit.add_argument('--workers', type=int, default=1, help='processes for fitting')
+    fit.add_argument('--workers', type=int, default=0,
+                     help='processes for fitting (0 = all cores)')
     add_analysis_options(fit)
     fit.set_defaults(func=cmd_fit)
     seg = sub.add_parser('segment', help='find the stances of a recording (no fitting)')
@@ -491,7 +501,8 @@ def build_parser() -> argparse.ArgumentParser:
     ident = sub.add_parser('identify', help='the two-mass LPM behind each stance\'s modes')
     ident.add_argument('path')
     ident.add_argument('--json', action='store_true')
-    ident.add_argument('--workers', type=int, default=1, help='processes for fitting')
+    ident.add_argument('--workers', type=int, default=0,
+                       help='processes for fitting (0 = all cores)')
     add_analysis_options(ident, method=False)
     ident.set_defaults(func=cmd_identify)
     modal = sub.add_parser('modal', help='modal analysis of a linear LPM')

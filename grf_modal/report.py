@@ -14,6 +14,7 @@ import numpy as np
 
 from grf_modal import interrupt
 from grf_modal.batch import analyse_stream
+from grf_modal.batch import StanceFit
 from grf_modal.fitting import fit_stance
 from grf_modal.gravity import GRAVITY
 from grf_modal.identification import VALUE_NAMES
@@ -171,7 +172,7 @@ def _add(r, csv_rows, json_rows, table, fitted) -> None:
     json_rows.write(row)
     table.add(row)
     if r.fit is not None and r.fit.ok:
-        fitted.append(r)
+        fitted.append(StanceFit(r.stance, r.fit))      # the figures need no row
     interrupt.check()
 
 
