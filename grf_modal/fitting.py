@@ -184,26 +184,24 @@ def _inside(theta, lower, upper, margin):
     return np.clip(theta, lower + gap, upper - gap)
 
 
-def _polish(t, dt, y, kinds, theta0, lower, upper, max_nfev, prior=None):
-    """The final word on a fit: a fresh compiled VarPro LM run (damping reset) from theta0, a
-    converged multi-start best, moved only 1e-6 of the box inside it (on a bound the sine
-    transform's slope is zero and LM cannot move). Returns (theta, coef, cost, nfev,
-    converged); cost includes the prior residuals."""
-    prior = prior or (np.zeros(lower.size), np.zeros(lower.size))
-    return varpro.levenberg_marquardt(
-        t, dt, y, kinds.count('osc'), kinds.count('exp'),
-        _inside(np.asarray(theta0, float), lower, upper, 1e-6), lower, upper, max_nfev,
-        TOL, TOL, TOL, prior[0], prior[1])
-
-
-def _lm(t, dt, y, kinds, theta0, lower, upper, budget, prior=None):
-    """One compiled VarPro LM run: ((theta, coef, cost, converged), evaluations)."""
+def _lm(t, dt, y, kinds, theta0, lower, upper, budget, prior=None, margin=0.005):
+    """One compiled VarPro LM run from theta0 moved margin (a share of the box) inside it (on
+    a bound the sine transform's slope is zero and LM cannot move): ((theta, coef, cost,
+    converged), evaluations); cost includes the prior residuals."""
     prior = prior or (np.zeros(lower.size), np.zeros(lower.size))
     th, coef, cost, nfev, ok = varpro.levenberg_marquardt(
         t, dt, y, kinds.count('osc'), kinds.count('exp'),
-        _inside(np.asarray(theta0, float), lower, upper, 0.005), lower, upper, budget,
+        _inside(np.asarray(theta0, float), lower, upper, margin), lower, upper, budget,
         TOL, TOL, TOL, prior[0], prior[1])
     return (th, coef, cost, ok), nfev
+
+
+def _polish(t, dt, y, kinds, theta0, lower, upper, max_nfev, prior=None):
+    """The final word on a fit: a fresh LM run (damping reset) from a converged multi-start
+    best, moved only 1e-6 of the box inside: (theta, coef, cost, nfev, converged)."""
+    (th, coef, cost, ok), nfev = _lm(t, dt, y, kinds, theta0, lower, upper, max_nfev, prior,
+                                     margin=1e-6)
+    return th, coef, cost, nfev, ok
 
 
 def _multistart(t, dt, y, kinds, starts, lower, upper, max_nfev, probe_nfev=None,
