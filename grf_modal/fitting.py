@@ -34,7 +34,7 @@ import time
 import numpy as np
 from numpy.typing import NDArray
 
-from grf_modal import varpro
+from grf_modal import kernels
 from grf_modal.fit_status import STATUS_ERROR
 from grf_modal.fit_status import STATUS_NO_LOAD
 from grf_modal.fit_status import STATUS_NOT_CONVERGED
@@ -189,7 +189,7 @@ def _lm(t, dt, y, kinds, theta0, lower, upper, budget, prior=None, margin=0.005)
     a bound the sine transform's slope is zero and LM cannot move): ((theta, coef, cost,
     converged), evaluations); cost includes the prior residuals."""
     prior = prior or (np.zeros(lower.size), np.zeros(lower.size))
-    th, coef, cost, nfev, ok = varpro.levenberg_marquardt(
+    th, coef, cost, nfev, ok = kernels.levenberg_marquardt(
         t, dt, y, kinds.count('osc'), kinds.count('exp'),
         _inside(np.asarray(theta0, float), lower, upper, margin), lower, upper, budget,
         TOL, TOL, TOL, prior[0], prior[1])
@@ -213,7 +213,7 @@ def _multistart(t, dt, y, kinds, starts, lower, upper, max_nfev, probe_nfev=None
     (theta, cost) of every run).
     """
     prior = prior or (np.zeros(lower.size), np.zeros(lower.size))
-    theta, coef, cost, ok, nfev, thetas, costs = varpro.multistart(
+    theta, coef, cost, ok, nfev, thetas, costs = kernels.multistart(
         t, dt, y, kinds.count('osc'), kinds.count('exp'),
         np.ascontiguousarray(starts, dtype=float), lower, upper, 0.005,
         probe_nfev or max_nfev, max_nfev, probe_nfev is not None, TOL, prior[0], prior[1])
@@ -234,8 +234,9 @@ def _best_starts(t, dt, y, kinds, candidates, lower, upper, n_best):
     cand = np.zeros((counts.size, counts.max(), 2))
     for k, c in enumerate(clipped):
         cand[k, :c.shape[0], :c.shape[1]] = c
-    codes = np.array([varpro.OSC if k == 'osc' else varpro.EXP for k in kinds] + [varpro.CONST])
-    cost = varpro.screen(t, dt, y, codes, cand, counts)
+    codes = np.array([kernels.OSC if k == 'osc' else kernels.EXP for k in kinds]
+                     + [kernels.CONST], dtype=np.int64)
+    cost = kernels.screen(t, dt, y, codes, cand, counts)
     cost[~np.isfinite(cost)] = np.inf
     rows = np.unravel_index(np.argsort(cost, kind='stable')[:n_best], counts)
     return np.column_stack([c[r] for c, r in zip(clipped, rows)])
@@ -447,7 +448,7 @@ def _fit_two(t, dt, f, stage, three, max_nfev, prior: Prior | None = None,
     best, nfev, _ = _multistart(t, dt, f, _TWO_KINDS, np.clip(starts, lo, hi), lo, hi,
                                 max_nfev, probe_nfev, pri)
     th, coef, _, n, ok = _polish(t, dt, f, _TWO_KINDS, best[0], lo, hi, max_nfev, pri)
-    rss = float(np.sum(varpro.residual_jacobian(t, dt, f, th, 2, 0)[0] ** 2))
+    rss = float(np.sum(kernels.residual_jacobian(t, dt, f, th, 2, 0)[0] ** 2))
     return _params(th, coef, stage.E2), rss, nfev + n, ok
 
 

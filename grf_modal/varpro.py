@@ -28,6 +28,9 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from grf_modal.terms import CONST
+from grf_modal.terms import OSC
+
 RIDGE = 1e-12       # added to the unit diagonal of an equilibrated Gram matrix that is singular
 ANCHOR = 64         # samples between direct evaluations of the column recurrence
 
@@ -277,9 +280,6 @@ def multistart(t, dt, y, n_osc, n_exp, starts, lo, hi, margin, probe_nfev, max_n
                                                        w_prior)
         nfev += n
     return theta, coef, cost, ok, nfev, thetas, costs
-
-
-OSC, EXP, CONST = 0, 1, 2      # term kinds of a screen
 
 
 @_jit

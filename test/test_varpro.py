@@ -3,6 +3,9 @@ import numpy as np
 import pytest
 
 from grf_modal import varpro
+from grf_modal.terms import CONST
+from grf_modal.terms import EXP
+from grf_modal.terms import OSC
 
 RATE = 1000.0
 THETA = np.array([-2.0, 2 * np.pi * 3.5, -40.0, 2 * np.pi * 17.0, -60.0])   # a1 w1 a2 w2 a3
@@ -65,7 +68,7 @@ def test_screen_costs_equal_direct_least_squares_for_every_product_row():
     cand[1, :2] = [(-30.0, 100.0), (-50.0, 110.0)]
     cand[2, :3, 0] = [-20.0, -60.0, -150.0]
     counts = np.array([3, 2, 3, 1])
-    kinds = np.array([varpro.OSC, varpro.OSC, varpro.EXP, varpro.CONST])
+    kinds = np.array([OSC, OSC, EXP, CONST])
     costs = varpro.screen(t, 1.0 / RATE, y, kinds, cand, counts)
     assert costs.shape == (18,)
     for row, (i, j, k) in enumerate(np.ndindex(3, 2, 3)):

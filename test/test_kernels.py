@@ -1,0 +1,63 @@
+"""The fit kernels built ahead of time are numba's, bit for bit, and are used only while they
+match their source."""
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from grf_modal import fitting
+from grf_modal import kernels
+from grf_modal import varpro
+from grf_modal.stance import segment
+
+ENTRY_POINTS = ('levenberg_marquardt', 'multistart', 'screen', 'residual_jacobian')
+
+
+def aot_module():
+    try:
+        from grf_modal import _varpro_aot
+    except ImportError:
+        pytest.skip('no ahead-of-time build (scripts/setup.sh makes it: python -m grf_modal.aot)')
+    return _varpro_aot
+
+
+def test_the_ahead_of_time_kernels_fit_real_stances_exactly_as_the_jit(treadmill, monkeypatch):
+    """Every parameter, NRMSE and evaluation count of 6 real stances, free and with a prior,
+    equal whichever build the fit calls."""
+    aot = aot_module()
+    stances = [s for s in segment(treadmill.t, treadmill.fz) if s.complete][:6]
+
+    def fits(module):
+        for name in ENTRY_POINTS:
+            monkeypatch.setattr(kernels, name, getattr(module, name))
+        free = [fitting.fit_stance(s.t, s.fz) for s in stances]
+        prior = fitting.Prior.from_params([f.free for f in free])
+        return [(f.params.as_array(), f.nrmse_pct, f.iterations)
+                for f in free + [fitting.fit_stance(s.t, s.fz, prior=prior) for s in stances]]
+
+    for (p_aot, e_aot, n_aot), (p_jit, e_jit, n_jit) in zip(fits(aot), fits(varpro)):
+        assert np.array_equal(p_aot, p_jit) and e_aot == e_jit and n_aot == n_jit
+
+
+def test_a_build_from_another_source_is_not_used(tmp_path, monkeypatch):
+    stale = tmp_path / 'stale.sha256'
+    stale.write_text('0' * 64 + '\n')
+    monkeypatch.setattr(kernels, 'AOT_HASH', stale)
+    assert kernels._load()[1] == 'jit'
+    stale.write_text(kernels.source_hash() + '\n')
+    aot_module()
+    assert kernels._load()[1] == 'aot'
+
+
+def test_with_the_build_a_fit_imports_no_numba():
+    """The ~0.8 s of numba's import and LLVM start are off every process's start-up."""
+    aot_module()
+    if kernels.SOURCE != 'aot':
+        pytest.fail('the ahead-of-time build does not match varpro.py: run python -m '
+                    'grf_modal.aot')
+    code = ('import sys; from grf_modal.fitting import warm_up; warm_up(); '
+            'print("numba" in sys.modules)')
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.strip() == 'False'
