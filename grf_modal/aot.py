@@ -1,8 +1,9 @@
-"""Build the fit kernels ahead of time: ``python -m grf_modal.aot`` compiles
+"""Build the fit kernels ahead of time: ``python -m grf_modal.aot [--force]`` compiles
 grf_modal.varpro's four entry points into grf_modal/_varpro_aot (an extension module for this
 machine's CPU, as numba's JIT compiles them) and stores the source's SHA-256 beside it, so
-that grf_modal.kernels uses the build only while it matches the source. Needs numba and a C
-compiler at build time only; ~6 s."""
+that grf_modal.kernels uses the build only while it matches the source (an up-to-date build
+is kept unless --force). Needs numba and a C compiler at build time only; ~6 s, ~25 s when
+numba's own cache is cold."""
 from __future__ import annotations
 
 import sys
@@ -64,5 +65,9 @@ def build() -> float:
 
 
 if __name__ == '__main__':
-    print(f'grf_modal.aot: fit kernels built ahead of time in {build():.1f} s '
-          f'({kernels.HERE})', file=sys.stderr)
+    if kernels.SOURCE == 'aot' and '--force' not in sys.argv:
+        print(f'grf_modal.aot: the ahead-of-time kernels are up to date ({kernels.HERE})',
+              file=sys.stderr)
+    else:
+        print(f'grf_modal.aot: fit kernels built ahead of time in {build():.1f} s '
+              f'({kernels.HERE})', file=sys.stderr)

@@ -22,9 +22,10 @@ AOT_HASH = HERE / '_varpro_aot.sha256'     # the varpro.py the ahead-of-time bui
 
 
 def source_hash() -> str:
-    """SHA-256 of the kernels' source (varpro.py and the term kinds it uses)."""
+    """SHA-256 of the kernels' source: varpro.py, the term kinds it uses, the build's entry
+    points."""
     h = hashlib.sha256()
-    for name in ('varpro.py', 'terms.py'):
+    for name in ('varpro.py', 'terms.py', 'aot.py'):
         h.update((HERE / name).read_bytes())
     return h.hexdigest()
 
