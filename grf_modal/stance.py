@@ -286,7 +286,7 @@ class StanceSegmenter:
         if self.rate_hz > 0:
             return to_ns(1.0 / self.rate_hz)
         if self._n % 64 == 1 or not self._period_cache:
-            self._period_cache = int(_median(sorted(self._dts))) if self._dts else 0
+            self._period_cache = int(_middle(np.array(self._dts))) if self._dts else 0
         return self._period_cache
 
     def feed(self, stamps_s, fz_N) -> list[Stance]:
@@ -538,7 +538,7 @@ class StanceSegmenter:
 
     def _judge(self, c, j):
         """Advance the contact's state with the moving average at sample j."""
-        above = (c.f[j] if c.half == 0 else _mean(c.f, j, c.half)) - c.offset
+        above = _mean(c.f, j, c.half) - c.offset
         c.smooth.append(above)
         if above > c.td_level:
             c.below, c.loaded = False, True
@@ -670,15 +670,9 @@ class _Recent:
         return np.concatenate((self._buf[i:], self._buf[:i]))
 
 
-def _median(ordered) -> float:
-    """The median of a sorted sequence, as numpy.median gives it (the mean of the middle two
-    of an even count); np.median's own overhead is most of the segmenter's noise update."""
-    n = len(ordered)
-    return float(ordered[n // 2] if n % 2 else (ordered[n // 2 - 1] + ordered[n // 2]) / 2)
-
-
 def _middle(x) -> float:
-    """numpy.median of an array, from a partition around its middle."""
+    """numpy.median of an array, from a partition around its middle (np.median's own call
+    overhead was half the segmenter's time)."""
     n = x.size
     if n % 2:
         return float(np.partition(x, n // 2)[n // 2])
