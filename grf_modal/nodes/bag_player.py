@@ -17,15 +17,15 @@ from grf_modal.errors import BagError
 from grf_modal.errors import ConfigError
 from grf_modal.io.bag_reader import RawBag
 from grf_modal.nodes.common import declare_config
-from grf_modal.params import check
-from grf_modal.params import param
 from grf_modal.nodes.common import GrfNode
 from grf_modal.nodes.common import message_class
 from grf_modal.nodes.common import run
 from grf_modal.nodes.common import stream_qos
-from grf_modal.nodes.common import TICK_S
 from grf_modal.nodes.common import StreamPacer
 from grf_modal.nodes.common import SubscriberGate
+from grf_modal.nodes.common import TICK_S
+from grf_modal.params import check
+from grf_modal.params import param
 from grf_modal.stamps import split_ns
 
 

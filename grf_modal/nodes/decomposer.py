@@ -16,31 +16,31 @@ import sys
 from geometry_msgs.msg import WrenchStamped
 from std_msgs.msg import Float64MultiArray
 
+from grf_modal.consensus import RunningConsensus
 from grf_modal.errors import CodecError
 from grf_modal.errors import ConfigError
-from grf_modal.consensus import RunningConsensus
-from grf_modal.fitting import Prior
 from grf_modal.fitting import METHODS
 from grf_modal.fitting import MODES
+from grf_modal.fitting import Prior
 from grf_modal.fitting import warm_up
-from grf_modal.io.wrench_cdr import pack
 from grf_modal.io.codec import decode_window
 from grf_modal.io.codec import encode
 from grf_modal.io.codec import modes_fields
+from grf_modal.io.wrench_cdr import pack
 from grf_modal.ledger import default_path
 from grf_modal.ledger import Ledger
 from grf_modal.modal_model import evaluate
 from grf_modal.nodes.common import array_dims
 from grf_modal.nodes.common import array_msg
 from grf_modal.nodes.common import declare_config
-from grf_modal.params import check
-from grf_modal.params import param
 from grf_modal.nodes.common import GrfNode
 from grf_modal.nodes.common import run
-from grf_modal.rows import fit_row
 from grf_modal.nodes.common import stance_qos
 from grf_modal.nodes.common import StanceSubscription
 from grf_modal.nodes.common import stream_qos
+from grf_modal.params import check
+from grf_modal.params import param
+from grf_modal.rows import fit_row
 from grf_modal.stamps import to_ns
 
 

@@ -29,14 +29,14 @@ from grf_modal.modal_model import ModalParams
 from grf_modal.modal_model import PARAM_NAMES
 from grf_modal.nodes.common import array_dims
 from grf_modal.nodes.common import declare_config
-from grf_modal.params import check
-from grf_modal.params import param
 from grf_modal.nodes.common import GrfNode
 from grf_modal.nodes.common import message_class
 from grf_modal.nodes.common import queued
 from grf_modal.nodes.common import run
 from grf_modal.nodes.common import StanceSubscription
 from grf_modal.nodes.common import stream_qos
+from grf_modal.params import check
+from grf_modal.params import param
 from grf_modal.uncertainty import SE_NAMES
 
 WRENCH = 'geometry_msgs/msg/WrenchStamped'

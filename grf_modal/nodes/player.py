@@ -22,14 +22,14 @@ from grf_modal.io.recording import default_recording_path
 from grf_modal.io.recording import open_recording
 from grf_modal.io.recording import plate_options
 from grf_modal.nodes.common import declare_config
-from grf_modal.params import check
-from grf_modal.params import param
 from grf_modal.nodes.common import GrfNode
 from grf_modal.nodes.common import run
 from grf_modal.nodes.common import SamplePlayer
 from grf_modal.nodes.common import stream_qos
 from grf_modal.nodes.common import SubscriberGate
 from grf_modal.nodes.common import TICK_S
+from grf_modal.params import check
+from grf_modal.params import param
 
 
 @dataclass(frozen=True)

@@ -14,13 +14,13 @@ from grf_modal.errors import BagError
 from grf_modal.errors import ConfigError
 from grf_modal.io.bag_writer import BagWriter
 from grf_modal.nodes.common import declare_config
-from grf_modal.params import check
-from grf_modal.params import param
 from grf_modal.nodes.common import GrfNode
 from grf_modal.nodes.common import message_class
-from grf_modal.nodes.common import run
 from grf_modal.nodes.common import offered_qos
 from grf_modal.nodes.common import queued
+from grf_modal.nodes.common import run
+from grf_modal.params import check
+from grf_modal.params import param
 
 # the project's topics are subscribed at once (no wait for discovery); others when they appear
 KNOWN_TYPES = {'force_plate/wrench': 'geometry_msgs/msg/WrenchStamped',

@@ -20,12 +20,12 @@ from grf_modal.io.codec import window_fields
 from grf_modal.io.wrench_cdr import unpack_stamp_fz
 from grf_modal.nodes.common import array_msg
 from grf_modal.nodes.common import declare_config
-from grf_modal.params import param
 from grf_modal.nodes.common import GrfNode
 from grf_modal.nodes.common import queued
 from grf_modal.nodes.common import run
 from grf_modal.nodes.common import stance_qos
 from grf_modal.nodes.common import stream_qos
+from grf_modal.params import param
 from grf_modal.stance import flag_names
 from grf_modal.stance import SegmenterConfig
 from grf_modal.stance import StanceSegmenter

@@ -22,12 +22,12 @@ from grf_modal.errors import CodecError
 from grf_modal.errors import ConfigError
 from grf_modal.identification import identify
 from grf_modal.identification import NotIdentifiable
-from grf_modal.io.wrench_cdr import pack
 from grf_modal.io.codec import COMPARISON_FIELDS
 from grf_modal.io.codec import decode
 from grf_modal.io.codec import decode_window
 from grf_modal.io.codec import encode
 from grf_modal.io.codec import MODES_FIELDS
+from grf_modal.io.wrench_cdr import pack
 from grf_modal.lpm import fittable
 from grf_modal.lpm import get_model
 from grf_modal.lpm import MODELS
@@ -39,8 +39,6 @@ from grf_modal.modal_model import PARAM_NAMES
 from grf_modal.nodes.common import array_dims
 from grf_modal.nodes.common import array_msg
 from grf_modal.nodes.common import declare_config
-from grf_modal.params import check
-from grf_modal.params import param
 from grf_modal.nodes.common import GrfNode
 from grf_modal.nodes.common import run
 from grf_modal.nodes.common import SamplePlayer
@@ -49,6 +47,8 @@ from grf_modal.nodes.common import StanceSubscription
 from grf_modal.nodes.common import stream_qos
 from grf_modal.nodes.common import SubscriberGate
 from grf_modal.nodes.common import TICK_S
+from grf_modal.params import check
+from grf_modal.params import param
 from grf_modal.stamps import to_ns
 from grf_modal.synthetic import runner_stream
 
