@@ -191,10 +191,10 @@ def no_stance(args) -> GrfModalError:
 
 
 def workers(n: int) -> int:
-    """Processes for fitting: n, or all cores for 0."""
+    """--workers checked: processes for fitting, 0 = one per core (resolved where they start)."""
     if n < 0:
         raise GrfModalError(f'--workers must be >= 0, got {n}')
-    return n or os.cpu_count() or 1
+    return n
 
 
 def analysis(args, **options):

@@ -6,7 +6,6 @@ from __future__ import annotations
 from array import array
 import json
 import math
-import os
 from pathlib import Path
 import sys
 
@@ -133,7 +132,6 @@ def write_report(path, out_dir, *, workers: int = 0, stance: int = -1,
     stream = open_recording(path, **(options or {}))
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    workers = workers or os.cpu_count() or 1
     bar = progress_for(stream, passes=2 if prior == 'trial' else 1)
     results = analyse_stream(stream, config=config, method=method, workers=workers,
                              progress=bar, prior=prior, modes=modes)
