@@ -14,6 +14,8 @@ files/<key>.json (per recording), files.csv and files.parquet (the per-recording
 """
 from __future__ import annotations
 
+from collections import deque
+from contextlib import suppress
 import glob
 import hashlib
 import json
@@ -179,50 +181,62 @@ def _write_json(path: Path, obj) -> None:
     tmp.replace(path)
 
 
-def _child(path, out, options, attempt, conn):
-    """A forked task: its summary through conn (nothing, if it dies)."""
+def _worker(conn):
+    """A forked worker: analyses every task (path, out, options, attempt) it receives, each
+    summary back through conn, until it receives None."""
     import signal
     signal.signal(signal.SIGINT, signal.SIG_IGN)       # Ctrl-C is the parent's to handle
-    conn.send(analyse_file(path, out, options, attempt))
-    conn.close()
+    for task in iter(conn.recv, None):
+        conn.send(analyse_file(*task))
 
 
 def _local(paths, out, options, workers, done):
-    """Run the tasks in up to workers forked processes; a task whose process dies is retried
-    once, then reported as worker_died."""
+    """Run the tasks in up to workers forked processes, each kept for the next task (a fork
+    per recording cost ~10 ms of its 120: the copied pages of the parent); a task whose
+    process dies is retried once, in a new process, then reported as worker_died."""
     import multiprocessing as mp
     from multiprocessing.connection import wait
     ctx = mp.get_context('fork')
-    todo = [(p, 1) for p in paths]
-    running: dict = {}
+    todo = deque((p, 1) for p in paths)
+    idle: list = []                    # (connection, process) of the workers waiting
+    busy: dict = {}                    # connection -> (process, path, attempt)
+
+    def start():
+        conn, child = ctx.Pipe()
+        proc = ctx.Process(target=_worker, args=(child,), daemon=True)
+        proc.start()
+        child.close()
+        return conn, proc
+
     try:
-        while todo or running:
-            while todo and len(running) < workers:
-                path, attempt = todo.pop(0)
-                recv, send = ctx.Pipe(duplex=False)
-                proc = ctx.Process(target=_child, args=(path, out, options, attempt, send),
-                                   daemon=True)
-                proc.start()
-                send.close()
-                running[recv] = (proc, path, attempt)
-            for conn in wait(list(running)):
-                proc, path, attempt = running.pop(conn)
+        while todo or busy:
+            while todo and len(busy) < workers:
+                conn, proc = idle.pop() if idle else start()
+                path, attempt = todo.popleft()
+                conn.send((path, out, options, attempt))
+                busy[conn] = (proc, path, attempt)
+            for conn in wait(list(busy)):
+                proc, path, attempt = busy.pop(conn)
                 try:
                     summary = conn.recv()
                 except EOFError:                       # the process died mid-recording
-                    summary = None
-                proc.join()
-                conn.close()
-                if summary is not None:
-                    done(summary)
-                elif attempt < 2:
-                    todo.append((path, attempt + 1))
-                else:
-                    done(summary_of(path, DIED, f'{path}: the worker process died twice (exit '
-                                    f'code {proc.exitcode})', attempts=attempt))
+                    proc.join()
+                    conn.close()
+                    if attempt < 2:
+                        todo.append((path, attempt + 1))
+                    else:
+                        done(summary_of(path, DIED, f'{path}: the worker process died twice '
+                                        f'(exit code {proc.exitcode})', attempts=attempt))
+                    continue
+                idle.append((conn, proc))
+                done(summary)
     finally:
-        for proc, _, _ in running.values():
+        for proc, _, _ in busy.values():
             proc.terminate()
+        for conn, proc in idle:
+            with suppress(OSError):
+                conn.send(None)
+            proc.join()
 
 
 def _dask(paths, out, options, address, done):
