@@ -18,10 +18,12 @@ damping update. It is compiled with numba (cached on disk after the first call):
 on a 200-sample stance costs a few microseconds, where the same steps through numpy and scipy
 cost ~100 us of call overhead.
 
-Arrays of basis columns are stored transposed, (columns, samples), so that every product is one
-contiguous BLAS call. On uniformly sampled times (``dt > 0``) the columns come from the
-recurrence e^{(a+iw)(t+dt)} = e^{(a+iw)t} e^{(a+iw)dt}, re-anchored every ANCHOR samples (the
-relative error stays below ~1e-13); otherwise every sample is evaluated directly.
+Arrays of basis columns are stored transposed, (columns, samples), so that every product is a
+set of contiguous dot products, summed in vector lanes. No BLAS is called: numba's products call
+scipy's, whose import cost every fitting process ~0.15 s, for matrices of six rows. On uniformly
+sampled times (``dt > 0``) the columns come from the recurrence
+e^{(a+iw)(t+dt)} = e^{(a+iw)t} e^{(a+iw)dt}, re-anchored every ANCHOR samples (the relative error
+stays below ~1e-13); otherwise every sample is evaluated directly.
 """
 from __future__ import annotations
 
@@ -35,6 +37,44 @@ RIDGE = 1e-12       # added to the unit diagonal of an equilibrated Gram matrix 
 ANCHOR = 64         # samples between direct evaluations of the column recurrence
 
 _jit = numba.njit(cache=True, nogil=True, error_model='numpy')
+# Sums over samples in vector lanes (their order is not a sequential sum's: results differ from
+# one at rounding level, and are the same on every run of one build).
+_lanes = numba.njit(cache=True, nogil=True, error_model='numpy', fastmath={'reassoc'})
+
+
+@_lanes
+def _dot(x, y):
+    """sum_i x_i y_i."""
+    s = 0.0
+    for i in range(x.size):
+        s += x[i] * y[i]
+    return s
+
+
+@_jit
+def _gram(a, out):
+    """out = a a^T (a: rows of samples)."""
+    for p in range(a.shape[0]):
+        for q in range(p + 1):
+            out[p, q] = out[q, p] = _dot(a[p], a[q])
+    return out
+
+
+@_jit
+def _cross(a, b, out):
+    """out = a b^T."""
+    for p in range(a.shape[0]):
+        for q in range(b.shape[0]):
+            out[p, q] = _dot(a[p], b[q])
+    return out
+
+
+@_jit
+def _times(a, x, out):
+    """out = a x."""
+    for p in range(a.shape[0]):
+        out[p] = _dot(a[p], x)
+    return out
 
 
 @_jit
@@ -124,10 +164,14 @@ def _evaluate(t, dt, y, theta, n_osc, n_exp, phi):
     _columns(t, dt, theta, n_osc, n_exp, phi)
     m = phi.shape[0]
     low, d, coef = np.empty((m, m)), np.empty(m), np.empty(m)
-    ok = _factor(phi @ phi.T, low, d)
-    _solve(low, d, phi @ y, coef)
-    r = y - phi.T @ coef
-    cost = np.sum(r * r)
+    ok = _factor(_gram(phi, np.empty((m, m))), low, d)
+    _solve(low, d, _times(phi, y, np.empty(m)), coef)
+    r = y.copy()
+    for k in range(m):
+        c, row = coef[k], phi[k]
+        for i in range(r.size):
+            r[i] -= c * row[i]
+    cost = _dot(r, r)
     return r, cost, coef, low, d, ok and np.isfinite(cost)
 
 
@@ -147,19 +191,33 @@ def _kaufman(t, phi, coef, low, d, n_osc, n_exp):
         cc = coef[2 * n_osc + j]
         for i in range(t.size):
             v[2 * n_osc + j, i] = t[i] * cc * phi[2 * n_osc + j, i]
-    ptv = phi @ v.T
-    sol = np.empty_like(ptv)
+    m = phi.shape[0]
+    ptv = _cross(phi, v, np.empty((m, p)))
+    jac = np.empty((p, t.size))
+    b, sol = np.empty(m), np.empty(m)
     for col in range(p):
-        _solve(low, d, ptv[:, col].copy(), sol[:, col])
-    return sol.T @ phi - v
+        for k in range(m):
+            b[k] = ptv[k, col]
+        _solve(low, d, b, sol)
+        row, vcol = jac[col], v[col]
+        for i in range(t.size):
+            row[i] = -vcol[i]
+        for k in range(m):
+            s, phik = sol[k], phi[k]
+            for i in range(t.size):
+                row[i] += s * phik[i]
+    return jac
 
 
 @_jit
 def _normal_equations(t, phi, coef, low, d, n_osc, n_exp, r, scale):
     """(J^T J, J^T r) of the Kaufman Jacobian with row l scaled by scale[l] (the chain rule of
     the bound transform)."""
-    jac = _kaufman(t, phi, coef, low, d, n_osc, n_exp) * np.expand_dims(scale, 1)
-    return jac @ jac.T, jac @ r
+    jac = _kaufman(t, phi, coef, low, d, n_osc, n_exp)
+    for k in range(scale.size):
+        jac[k] *= scale[k]
+    p = scale.size
+    return _gram(jac, np.empty((p, p))), _times(jac, r, np.empty(p))
 
 
 @_jit
@@ -317,21 +375,18 @@ def screen(t, dt, y, kinds, cand, counts):
                 else:
                     cols[g, i] = z.real
                 z *= step
-    rhs = cols @ y
+    rhs = _times(cols, y, np.empty(offset[n_terms]))
     gram = np.zeros((offset[n_terms], offset[n_terms]))
     for a in range(n_terms):
         for c in range(counts[a]):
             g = offset[a] + c * width[a]
             for i in range(g, g + width[a]):
                 for k in range(i, g + width[a]):
-                    acc = 0.0
-                    for q in range(n):
-                        acc += cols[i, q] * cols[k, q]
-                    gram[i, k] = gram[k, i] = acc
+                    gram[i, k] = gram[k, i] = _dot(cols[i], cols[k])
         for b in range(a + 1, n_terms):
-            block = cols[offset[a]:offset[a + 1]] @ cols[offset[b]:offset[b + 1]].T
-            gram[offset[a]:offset[a + 1], offset[b]:offset[b + 1]] = block
-            gram[offset[b]:offset[b + 1], offset[a]:offset[a + 1]] = block.T
+            for i in range(offset[a], offset[a + 1]):
+                for k in range(offset[b], offset[b + 1]):
+                    gram[i, k] = gram[k, i] = _dot(cols[i], cols[k])
     n_rows = 1
     for a in range(n_terms):
         n_rows *= counts[a]

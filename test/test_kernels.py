@@ -50,14 +50,15 @@ def test_a_build_from_another_source_is_not_used(tmp_path, monkeypatch):
     assert kernels._load()[1] == 'aot'
 
 
-def test_with_the_build_a_fit_imports_no_numba():
-    """The ~0.8 s of numba's import and LLVM start are off every process's start-up."""
+def test_with_the_build_a_fit_imports_neither_numba_nor_scipy():
+    """The ~0.8 s of numba's import and LLVM start, and the ~0.15 s of scipy's BLAS that
+    numba's matrix products would load, are off every process's start-up."""
     aot_module()
     if kernels.SOURCE != 'aot':
         pytest.fail('the ahead-of-time build does not match varpro.py: run python -m '
                     'grf_modal.aot')
     code = ('import sys; from grf_modal.fitting import warm_up; warm_up(); '
-            'print("numba" in sys.modules)')
+            'print(sorted({"numba", "scipy"} & set(sys.modules)))')
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                          check=True).stdout
-    assert out.strip() == 'False'
+    assert out.strip() == '[]'
