@@ -176,9 +176,9 @@ def _evaluate(t, dt, y, theta, n_osc, n_exp, phi):
 
 
 @_jit
-def _kaufman(t, phi, coef, low, d, n_osc, n_exp):
-    """Kaufman's Jacobian of the projected residual r = y - phi^T coef w.r.t. theta, as
-    (p, n): -(I - P) V with V[l] = (d phi / d theta_l)^T coef."""
+def _derivatives(t, phi, coef, n_osc, n_exp):
+    """V (p, n): V[l] = (d phi / d theta_l)^T coef, the derivative of the model phi^T coef at
+    fixed coefficients."""
     p = 2 * n_osc + n_exp
     v = np.empty((p, t.size))
     for k in range(n_osc):
@@ -191,19 +191,38 @@ def _kaufman(t, phi, coef, low, d, n_osc, n_exp):
         cc = coef[2 * n_osc + j]
         for i in range(t.size):
             v[2 * n_osc + j, i] = t[i] * cc * phi[2 * n_osc + j, i]
-    m = phi.shape[0]
+    return v
+
+
+@_jit
+def _projected(phi, v, low, d):
+    """(phi V^T (m, p), G^(-1) phi V^T (m, p)), G = phi phi^T from _factor's low and d."""
+    m, p = phi.shape[0], v.shape[0]
     ptv = _cross(phi, v, np.empty((m, p)))
-    jac = np.empty((p, t.size))
-    b, sol = np.empty(m), np.empty(m)
+    sol = np.empty((m, p))
+    b, x = np.empty(m), np.empty(m)
     for col in range(p):
         for k in range(m):
             b[k] = ptv[k, col]
-        _solve(low, d, b, sol)
+        _solve(low, d, b, x)
+        for k in range(m):
+            sol[k, col] = x[k]
+    return ptv, sol
+
+
+@_jit
+def _kaufman(t, phi, coef, low, d, n_osc, n_exp):
+    """Kaufman's Jacobian of the projected residual r = y - phi^T coef w.r.t. theta, as
+    (p, n): -(I - P) V^T, transposed, with P the projection on the columns of phi^T."""
+    v = _derivatives(t, phi, coef, n_osc, n_exp)
+    _, sol = _projected(phi, v, low, d)
+    jac = np.empty_like(v)
+    for col in range(v.shape[0]):
         row, vcol = jac[col], v[col]
         for i in range(t.size):
             row[i] = -vcol[i]
-        for k in range(m):
-            s, phik = sol[k], phi[k]
+        for k in range(phi.shape[0]):
+            s, phik = sol[k, col], phi[k]
             for i in range(t.size):
                 row[i] += s * phik[i]
     return jac
@@ -211,13 +230,23 @@ def _kaufman(t, phi, coef, low, d, n_osc, n_exp):
 
 @_jit
 def _normal_equations(t, phi, coef, low, d, n_osc, n_exp, r, scale):
-    """(J^T J, J^T r) of the Kaufman Jacobian with row l scaled by scale[l] (the chain rule of
-    the bound transform)."""
-    jac = _kaufman(t, phi, coef, low, d, n_osc, n_exp)
-    for k in range(scale.size):
-        jac[k] *= scale[k]
-    p = scale.size
-    return _gram(jac, np.empty((p, p))), _times(jac, r, np.empty(p))
+    """(J^T J, J^T r) of the Kaufman Jacobian J = -(I - P) V^T with row l of J^T scaled by
+    scale[l] (the chain rule of the bound transform), without forming J: P is a projection,
+    so J^T J = V V^T - (phi V^T)^T G^(-1) phi V^T, and the projected residual r is orthogonal
+    to the columns, so J^T r = -V r."""
+    v = _derivatives(t, phi, coef, n_osc, n_exp)
+    ptv, sol = _projected(phi, v, low, d)
+    p = v.shape[0]
+    jtj = _gram(v, np.empty((p, p)))
+    grad = _times(v, r, np.empty(p))
+    for a in range(p):
+        grad[a] *= -scale[a]
+        for b in range(a + 1):
+            inner = 0.0
+            for k in range(phi.shape[0]):
+                inner += ptv[k, a] * sol[k, b]
+            jtj[a, b] = jtj[b, a] = (jtj[a, b] - inner) * scale[a] * scale[b]
+    return jtj, grad
 
 
 @_jit

@@ -59,6 +59,26 @@ def test_kaufman_jacobian_equals_finite_differences_where_the_residual_vanishes(
         assert np.linalg.norm(jac[k] - fd) <= 1e-5 * np.linalg.norm(fd)
 
 
+def test_normal_equations_equal_those_of_the_explicit_jacobian_on_noisy_data():
+    """J^T J and J^T r are formed without J (V V^T less the projected part, -V r): on noisy
+    data away from the optimum they equal the products of the explicit Kaufman Jacobian, with
+    the bound transform's row scaling, to 1e-7 of sqrt(diag x diag) and 1e-9 of |J_l| |r|."""
+    rng = np.random.default_rng(5)
+    t, y = stance()
+    y = y + rng.normal(0, 20.0, y.size)
+    theta = THETA * np.array([1.3, 0.8, 0.5, 1.2, 2.0])
+    scale = rng.uniform(0.1, 2.0, THETA.size)
+    phi = np.empty((6, t.size))
+    r, _, coef, low, d, ok = varpro._evaluate(t, 1.0 / RATE, y, theta, 2, 1, phi)
+    jtj, grad = varpro._normal_equations(t, phi, coef, low, d, 2, 1, r, scale)
+    jac = varpro._kaufman(t, phi, coef, low, d, 2, 1) * scale[:, None]
+    exact = jac @ jac.T
+    size = np.sqrt(np.outer(np.diag(exact), np.diag(exact)))
+    assert ok and np.max(np.abs(jtj - exact) / size) <= 1e-7
+    assert np.all(np.abs(grad - jac @ r) <= 1e-9 * np.linalg.norm(jac, axis=1)
+                  * np.linalg.norm(r))
+
+
 def test_screen_costs_equal_direct_least_squares_for_every_product_row():
     rng = np.random.default_rng(3)
     t, y = stance()
