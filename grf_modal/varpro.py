@@ -80,24 +80,53 @@ def _times(a, x, out):
 @_jit
 def _columns(t, dt, theta, n_osc, n_exp, phi):
     """Fill phi (2 n_osc + n_exp + 1, n) with the basis at theta; dt > 0: t is uniform."""
-    n = t.size
     for k in range(n_osc + n_exp):
         if k < n_osc:
-            lam = complex(theta[2 * k], theta[2 * k + 1])
+            _term(t, dt, complex(theta[2 * k], theta[2 * k + 1]), True, phi, 2 * k)
         else:
-            lam = complex(theta[n_osc + k], 0.0)
-        step = np.exp(lam * dt)
-        z = 1.0 + 0.0j
-        for i in range(n):
-            if dt <= 0.0 or i % ANCHOR == 0:
-                z = np.exp(lam * t[i])
-            if k < n_osc:
-                phi[2 * k, i] = z.imag
-                phi[2 * k + 1, i] = z.real
-            else:
-                phi[n_osc + k, i] = z.real
-            z *= step
+            _term(t, dt, complex(theta[n_osc + k], 0.0), False, phi, n_osc + k)
     phi[phi.shape[0] - 1, :] = 1.0
+
+
+@_jit
+def _term(t, dt, lam, osc, rows, row):
+    """e^{lam t} into rows[row] (its imaginary part, and the real part into rows[row + 1],
+    when osc) or rows[row] (the real part). On a uniform t (dt > 0), from the recurrence
+    z(t + 4 dt) = z(t) e^{4 lam dt} in four interleaved chains (independent products overlap
+    in the processor), re-anchored every ANCHOR samples."""
+    n = t.size
+    if dt <= 0.0:
+        for i in range(n):
+            _put(rows, row, osc, i, np.exp(lam * t[i]))
+        return
+    s1 = np.exp(lam * dt)
+    s2 = s1 * s1
+    s3, s4 = s2 * s1, s2 * s2
+    for start in range(0, n, ANCHOR):
+        z0 = np.exp(lam * t[start])
+        z1, z2, z3 = z0 * s1, z0 * s2, z0 * s3
+        stop = min(n, start + ANCHOR)
+        i = start
+        while i + 3 < stop:
+            _put(rows, row, osc, i, z0)
+            _put(rows, row, osc, i + 1, z1)
+            _put(rows, row, osc, i + 2, z2)
+            _put(rows, row, osc, i + 3, z3)
+            z0, z1, z2, z3 = z0 * s4, z1 * s4, z2 * s4, z3 * s4
+            i += 4
+        while i < stop:
+            _put(rows, row, osc, i, z0)
+            z0 *= s1
+            i += 1
+
+
+@_jit
+def _put(rows, row, osc, i, z):
+    if osc:
+        rows[row, i] = z.imag
+        rows[row + 1, i] = z.real
+    else:
+        rows[row, i] = z.real
 
 
 @_jit
@@ -391,19 +420,9 @@ def screen(t, dt, y, kinds, cand, counts):
             g = offset[a] + c * width[a]
             if kinds[a] == CONST:
                 cols[g] = 1.0
-                continue
-            lam = complex(cand[a, c, 0], cand[a, c, 1] if kinds[a] == OSC else 0.0)
-            step = np.exp(lam * dt)
-            z = 1.0 + 0.0j
-            for i in range(n):
-                if dt <= 0.0 or i % ANCHOR == 0:
-                    z = np.exp(lam * t[i])
-                if kinds[a] == OSC:
-                    cols[g, i] = z.imag
-                    cols[g + 1, i] = z.real
-                else:
-                    cols[g, i] = z.real
-                z *= step
+            else:
+                _term(t, dt, complex(cand[a, c, 0], cand[a, c, 1] if kinds[a] == OSC else 0.0),
+                      kinds[a] == OSC, cols, g)
     rhs = _times(cols, y, np.empty(offset[n_terms]))
     gram = np.zeros((offset[n_terms], offset[n_terms]))
     for a in range(n_terms):
