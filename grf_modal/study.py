@@ -23,6 +23,7 @@ import os
 from pathlib import Path
 import time
 
+from grf_modal.arrow import table
 from grf_modal.batch import analyse_stream
 from grf_modal.errors import GrfModalError
 from grf_modal.io.recording import open_recording
@@ -78,21 +79,14 @@ def content_key(path: str) -> str:
     return h.hexdigest()[:20]
 
 
-def _schema():
-    import pyarrow as pa
-    kind = {**dict.fromkeys(INTS, pa.int64()), **dict.fromkeys(BOOLS, pa.bool_()),
-            **dict.fromkeys((*STRINGS, 'source', 'file_key', 'error'), pa.string())}
-    return pa.schema([(c, kind.get(c, pa.float64())) for c in COLUMNS])
+def _kinds() -> dict[str, str]:
+    """Column -> grf_modal.arrow kind of the stance table."""
+    kind = {**dict.fromkeys(INTS, 'int64'), **dict.fromkeys(BOOLS, 'bool'),
+            **dict.fromkeys((*STRINGS, 'source', 'file_key', 'error'), 'string')}
+    return {c: kind.get(c, 'float64') for c in COLUMNS}
 
 
-def _table(rows, schema):
-    import pyarrow as pa
-    cols = {c: [r.get(c) for r in rows] for c in COLUMNS}
-    for c in INTS:
-        cols[c] = [None if v is None else int(v) for v in cols[c]]
-    return pa.Table.from_pydict(cols, schema=schema)
-
-
+_KIND = {str: 'string', int: 'int64', float: 'float64'}    # of a summary's values
 MISSING = 'missing-'           # key prefix of a recording that cannot be read to be hashed
 
 
@@ -125,10 +119,10 @@ def analyse_file(path: str, out: str, options: dict, attempt: int = 1) -> dict:
         summary.update(status=STATUS_FILE_ERROR, error=unreadable)
     part = out_dir / 'stances' / f'part-{key}.parquet'
     tmp = part.with_name(part.name + f'.{os.getpid()}.tmp')
-    schema = _schema()
+    kinds = _kinds()
     base = {'source': path, 'file_key': key}
     rows: list = []
-    with pq.ParquetWriter(tmp, schema) as writer:
+    with pq.ParquetWriter(tmp, table([], kinds).schema) as writer:
         if summary['status'] == 'ok':
             try:
                 stream = open_recording(path, **options.get('reader', {}))
@@ -138,7 +132,7 @@ def analyse_file(path: str, out: str, options: dict, attempt: int = 1) -> dict:
                     summary['stances'] += r.stance.complete
                     summary['fitted'] += r.fit is not None and r.fit.ok
                     if len(rows) == ROW_GROUP:
-                        writer.write_table(_table(rows, schema))
+                        writer.write_table(table(rows, kinds))
                         rows.clear()
                 summary['warnings'] = ' | '.join(stream.warnings)
                 if not summary['stances']:
@@ -149,7 +143,7 @@ def analyse_file(path: str, out: str, options: dict, attempt: int = 1) -> dict:
             rows.append({**base, 'index': -1, 'status': STATUS_FILE_ERROR,
                          'error': summary['error']})
         if rows:
-            writer.write_table(_table(rows, schema))
+            writer.write_table(table(rows, kinds))
     tmp.replace(part)
     summary['seconds'] = time.perf_counter() - start
     _write_json(out_dir / 'files' / f'{key}.json', summary)
@@ -158,13 +152,13 @@ def analyse_file(path: str, out: str, options: dict, attempt: int = 1) -> dict:
 
 def _warm(paths) -> None:
     """Load the fit kernels and do the lazy imports of the tasks before they fork, so that
-    each forked process starts ready (each would otherwise load the kernels, ~0.4 s, import
-    pyarrow, which brings pandas, ~0.25 s, and its recordings' reader)."""
+    each forked process starts ready (each would otherwise load the kernels, import pyarrow,
+    ~0.1 s, and its recordings' reader)."""
     import pyarrow as pa
     import pyarrow.parquet as pq
     from grf_modal.fitting import warm_up
     warm_up()
-    pq.write_table(_table([], _schema()), pa.BufferOutputStream())
+    pq.write_table(table([], _kinds()), pa.BufferOutputStream())
     kinds = {}
     for p in paths:
         kinds.setdefault(Path(p).suffix.lower() or 'bag', p)
@@ -316,7 +310,6 @@ def write_file_table(out_dir: Path) -> list[dict]:
     """out/files.csv and files.parquet from every recording's summary; the summaries, by
     source."""
     import csv
-    import pyarrow as pa
     import pyarrow.parquet as pq
     rows = sorted((json.loads(f.read_text()) for f in (out_dir / 'files').glob('*.json')),
                   key=lambda s: s['source'])
@@ -325,6 +318,6 @@ def write_file_table(out_dir: Path) -> list[dict]:
         w = csv.DictWriter(fh, fieldnames=names, extrasaction='ignore')
         w.writeheader()
         w.writerows(rows)
-    pq.write_table(pa.Table.from_pylist([{k: s.get(k) for k in names} for s in rows]),
+    pq.write_table(table(rows, {k: _KIND[type(v)] for k, v in summary_of('').items()}),
                    out_dir / 'files.parquet')
     return rows
