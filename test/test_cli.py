@@ -17,6 +17,17 @@ def run(*args):
                           capture_output=True, text=True, timeout=300)
 
 
+def test_the_package_version_is_the_installed_one_and_costs_no_import():
+    """grf_modal.__version__ is looked up when asked for (importlib.metadata is ~40 ms of every
+    process's start-up)."""
+    code = ('import sys, grf_modal.cli; before = "importlib.metadata" in sys.modules; '
+            'import grf_modal; from importlib.metadata import version; '
+            'print(before, grf_modal.__version__ == version("grf_modal"))')
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         check=True).stdout
+    assert out.split() == ['False', 'True']
+
+
 def test_fit_json_has_every_stance_with_the_parameter_keys(tmp_path):
     sim = tmp_path / 'lpm3.csv'
     assert run('simulate', 'lpm3_soft', '--out', sim, '--rate', 1000).returncode == 0
