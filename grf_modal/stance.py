@@ -233,6 +233,7 @@ class StanceSegmenter:
         """New settings for the next samples; the stream state is kept."""
         self.config = config.validate()
         self._td, self._lo, self._edge = config.levels_N()
+        self._set_levels()
         self._alpha_at = (None, 0.0)
         c = config
         self._ns = {name: to_ns(getattr(c, name)) for name in (
@@ -249,6 +250,7 @@ class StanceSegmenter:
         self._deviations = _Recent(self.config.noise_window)
         self._noise = math.nan
         self._white = math.nan         # its white (sample-to-sample) part
+        self._set_levels()
         self._n_flight = 0             # flight samples seen (the noise is re-estimated every 16)
         self._flight: list = []        # baseline samples of the current flight
         self._last_stamp = -(1 << 62)
@@ -286,7 +288,8 @@ class StanceSegmenter:
         if self.rate_hz > 0:
             return to_ns(1.0 / self.rate_hz)
         if self._n % 64 == 1 or not self._period_cache:
-            self._period_cache = int(_middle(np.array(self._dts))) if self._dts else 0
+            self._period_cache = int(_middle(np.array(self._dts), scratch=True)) \
+                if self._dts else 0
         return self._period_cache
 
     def feed(self, stamps_s, fz_N) -> list[Stance]:
@@ -364,7 +367,7 @@ class StanceSegmenter:
         c = self._contact
         if c is not None:
             return self._in_contact(c, stamp, f, dt, period, gap)
-        self._in_flight(stamp, f)
+        self._in_flight(stamp, f, period)
         return None
 
     def _warm_up(self, stamp, f):
@@ -388,9 +391,10 @@ class StanceSegmenter:
         for v in (values - med).tolist():
             self._deviations.append(v)
         self._update_noise()
+        period = self._period()
         for stamp, v in samples:
             if self._contact is None:
-                self._in_flight(stamp, v)
+                self._in_flight(stamp, v, period)
             else:
                 self._contact.t.append(stamp)
                 self._contact.f.append(v)
@@ -404,10 +408,9 @@ class StanceSegmenter:
         done = self._step(stamp, f)
         return open_contact[0] if open_contact else done
 
-    def _alpha(self) -> float:
-        """The flight baseline's moving-average weight of one sample at the current period
-        (computed again only when the period changes)."""
-        period = self._period()
+    def _alpha(self, period: int) -> float:
+        """The flight baseline's moving-average weight of one sample at the period (ns;
+        computed again only when the period changes)."""
         if period != self._alpha_at[0]:
             self._alpha_at = (period, 1.0 - math.exp(
                 -period / (self.config.baseline_tau_s * NS)))
@@ -417,15 +420,19 @@ class StanceSegmenter:
         d = self._deviations.values()
         if d.size >= 8:
             self._noise = MAD_TO_SD * _mad(d)
-            self._white = min(self._noise, MAD_TO_SD / math.sqrt(2) * _mad(np.diff(d)))
+            self._white = min(self._noise,
+                              MAD_TO_SD / math.sqrt(2) * _mad(np.diff(d), scratch=True))
+            self._set_levels()
 
-    def _levels(self) -> tuple[float, float]:
-        """(touchdown, liftoff) levels (N) at the current flight noise."""
-        if not self.config.adapt_to_noise or math.isnan(self._noise):
-            return self._td, self._lo
-        cfg = self.config
-        return (max(self._td, cfg.noise_k_touchdown * self._noise),
-                max(self._lo, cfg.noise_k_liftoff * self._noise))
+    def _set_levels(self) -> None:
+        """The (touchdown, liftoff) levels (N) at the current flight noise, kept in
+        self._levels until the noise or the settings change."""
+        noise, cfg = getattr(self, '_noise', math.nan), self.config
+        if not cfg.adapt_to_noise or math.isnan(noise):
+            self._levels = (self._td, self._lo)
+        else:
+            self._levels = (max(self._td, cfg.noise_k_touchdown * noise),
+                            max(self._lo, cfg.noise_k_liftoff * noise))
 
     def _half_width(self) -> tuple[int, bool]:
         """(half width of the edge moving average in samples, ringing) at the current noise."""
@@ -441,13 +448,14 @@ class StanceSegmenter:
         left = math.sqrt(max(0.0, noise ** 2 - white ** 2) + white ** 2 / (2 * half + 1))
         return half, left > 0.75 * self._edge
 
-    def _in_flight(self, stamp, f):
+    def _in_flight(self, stamp, f, period):
         h = self._history
         h.append((stamp, f))
-        while h[0][0] < stamp - self._ns['pretrigger_s']:
+        oldest = stamp - self._ns['pretrigger_s']
+        while h[0][0] < oldest:
             h.popleft()
         above = f - self._baseline
-        td_level, lo_level = self._levels()
+        td_level, lo_level = self._levels
         if self._need_flight:
             self._need_flight = above >= lo_level
             return
@@ -458,15 +466,16 @@ class StanceSegmenter:
         p = self._pending
         p.append((stamp, f))
         guard = self._ns['guard_s']
-        while p and p[0][0] <= stamp - guard:
+        due, settled = stamp - guard, self._last_liftoff + guard
+        while p and p[0][0] <= due:
             s, v = p.popleft()
-            if s >= self._last_liftoff + guard:
+            if s >= settled:
                 self._deviations.append(v - self._baseline)
                 self._flight.append(v)
                 self._n_flight += 1
                 if self._n_flight % 16 == 0:
                     self._update_noise()
-                self._baseline += self._alpha() * (v - self._baseline)
+                self._baseline += self._alpha(period) * (v - self._baseline)
 
     def _open_contact(self, h, trigger, partial):
         """A contact from history h (stamp, force) whose sample `trigger` crossed the
@@ -476,7 +485,7 @@ class StanceSegmenter:
             self._baseline = float(np.mean(self._flight))
         b = self._baseline
         half, ringing = self._half_width()
-        td_level, lo_level = self._levels()
+        td_level, lo_level = self._levels
         f = [v for _, v in h]
         k, top = trigger, 2 * self._edge
         now = _mean(f, k, half) - b
@@ -540,6 +549,11 @@ class StanceSegmenter:
         """Advance the contact's state with the moving average at sample j."""
         above = _mean(c.f, j, c.half) - c.offset
         c.smooth.append(above)
+        if above > c.td_level and above > c.lo_level:     # loaded: no edge can be near
+            c.below, c.loaded = False, True
+            c.end = c.low = -1
+            c.limit_ns = math.inf
+            return None
         if above > c.td_level:
             c.below, c.loaded = False, True
         elif above < c.lo_level and c.loaded:
@@ -640,7 +654,8 @@ class StanceSegmenter:
         step = td - last if last is not None else None
         foot = 0
         if step is not None and self._foot:
-            period = float(np.median(self._steps)) if self._steps else float(step)
+            period = _middle(np.array(self._steps), scratch=True) if self._steps \
+                else float(step)
             n = step / period
             steps = round(n)                   # whole step periods since the last touchdown
             if abs(n - steps) < 0.2 and steps >= 1:
@@ -670,19 +685,21 @@ class _Recent:
         return np.concatenate((self._buf[i:], self._buf[:i]))
 
 
-def _middle(x) -> float:
-    """numpy.median of an array, from a partition around its middle (np.median's own call
-    overhead was half the segmenter's time)."""
-    n = x.size
+def _middle(x, scratch: bool = False) -> float:
+    """numpy.median of a 1-d array, from a partition around its middle (np.median's own call
+    overhead was half the segmenter's time); scratch: x may be reordered (else a copy is)."""
+    part = x if scratch else x.copy()
+    n = part.size
     if n % 2:
-        return float(np.partition(x, n // 2)[n // 2])
-    part = np.partition(x, (n // 2 - 1, n // 2))
+        part.partition(n // 2)
+        return float(part[n // 2])
+    part.partition((n // 2 - 1, n // 2))
     return float((part[n // 2 - 1] + part[n // 2]) / 2)
 
 
-def _mad(x) -> float:
-    """Median absolute deviation from the median."""
-    return _middle(np.abs(x - _middle(x)))
+def _mad(x, scratch: bool = False) -> float:
+    """Median absolute deviation from the median; scratch: x may be reordered."""
+    return _middle(np.abs(x - _middle(x, scratch)), scratch=True)
 
 
 def _mean(f, j, half) -> float:
