@@ -13,10 +13,11 @@ Solver: amplitudes, phases and offsets enter linearly, G sin(w t + p) = A sin(w 
 so every fit is a separable least-squares problem (variable projection, Golub & Pereyra). Only the
 decay rates and angular frequencies are nonlinear unknowns; for each trial of those the linear
 coefficients are the least-squares solution. Starts come from screens of the projected cost over
-grids of the nonlinear parameters; a Levenberg-Marquardt compiled with numba
-(grf_modal.varpro: MINPACK lmder's scaling and tests, Kaufman's analytic Jacobian of the
+grids of the nonlinear parameters (grf_modal.search_space); a Levenberg-Marquardt compiled with
+numba (grf_modal.varpro: MINPACK lmder's scaling and tests, Kaufman's analytic Jacobian of the
 projected residual) runs the multi-start, and a fresh run of it from the best start has the
-last word. Nothing of scipy is imported here: a process fitting one file starts faster.
+last word. The whole search of a stance is compiled (grf_modal.search); this module checks the
+samples, finds the active region, weighs the prior and chooses the number of modes.
 
 Degeneracy: E1 and E2 enter the total only as their sum, so the joint model has 11 identifiable
 parameters. The joint fit estimates the sum E = E1 + E2 as one linear coefficient and keeps E2 at
@@ -44,28 +45,16 @@ from grf_modal.fit_status import STATUS_TOO_SHORT
 from grf_modal.modal_model import evaluate
 from grf_modal.modal_model import ModalParams
 from grf_modal.modal_model import nrmse_pct
+from grf_modal.search_space import PROBE_NFEV
 from grf_modal.uncertainty import standard_errors
 
 METHODS = ('joint', 'stagewise')
 MODES = ('auto', '3')
-TWO_PI = 2.0 * np.pi
-
-# Physical bounds of the nonlinear parameters (1/s for a, rad/s for w).
-A_MIN = -400.0          # fastest decay of an underdamped mode
-# The overdamped mode must decay within a stance (time constant <= 0.1 s): slower, it is a linear
-# trend that cancels E with huge G3 (a3 <= -1 gave |G3| up to 10 kN and E1 up to 9.3 kN on the
-# bundled data) for no gain (the median NRMSE is equal to 4 digits).
-A3_MIN, A3_MAX = -2000.0, -10.0
-W1_MIN, W1_MAX = TWO_PI * 0.3, TWO_PI * 12.0
-W2_MIN, W2_MAX = TWO_PI * 3.0, TWO_PI * 120.0
 MIN_SAMPLES = 20
 # Fits run on at most this rate's worth of samples: above it every k-th sample is used (k the
 # whole ratio, 2 at 2-2.9 kHz). The modes lie below W2_MAX (120 Hz), so a 1 kHz grid resolves
 # them 4x over; the cost of every evaluation halves at 2 kHz. NRMSE is on all the samples.
 FIT_RATE_HZ = 1000.0
-PROBE_NFEV = 15       # evaluations each joint start gets before the best is refined
-TOL = 1e-7            # ftol, xtol and gtol of every least-squares run (MINPACK's meaning)
-AMBIGUOUS_PTS = 0.05  # NRMSE points within which another decomposition makes a fit ambiguous
 THETA_NAMES = ('a1', 'w1', 'a2', 'w2', 'a3')     # the joint fit's nonlinear parameters
 
 
@@ -173,86 +162,6 @@ class FitResult:
         return self.params is not None
 
 
-# --- variable projection -------------------------------------------------------------------
-# A basis is a tuple of kinds: 'osc' (nonlinear a, w; columns e^{at} sin wt, e^{at} cos wt),
-# 'exp' (nonlinear a; column e^{at}); a constant column is always appended. The numerics are
-# compiled in grf_modal.varpro; this module chooses starts, bounds and the order of the fits.
-
-def _inside(theta, lower, upper, margin):
-    """theta moved at least margin * (upper - lower) inside the box."""
-    gap = margin * (upper - lower)
-    return np.clip(theta, lower + gap, upper - gap)
-
-
-def _lm(t, dt, y, kinds, theta0, lower, upper, budget, prior=None, margin=0.005):
-    """One compiled VarPro LM run from theta0 moved margin (a share of the box) inside it (on
-    a bound the sine transform's slope is zero and LM cannot move): ((theta, coef, cost,
-    converged), evaluations); cost includes the prior residuals."""
-    prior = prior or (np.zeros(lower.size), np.zeros(lower.size))
-    th, coef, cost, nfev, ok = kernels.levenberg_marquardt(
-        t, dt, y, kinds.count('osc'), kinds.count('exp'),
-        _inside(np.asarray(theta0, float), lower, upper, margin), lower, upper, budget,
-        TOL, TOL, TOL, prior[0], prior[1])
-    return (th, coef, cost, ok), nfev
-
-
-def _polish(t, dt, y, kinds, theta0, lower, upper, max_nfev, prior=None):
-    """The final word on a fit: a fresh LM run (damping reset) from a converged multi-start
-    best, moved only 1e-6 of the box inside: (theta, coef, cost, nfev, converged)."""
-    (th, coef, cost, ok), nfev = _lm(t, dt, y, kinds, theta0, lower, upper, max_nfev, prior,
-                                     margin=1e-6)
-    return th, coef, cost, nfev, ok
-
-
-def _multistart(t, dt, y, kinds, starts, lower, upper, max_nfev, probe_nfev=None,
-                prior=None):
-    """Compiled VarPro LM (grf_modal.varpro.multistart) from each start; every start gets
-    probe_nfev evaluations (max_nfev when None) and the best then runs on to convergence.
-
-    Returns ((theta, coef, cost, converged) of the lowest cost, evaluations of all runs, the
-    (theta, cost) of every run).
-    """
-    prior = prior or (np.zeros(lower.size), np.zeros(lower.size))
-    theta, coef, cost, ok, nfev, thetas, costs = kernels.multistart(
-        t, dt, y, kinds.count('osc'), kinds.count('exp'),
-        np.ascontiguousarray(starts, dtype=float), lower, upper, 0.005,
-        probe_nfev or max_nfev, max_nfev, probe_nfev is not None, TOL, prior[0], prior[1])
-    return (theta, coef, cost, ok), nfev, list(zip(thetas, costs))
-
-
-def _best_starts(t, dt, y, kinds, candidates, lower, upper, n_best):
-    """The n_best rows, lowest projected cost first, of the product of per-term candidates
-    (grf_modal.varpro.screen): per term of kinds an array (n_i, 2) of (a, w) for 'osc' or
-    (n_i,) of a for 'exp', clipped to the bounds; a constant term is always appended."""
-    clipped, j = [], 0
-    for kind, cand in zip(kinds, candidates):
-        width = 2 if kind == 'osc' else 1
-        clipped.append(np.clip(np.asarray(cand, float).reshape(-1, width), lower[j:j + width],
-                               upper[j:j + width]))
-        j += width
-    counts = np.array([c.shape[0] for c in clipped] + [1])
-    cand = np.zeros((counts.size, counts.max(), 2))
-    for k, c in enumerate(clipped):
-        cand[k, :c.shape[0], :c.shape[1]] = c
-    codes = np.array([kernels.OSC if k == 'osc' else kernels.EXP for k in kinds]
-                     + [kernels.CONST], dtype=np.int64)
-    cost = kernels.screen(t, dt, y, codes, cand, counts)
-    cost[~np.isfinite(cost)] = np.inf
-    rows = np.unravel_index(np.argsort(cost, kind='stable')[:n_best], counts)
-    return np.column_stack([c[r] for c, r in zip(clipped, rows)])
-
-
-def _pairs(a, w):
-    """All (a, w) pairs of the two axes, as rows (a slowest)."""
-    a, w = np.asarray(a, dtype=float), np.asarray(w, dtype=float)
-    return np.column_stack([np.repeat(a, w.size), np.tile(w, a.size)])
-
-
-def _osc_params(a, w, coef_s, coef_c):
-    """(G, a, w, p) of e^{at}(A sin wt + B cos wt) with G >= 0."""
-    return float(np.hypot(coef_s, coef_c)), float(a), float(w), float(np.arctan2(coef_c, coef_s))
-
-
 # --- signal features -------------------------------------------------------------------------
 
 def _smooth(f, n):
@@ -301,155 +210,27 @@ def active_region_start(t: NDArray[np.float64], f: NDArray[np.float64]) -> int:
     return int(maxima[0] + np.argmin(fs[maxima[0]:maxima[1] + 1]))
 
 
-# --- the two methods ------------------------------------------------------------------------
+# --- the methods (compiled: grf_modal.search) ------------------------------------------------
 
-def _fit_stagewise(t, dt, f, i0, max_nfev):
-    """Thesis stagewise fit; returns (params, nfev, converged)."""
-    contact = t[-1]
-    ta, fa = t[i0:], f[i0:]
-    w_lo = max(W1_MIN, TWO_PI * 0.25 / contact)
-    kinds1 = ('osc',)
-    lo1, hi1 = np.array([A_MIN, w_lo]), np.array([0.0, W1_MAX])
-    cand1 = [_pairs([0.0, -2.0, -8.0, -25.0],
-                    TWO_PI * np.linspace(w_lo / TWO_PI, 1.5 / contact, 16))]
-    (th1, coef1, _, ok1), nfev1, _ = _multistart(
-        ta, dt, fa, kinds1, _best_starts(ta, dt, fa, kinds1, cand1, lo1, hi1, 1), lo1, hi1,
-        max_nfev)
-    g1, a1, w1, p1 = _osc_params(th1[0], th1[1], coef1[0], coef1[1])
-    e1 = float(coef1[2])
-    mode1 = g1 * np.exp(a1 * t) * np.sin(w1 * t + p1) + e1
-    resid = f - mode1
-
-    kinds2 = ('osc', 'exp')
-    lo2 = np.array([A_MIN, W2_MIN, A3_MIN])
-    hi2 = np.array([0.0, W2_MAX, A3_MAX])
-    cand2 = [_pairs([-5.0, -25.0, -70.0, -150.0], TWO_PI * np.geomspace(4.0, 60.0, 10)),
-             [-8.0, -40.0, -150.0]]
-    (th2, coef2, _, ok2), nfev2, _ = _multistart(
-        t, dt, resid, kinds2, _best_starts(t, dt, resid, kinds2, cand2, lo2, hi2, 2), lo2, hi2,
-        max_nfev)
-    g2, a2, w2, p2 = _osc_params(th2[0], th2[1], coef2[0], coef2[1])
-    params = ModalParams(g1, a1, w1, p1, e1, g2, a2, w2, p2, float(coef2[3]),
-                         float(coef2[2]), float(th2[2]))
-    return params, nfev1 + nfev2, ok1 and ok2
+def _free(tf, dt, fs, i0, max_nfev) -> FreeFit:
+    """The stagewise and the free joint fit (grf_modal.search.free_fit)."""
+    stage, stage_ok, stage_nfev, theta, free, rss, others, ok, ambiguous, nfev = \
+        kernels.free_fit(tf, dt, fs, i0, max_nfev, PROBE_NFEV)
+    return FreeFit(i0, ModalParams(*stage), bool(stage_ok), int(stage_nfev), theta,
+                   ModalParams(*free), float(rss), others, bool(ok), bool(ambiguous),
+                   int(nfev))
 
 
-_JOINT_KINDS = ('osc', 'osc', 'exp')
-_JOINT_LO = np.array([A_MIN, W1_MIN, A_MIN, W2_MIN, A3_MIN])
-_JOINT_HI = np.array([0.0, W1_MAX, 0.0, W2_MAX, A3_MAX])
-
-
-def _joint_bounds(w1, w2):
-    """Box of the joint fit: the physical bounds, with modes 1 and 2 kept apart in frequency at
-    the geometric mean of w1 and w2 (the stagewise fit's, or a prior's consensus). Two modes
-    closer than a stance's spectral resolution (~1/T) are not separable: on the bundled data
-    they cancelled each other with amplitudes of ~19 peak forces, for 0.1 points of NRMSE."""
-    split = np.sqrt(w1 * w2) if w2 > w1 else 1.3 * w1
-    lo, hi = _JOINT_LO.copy(), _JOINT_HI.copy()
-    hi[1] = min(hi[1], split)
-    lo[3] = max(lo[3], split)
-    return lo, hi
-
-
-def _joint_starts(t, dt, f, stage, lo, hi, n_best=3, n_coarse=3):
-    """Starting points of the joint fit within [lo, hi]: the stagewise solution; the best few of
-    a screen that
-    keeps its modes 1 and 3 and scans mode 2 over decay rate and a frequency grid finer than the
-    stance's spectral resolution (a weakly damped mode over a stance of length T has local
-    minima every ~1/T Hz); and the best few of a coarse screen over all five nonlinear
-    parameters (for stances where the stagewise mode 1 is far off: its best three instead of
-    one lowered the NRMSE of 7 of the 94 bundled stances, by up to 0.38 points)."""
-    contact = t[-1]
-    base = np.array([stage.a1, stage.w1, stage.a2, stage.w2, stage.a3])
-    local = [base[None, :2],
-             _pairs([-1.0, -6.0, -20.0, -60.0],
-                    TWO_PI * np.arange(W2_MIN / TWO_PI, 70.0, 0.4 / contact)),
-             [stage.a3, -30.0, -150.0]]
-    coarse = [_pairs([0.0, -5.0, -20.0], TWO_PI * np.linspace(0.4 / contact, 1.4 / contact, 6)),
-              _pairs([-10.0, -40.0, -120.0], TWO_PI * np.geomspace(5.0, 50.0, 7)),
-              [-10.0, -60.0]]
-    return np.vstack([np.clip(base, lo, hi)[None, :],
-                      _best_starts(t, dt, f, _JOINT_KINDS, local, lo, hi, n_best),
-                      _best_starts(t, dt, f, _JOINT_KINDS, coarse, lo, hi, n_coarse)])
-
-
-def _different(theta, other) -> bool:
-    """A materially different decomposition: mode 1's natural frequency 10 % or mode 2's 30 %
-    away (theta = a1, w1, a2, w2, a3)."""
-    fn = np.hypot(theta[[0, 2]], theta[[1, 3]])
-    fo = np.hypot(other[[0, 2]], other[[1, 3]])
-    return bool(abs(fo[0] / fn[0] - 1) > 0.1 or abs(fo[1] / fn[1] - 1) > 0.3)
-
-
-def _params(th, coef, e2) -> ModalParams:
-    """ModalParams of a joint solution (theta, coef) with three modes, or two (theta of 4:
-    G3 = a3 = 0); E2 kept at e2 (E1 = E - e2)."""
-    g1, a1, w1, p1 = _osc_params(th[0], th[1], coef[0], coef[1])
-    g2, a2, w2, p2 = _osc_params(th[2], th[3], coef[2], coef[3])
-    g3, a3 = (float(coef[4]), float(th[4])) if th.size == 5 else (0.0, 0.0)
-    return ModalParams(g1, a1, w1, p1, float(coef[-1]) - e2, g2, a2, w2, p2, e2, g3, a3)
-
-
-def _joint_free(t, dt, f, i0, stage, stage_ok, stage_nfev, max_nfev,
-                probe_nfev=PROBE_NFEV) -> FreeFit:
-    """Two-phase multi-start (every start gets probe_nfev evaluations, the best runs on to
-    convergence: most starts lead to the same basin), then MINPACK's LM from the best: the
-    free fit. Ambiguous when the best materially different run, taken to convergence, fits
-    within AMBIGUOUS_PTS of the free fit's NRMSE."""
-    lo, hi = _joint_bounds(stage.w1, stage.w2)
-    best, nfev, runs = _multistart(t, dt, f, _JOINT_KINDS,
-                                   _joint_starts(t, dt, f, stage, lo, hi), lo, hi, max_nfev,
-                                   probe_nfev)
-    th, coef, rss, n, ok = _polish(t, dt, f, _JOINT_KINDS, best[0], lo, hi, max_nfev)
-    nfev += n
-    others = sorted((r for r in runs if _different(th, r[0])), key=lambda r: r[1])
-    ambiguous = False
-    if others:
-        (_, _, alt, _), n = _lm(t, dt, f, _JOINT_KINDS, others[0][0], lo, hi, max_nfev)
-        nfev += n
-        gap = 100.0 * (np.sqrt(alt / t.size) - np.sqrt(rss / t.size)) / float(np.max(f))
-        ambiguous = bool(gap <= AMBIGUOUS_PTS)
-    return FreeFit(i0, stage, stage_ok, stage_nfev, th, _params(th, coef, stage.E2), rss,
-                   np.array([r[0] for r in others[:2]]).reshape(-1, th.size), ok, ambiguous,
-                   nfev)
-
-
-def _joint_prior(t, dt, f, free: FreeFit, prior: Prior, max_nfev, probe_nfev=PROBE_NFEV):
-    """With a prior, a multi-start of the augmented cost from the free fit, the consensus and
-    the two best materially different free runs, in the box split at the consensus
-    frequencies, polished by MINPACK's LM. Returns (params, evaluations, converged)."""
-    lo, hi = _joint_bounds(prior.mu[1], prior.mu[3])
-    pri = (prior.mu, prior.weights(free.rss))
-    starts = np.vstack([free.theta, prior.mu, *free.others])
-    best, n, _ = _multistart(t, dt, f, _JOINT_KINDS, np.clip(starts, lo, hi), lo, hi,
-                             max_nfev, probe_nfev, pri)
-    th, coef, _, n2, ok = _polish(t, dt, f, _JOINT_KINDS, best[0], lo, hi, max_nfev, pri)
-    return _params(th, coef, free.stage.E2), n + n2, ok
-
-
-_TWO_KINDS = ('osc', 'osc')
-
-
-def _fit_two(t, dt, f, stage, three, max_nfev, prior: Prior | None = None,
-             rss_free: float = 0.0, probe_nfev=PROBE_NFEV):
-    """Modes 1 and 2 without the overdamped one (G3 = a3 = 0, as thesis Tables 16-19 print),
-    from the three-mode fit's and the stagewise fit's modes 1 and 2, and the prior's when
-    given (with its first four components). A screen of mode 2 added starts that never won:
-    the fits of the bundled trial and of three stress cases were the same without it.
-    Returns (params, residual sum of squares, evaluations, converged)."""
-    w1, w2 = (prior.mu[1], prior.mu[3]) if prior else (stage.w1, stage.w2)
-    lo, hi = (b[:4] for b in _joint_bounds(w1, w2))
-    starts = np.array([[three.a1, three.w1, three.a2, three.w2],
-                       [stage.a1, stage.w1, stage.a2, stage.w2]])
-    pri = None
-    if prior is not None:
-        starts = np.vstack([prior.mu[:4], starts])
-        pri = (prior.mu[:4], prior.weights(rss_free)[:4])
-    best, nfev, _ = _multistart(t, dt, f, _TWO_KINDS, np.clip(starts, lo, hi), lo, hi,
-                                max_nfev, probe_nfev, pri)
-    th, coef, _, n, ok = _polish(t, dt, f, _TWO_KINDS, best[0], lo, hi, max_nfev, pri)
-    rss = float(np.sum(kernels.residual_jacobian(t, dt, f, th, 2, 0)[0] ** 2))
-    return _params(th, coef, stage.E2), rss, nfev + n, ok
+def _refit(tf, dt, fs, free: FreeFit, prior: Prior | None, two_modes: bool, max_nfev):
+    """grf_modal.search.refit: (three-mode params, converged, two-mode params or None, their
+    residual sum of squares, converged, evaluations)."""
+    mu, w = (prior.mu, prior.weights(free.rss)) if prior else (np.zeros(5), np.zeros(5))
+    three, ok3, two, rss2, ok2, nfev = kernels.refit(
+        tf, dt, fs, free.stage.as_array(), free.theta, free.free.as_array(), free.others,
+        np.ascontiguousarray(mu, dtype=float), w, prior is not None, two_modes, max_nfev,
+        PROBE_NFEV)
+    return (ModalParams(*three), bool(ok3), ModalParams(*two) if two_modes else None,
+            float(rss2), bool(ok2), int(nfev))
 
 
 def bic(rss: float, n: int, k: int) -> float:
@@ -465,7 +246,7 @@ def warm_up() -> float:
     start = time.perf_counter()
     t = np.arange(250) / 1000.0
     f = (2000.0 * np.sin(np.pi * t / t[-1])
-         + 400.0 * np.exp(-40.0 * t) * np.sin(TWO_PI * 15.0 * t))
+         + 400.0 * np.exp(-40.0 * t) * np.sin(2 * np.pi * 15.0 * t))
     free = fit_stance(t, f, free_only=True)
     fit_stance(t, f, prior=Prior.from_params([free.free]), free=free.free_fit)
     return time.perf_counter() - start
@@ -532,32 +313,29 @@ def fit_stance(t: NDArray[np.float64], f: NDArray[np.float64], *, method: str = 
         ts, fs = t, f
     try:
         tf, dt = _uniform(ts)
-        if free is None:
+        ambiguous, used, margin, free_params = False, 3, float('nan'), None
+        if method == 'stagewise':
             i0 = active_region_start(ts, fs)
-            stage, nfev, ok = _fit_stagewise(tf, dt, fs, i0, max_nfev)
+            stage, nfev, ok = kernels.stagewise(tf, dt, fs, i0, max_nfev)
+            params = stage = ModalParams(*stage)
         else:
-            i0, stage, nfev, ok = free.active_start, free.stage, free.stage_nfev, free.stage_ok
-        ambiguous, used, margin = False, 3, float('nan')
-        free_params = None
-        if method == 'joint':
             if free is None:
-                free = _joint_free(tf, dt, fs, i0, stage, ok, nfev, max_nfev)
-            free_params, rss_free, ambiguous = free.free, free.rss, free.ambiguous
-            params, ok, nfev = free.free, free.ok, nfev + free.nfev
-            if prior is not None and not free_only:
-                params, nfev2, ok = _joint_prior(tf, dt, fs, free, prior, max_nfev)
-                nfev += nfev2
-            if modes == 'auto' and not free_only:
-                rss3 = rss_free if prior is None else float(
-                    np.sum((fs - evaluate(params, ts)) ** 2))
-                two, rss2, nfev2, ok2 = _fit_two(tf, dt, fs, stage, params, max_nfev, prior,
-                                                 rss_free)
-                nfev += nfev2
-                margin = bic(rss2, fs.size, 9) - bic(rss3, fs.size, 11)
-                if margin <= 0:
-                    params, ok, used = two, ok2, 2
-        else:
-            params = stage
+                free = _free(tf, dt, fs, active_region_start(ts, fs), max_nfev)
+            i0, stage, free_params, ambiguous = free.active_start, free.stage, free.free, \
+                free.ambiguous
+            params, ok, nfev = free.free, free.ok, free.stage_nfev + free.nfev
+            auto = modes == 'auto'
+            if not free_only and (prior is not None or auto):
+                three, ok3, two, rss2, ok2, n = _refit(tf, dt, fs, free, prior, auto, max_nfev)
+                nfev += n
+                if prior is not None:
+                    params, ok = three, ok3
+                if auto:
+                    rss3 = free.rss if prior is None else float(
+                        np.sum((fs - evaluate(params, ts)) ** 2))
+                    margin = bic(rss2, fs.size, 9) - bic(rss3, fs.size, 11)
+                    if margin <= 0:
+                        params, ok, used = two, ok2, 2
     except (np.linalg.LinAlgError, ValueError, FloatingPointError) as exc:
         return failed(STATUS_ERROR, f'{type(exc).__name__}: {exc}')
     model = evaluate(params, t)

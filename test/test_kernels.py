@@ -8,18 +8,18 @@ import pytest
 
 from grf_modal import fitting
 from grf_modal import kernels
-from grf_modal import varpro
+from grf_modal import search
 from grf_modal.stance import segment
 
-ENTRY_POINTS = ('levenberg_marquardt', 'multistart', 'screen', 'residual_jacobian')
+ENTRY_POINTS = ('stagewise', 'free_fit', 'refit')
 
 
 def aot_module():
     try:
-        from grf_modal import _varpro_aot
+        from grf_modal import _search_aot
     except ImportError:
         pytest.skip('no ahead-of-time build (scripts/setup.sh makes it: python -m grf_modal.aot)')
-    return _varpro_aot
+    return _search_aot
 
 
 def test_the_ahead_of_time_kernels_fit_real_stances_exactly_as_the_jit(treadmill, monkeypatch):
@@ -36,7 +36,7 @@ def test_the_ahead_of_time_kernels_fit_real_stances_exactly_as_the_jit(treadmill
         return [(f.params.as_array(), f.nrmse_pct, f.iterations)
                 for f in free + [fitting.fit_stance(s.t, s.fz, prior=prior) for s in stances]]
 
-    for (p_aot, e_aot, n_aot), (p_jit, e_jit, n_jit) in zip(fits(aot), fits(varpro)):
+    for (p_aot, e_aot, n_aot), (p_jit, e_jit, n_jit) in zip(fits(aot), fits(search)):
         assert np.array_equal(p_aot, p_jit) and e_aot == e_jit and n_aot == n_jit
 
 
@@ -55,7 +55,7 @@ def test_with_the_build_a_fit_imports_neither_numba_nor_scipy():
     numba's matrix products would load, are off every process's start-up."""
     aot_module()
     if kernels.SOURCE != 'aot':
-        pytest.fail('the ahead-of-time build does not match varpro.py: run python -m '
+        pytest.fail('the ahead-of-time build does not match its source: run python -m '
                     'grf_modal.aot')
     code = ('import sys; from grf_modal.fitting import warm_up; warm_up(); '
             'print(sorted({"numba", "scipy"} & set(sys.modules)))')
