@@ -127,8 +127,9 @@ def write_report(path, out_dir, *, workers: int = 0, stance: int = -1,
                  modes: str = 'auto') -> list[Path]:
     """Analyse the recording at path and write stances.csv, stances.json, summary.json and
     fig27.png, overlay.png, parameters.png into out_dir; returns the paths. Rows are written
-    as the stances are fitted, the fitted stances wait on disk for the figures: memory does not
-    grow with the recording. On an error or Ctrl-C the tables hold the stances done so far."""
+    as the stances are fitted, the fitted stances wait in a spool (grf_modal.spool: beyond the
+    first 2048, on disk) for the figures: memory does not grow with the recording. On an error
+    or Ctrl-C the tables hold the stances done so far."""
     stream = open_recording(path, **(options or {}))
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
