@@ -342,12 +342,13 @@ def fit_stance(t: NDArray[np.float64], f: NDArray[np.float64], *, method: str = 
     if not np.all(np.isfinite(model)):
         return failed(STATUS_ERROR, 'the fitted model is not finite')
     rmse = float(np.sqrt(np.mean((f - model) ** 2)))
+    se = {} if free_only else standard_errors(params, t, f, modes=used, model=model)
     return FitResult(status=STATUS_OK if ok else STATUS_NOT_CONVERGED, method=method,
                      params=params, nrmse_pct=nrmse_pct(f, model), rmse_N=rmse,
                      iterations=int(nfev), wall_time_s=time.perf_counter() - start,
                      message='' if ok else 'least squares reached its evaluation budget',
                      active_start_s=float(ts[i0]), stagewise=stage,
-                     se={} if free_only else standard_errors(params, t, f, modes=used),
+                     se=se,
                      ambiguous=ambiguous,
                      prior=prior is not None and method == 'joint' and not free_only,
                      free=free_params or params, modes_used=used, bic_margin=float(margin),

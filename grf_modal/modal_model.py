@@ -61,16 +61,19 @@ class ModalParams:
 
 def modes(params: ModalParams, t: NDArray[np.float64]) -> NDArray[np.float64]:
     """Each mode's force (N) at times t (s from touchdown); shape (3, len(t)), offsets included."""
-    t = np.asarray(t, dtype=float)
-    m1 = params.G1 * np.exp(params.a1 * t) * np.sin(params.w1 * t + params.p1) + params.E1
-    m2 = params.G2 * np.exp(params.a2 * t) * np.sin(params.w2 * t + params.p2) + params.E2
-    m3 = params.G3 * np.exp(params.a3 * t)
-    return np.vstack([m1, m2, m3])
+    return np.vstack(_mode_rows(params, np.asarray(t, dtype=float)))
+
+
+def _mode_rows(p: ModalParams, t: NDArray[np.float64]):
+    return (p.G1 * np.exp(p.a1 * t) * np.sin(p.w1 * t + p.p1) + p.E1,
+            p.G2 * np.exp(p.a2 * t) * np.sin(p.w2 * t + p.p2) + p.E2,
+            p.G3 * np.exp(p.a3 * t))
 
 
 def evaluate(params: ModalParams, t: NDArray[np.float64]) -> NDArray[np.float64]:
     """Total modelled vertical GRF (N) at times t (s from touchdown)."""
-    return modes(params, t).sum(axis=0)
+    m1, m2, m3 = _mode_rows(params, np.asarray(t, dtype=float))
+    return m1 + m2 + m3
 
 
 def nrmse_pct(measured: NDArray[np.float64], model: NDArray[np.float64]) -> float:

@@ -39,17 +39,18 @@ def jacobian(params: ModalParams, t: NDArray[np.float64], modes: int = 3
 
 
 def standard_errors(params: ModalParams, t: NDArray[np.float64], f: NDArray[np.float64],
-                    modes: int = 3) -> dict[str, float]:
+                    modes: int = 3, model: NDArray[np.float64] | None = None
+                    ) -> dict[str, float]:
     """se_<name> (same units as the parameter) of every parameter; NaN for se_E2, for se_G3
     and se_a3 of a two-mode fit, and for all when the Jacobian is rank deficient (two terms
-    that cannot be told apart)."""
+    that cannot be told apart). model: evaluate(params, t - t[0]), when the caller has it."""
     t = np.asarray(t, float) - float(t[0])
     jac = jacobian(params, t, modes)
     n, p = jac.shape
     out = dict.fromkeys(SE_NAMES, float('nan'))
     if n <= p:
         return out
-    resid = np.asarray(f, float) - evaluate(params, t)
+    resid = np.asarray(f, float) - (evaluate(params, t) if model is None else model)
     sigma2 = float(resid @ resid) / (n - p)
     scale = np.linalg.norm(jac, axis=0)
     scale[scale == 0] = 1.0
