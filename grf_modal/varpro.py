@@ -424,7 +424,7 @@ def screen(t, dt, y, kinds, cand, counts):
                 _term(t, dt, complex(cand[a, c, 0], cand[a, c, 1] if kinds[a] == OSC else 0.0),
                       kinds[a] == OSC, cols, g)
     rhs = _times(cols, y, np.empty(offset[n_terms]))
-    gram = np.zeros((offset[n_terms], offset[n_terms]))
+    gram = np.empty((offset[n_terms], offset[n_terms]))    # only the blocks a basis uses are set
     for a in range(n_terms):
         for c in range(counts[a]):
             g = offset[a] + c * width[a]
