@@ -462,23 +462,56 @@ def screen_costs(gram_u, rhs_u, yy, idx):
     gram_u, rhs_u: Gram matrix and right-hand side of all distinct columns (u^T u, u^T y);
     yy = y^T y; idx (K, m): the columns of each candidate basis (inf where it is singular).
     The columns are equilibrated once; a basis then costs one factor and one forward
-    substitution: cost = y^T y - |L^(-1) D rhs|^2.
+    substitution: cost = y^T y - |L^(-1) D rhs|^2. Both go row by row, so a basis keeps the
+    rows of the previous one while its leading columns are the same (in a product's order
+    only the last terms change from one basis to the next).
     """
     k_rows, m = idx.shape
     d_u = np.empty(gram_u.shape[0])
     for i in range(d_u.size):
         d_u[i] = 1.0 / np.sqrt(max(gram_u[i, i], 1e-300))
     out = np.empty(k_rows)
-    gram, rhs, d = np.empty((m, m)), np.empty(m), np.empty(m)
-    low, z = np.empty((m, m)), np.empty(m)
+    low, z, d = np.empty((m, m)), np.empty(m), np.empty(m)
+    valid = 0              # leading rows of low and z that are the previous basis's, unridged
     for k in range(k_rows):
+        same = 0
+        while same < valid and idx[k, same] == idx[k - 1, same]:
+            same += 1
+        valid = _factor_rows(gram_u, rhs_u, d_u, idx[k], d, low, z, same, 0.0)
+        if valid < m:
+            if _factor_rows(gram_u, rhs_u, d_u, idx[k], d, low, z, 0, RIDGE) < m:
+                out[k] = np.inf
+                continue
+            valid = 0
+        cost = 0.0
         for i in range(m):
-            rhs[i], d[i] = rhs_u[idx[k, i]], d_u[idx[k, i]]
-            for j in range(i + 1):
-                gram[i, j] = gram_u[idx[k, i], idx[k, j]]
-        if not _factor_scaled(gram, d, low):
-            out[k] = np.inf
-            continue
-        _forward(low, d, rhs, z)
-        out[k] = yy - np.sum(z * z)
+            cost += z[i] * z[i]
+        out[k] = yy - cost
     return out
+
+
+@_jit
+def _factor_rows(gram_u, rhs_u, d_u, cols, d, low, z, start, ridge):
+    """Rows start.. of the Cholesky factor of D G D (G the Gram matrix of the columns cols,
+    D their equilibration, ridge added to its diagonal) and of z = L^(-1) D rhs, the rows
+    before start being in place; _factor_scaled and _forward by rows. Returns the number of
+    rows done: all of them, or the row whose pivot was not positive."""
+    for i in range(start, cols.size):
+        ci = cols[i]
+        d[i] = d_u[ci]
+        for j in range(i):
+            s = gram_u[ci, cols[j]] * d[i] * d[j]
+            for k in range(j):
+                s -= low[i, k] * low[j, k]
+            low[i, j] = s / low[j, j]
+        s = gram_u[ci, ci] * d[i] * d[i] + ridge
+        for k in range(i):
+            s -= low[i, k] * low[i, k]
+        if not s > 0.0:
+            return i
+        low[i, i] = np.sqrt(s)
+        s = d[i] * rhs_u[ci]
+        for k in range(i):
+            s -= low[i, k] * z[k]
+        z[i] = s / low[i, i]
+    return cols.size

@@ -98,6 +98,28 @@ def test_screen_costs_equal_direct_least_squares_for_every_product_row():
         assert costs[row] == pytest.approx(resid @ resid, rel=1e-7)
 
 
+def test_a_singular_basis_is_ridged_and_the_next_basis_factored_afresh():
+    """Mode 2 screened with mode 1's own (a, w) among its candidates: that basis repeats two
+    columns (singular: its factor takes the ridge, its cost is the projection on the other
+    columns); the bases before and after it, which share its leading columns, are exact."""
+    rng = np.random.default_rng(4)
+    t, y = stance()
+    y = y + rng.normal(0, 5.0, y.size)
+    cand = np.zeros((3, 3, 2))
+    cand[0, 0] = (-2.0, 2 * np.pi * 3.5)
+    cand[1] = [(-40.0, 2 * np.pi * 17.0), (-2.0, 2 * np.pi * 3.5), (-30.0, 2 * np.pi * 25.0)]
+    kinds, counts = np.array([OSC, OSC, CONST]), np.array([1, 3, 1])
+    costs = varpro.screen(t, 1.0 / RATE, y, kinds, cand, counts)
+    for row in range(3):
+        a1, w1 = cand[0, 0]
+        a2, w2 = cand[1, row]
+        phi = np.column_stack([np.exp(a1 * t) * np.sin(w1 * t), np.exp(a1 * t) * np.cos(w1 * t),
+                               np.exp(a2 * t) * np.sin(w2 * t), np.exp(a2 * t) * np.cos(w2 * t),
+                               np.ones_like(t)])
+        resid = y - phi @ np.linalg.lstsq(phi, y, rcond=None)[0]
+        assert costs[row] == pytest.approx(resid @ resid, rel=1e-7 if row != 1 else 1e-5)
+
+
 def test_levenberg_marquardt_recovers_theta_from_a_perturbed_start():
     t, y = stance()
     lo = np.array([-400.0, 2.0, -400.0, 20.0, -2000.0])
