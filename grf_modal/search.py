@@ -125,10 +125,9 @@ def _params(th, coef, e2):
 @_jit
 def _lm(t, dt, y, n_osc, n_exp, theta0, lo, hi, max_nfev, margin, mu, w):
     """One LM run from theta0 moved margin (a share of the box) inside it."""
-    gap = margin * (hi - lo)
-    start = np.minimum(np.maximum(theta0, lo + gap), hi - gap)
-    return varpro.levenberg_marquardt(t, dt, y, n_osc, n_exp, start, lo, hi, max_nfev, TOL,
-                                      TOL, TOL, mu, w)
+    return varpro.levenberg_marquardt(t, dt, y, n_osc, n_exp,
+                                      varpro.inside(theta0, lo, hi, margin), lo, hi, max_nfev,
+                                      TOL, TOL, TOL, mu, w)
 
 
 @_jit
@@ -230,7 +229,7 @@ def free_fit(t, dt, f, i0, max_nfev, probe_nfev):
     stage, stage_nfev, stage_ok = stagewise(t, dt, f, i0, max_nfev)
     lo, hi = joint_bounds(stage[2], stage[7])
     none = np.zeros(5)
-    best, coef, cost, ok, nfev, thetas, costs = varpro.multistart(
+    best, _, _, _, nfev, thetas, costs = varpro.multistart(
         t, dt, f, 2, 1, _joint_starts(t, dt, f, stage, lo, hi), lo, hi, MARGIN, probe_nfev,
         max_nfev, True, TOL, none, none)
     th, coef, rss, n, ok = _lm(t, dt, f, 2, 1, best, lo, hi, max_nfev, POLISH_MARGIN, none,
@@ -292,7 +291,7 @@ def refit(t, dt, f, stage, free_theta, free_params, others, mu, w, with_prior, t
         th, coef, _, n2, ok2 = _lm(t, dt, f, 2, 0, best, lo, hi, max_nfev, POLISH_MARGIN, m4,
                                    w4)
         nfev += n + n2
-        r = varpro.residual_jacobian(t, dt, f, th, 2, 0)[0]
+        r = varpro.residual(t, dt, f, th, 2, 0)
         rss2 = np.sum(r * r)
         two = _params(th, coef, stage[9])
     return three, ok3, two, rss2, ok2, nfev

@@ -279,8 +279,17 @@ def _normal_equations(t, phi, coef, low, d, n_osc, n_exp, r, scale):
 
 
 @_jit
+def residual(t, dt, y, theta, n_osc, n_exp):
+    """The projected residual y - phi^T coef (n,) at theta."""
+    phi = np.empty((2 * n_osc + n_exp + 1, t.size))
+    return _evaluate(t, dt, y, theta, n_osc, n_exp, phi)[0]
+
+
+@_jit
 def residual_jacobian(t, dt, y, theta, n_osc, n_exp):
-    """(residual y - phi^T coef (n,), Kaufman Jacobian (p, n), coef (m,)) at theta."""
+    """(residual y - phi^T coef (n,), Kaufman Jacobian (p, n), coef (m,)) at theta: the
+    explicit Jacobian, the reference that the normal equations (formed without it) are tested
+    against."""
     phi = np.empty((2 * n_osc + n_exp + 1, t.size))
     r, _, coef, low, d, _ = _evaluate(t, dt, y, theta, n_osc, n_exp, phi)
     return r, _kaufman(t, phi, coef, low, d, n_osc, n_exp), coef
@@ -365,6 +374,14 @@ def levenberg_marquardt(t, dt, y, n_osc, n_exp, theta0, lo, hi, max_nfev, ftol, 
 
 
 @_jit
+def inside(theta, lo, hi, margin):
+    """theta moved at least margin (a share of the box) inside [lo, hi]: on a bound the sine
+    transform's slope is zero and LM cannot move."""
+    gap = margin * (hi - lo)
+    return np.minimum(np.maximum(theta, lo + gap), hi - gap)
+
+
+@_jit
 def multistart(t, dt, y, n_osc, n_exp, starts, lo, hi, margin, probe_nfev, max_nfev, refine,
                tol, mu_prior, w_prior):
     """levenberg_marquardt from every row of starts, each moved margin (a share of the box)
@@ -375,13 +392,12 @@ def multistart(t, dt, y, n_osc, n_exp, starts, lo, hi, margin, probe_nfev, max_n
     Returns (theta, coef, cost, converged) of the best, the evaluations of all runs, and every
     run's theta (k, p) and cost (k,)."""
     k, p = starts.shape
-    gap = margin * (hi - lo)
     thetas, costs = np.empty((k, p)), np.empty(k)
     nfev, best = 0, 0
     coef, ok = np.empty(0), False
     for i in range(k):
-        start = np.minimum(np.maximum(starts[i], lo + gap), hi - gap)
-        th, c, cost, n, conv = levenberg_marquardt(t, dt, y, n_osc, n_exp, start, lo, hi,
+        th, c, cost, n, conv = levenberg_marquardt(t, dt, y, n_osc, n_exp,
+                                                   inside(starts[i], lo, hi, margin), lo, hi,
                                                    probe_nfev, tol, tol, tol, mu_prior,
                                                    w_prior)
         thetas[i], costs[i] = th, cost
@@ -390,8 +406,8 @@ def multistart(t, dt, y, n_osc, n_exp, starts, lo, hi, margin, probe_nfev, max_n
             best, coef, ok = i, c, conv
     theta, cost = thetas[best].copy(), costs[best]
     if refine and not ok:
-        start = np.minimum(np.maximum(theta, lo + gap), hi - gap)
-        theta, coef, cost, n, ok = levenberg_marquardt(t, dt, y, n_osc, n_exp, start, lo, hi,
+        theta, coef, cost, n, ok = levenberg_marquardt(t, dt, y, n_osc, n_exp,
+                                                       inside(theta, lo, hi, margin), lo, hi,
                                                        max_nfev, tol, tol, tol, mu_prior,
                                                        w_prior)
         nfev += n
