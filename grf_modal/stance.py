@@ -549,11 +549,6 @@ class StanceSegmenter:
         """Advance the contact's state with the moving average at sample j."""
         above = _mean(c.f, j, c.half) - c.offset
         c.smooth.append(above)
-        if above > c.td_level and above > c.lo_level:     # loaded: no edge can be near
-            c.below, c.loaded = False, True
-            c.end = c.low = -1
-            c.limit_ns = math.inf
-            return None
         if above > c.td_level:
             c.below, c.loaded = False, True
         elif above < c.lo_level and c.loaded:
@@ -563,6 +558,8 @@ class StanceSegmenter:
             c.limit_ns = math.inf
         elif c.low < 0:
             c.low = j
+        if c.end < 0 and c.low < 0 and not c.below:
+            return None                    # loaded (the common case): nothing below to judge
         if c.end < 0 and c.below and j > 1:
             before = c.smooth[j - 1]
             if before > 2 * self._edge >= above:
