@@ -129,10 +129,10 @@ def analyse_stream(blocks, *, config: SegmenterConfig | None = None, method: str
     prior: 'trial' (default) free fits, then each stance again with a prior toward its foot's
     consensus (the stances wait in a spool in between: beyond the first 2048, on disk);
     'running' the live decomposer's running consensus (the same fits it gives); 'none' the
-    free fit. modes: 'auto' (with or without
-    the overdamped mode, by BIC) or '3'. workers > 1 fits in that many processes (0: one
-    per core), with results identical to one. progress(found, fitted, total) is called as
-    fits end; total is the number of fits to make once known, else None.
+    free fit. modes: 'auto' (with or without the overdamped mode, by BIC) or '3'. workers > 1
+    fits in that many processes (0: one per core), with results identical to one.
+    progress(found, fitted, total) is called as fits end; total is the number of fits to make
+    once known, else None.
     """
     if prior not in PRIOR_MODES:
         raise ValueError(f"prior must be one of {', '.join(PRIOR_MODES)}, got {prior!r}")

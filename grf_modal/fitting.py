@@ -240,9 +240,9 @@ def bic(rss: float, n: int, k: int) -> float:
 
 
 def warm_up() -> float:
-    """Compile (first run on a machine, ~15 s) or load from numba's cache (~0.3 s) the solver
-    kernels, by fitting a synthetic stance free and then with a prior (the prior's kernels are
-    other specialisations); returns the seconds it took."""
+    """Load the compiled search (the ahead-of-time build: ~0.05 s; without it numba compiles
+    it, ~30 s the first time, then loads it from its cache, ~0.5 s) by fitting a synthetic
+    stance free and then with a prior; returns the seconds it took."""
     start = time.perf_counter()
     t = np.arange(250) / 1000.0
     f = (2000.0 * np.sin(np.pi * t / t[-1])
