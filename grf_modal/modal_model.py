@@ -65,6 +65,7 @@ def modes(params: ModalParams, t: NDArray[np.float64]) -> NDArray[np.float64]:
 
 
 def _mode_rows(p: ModalParams, t: NDArray[np.float64]):
+    """The three modes' forces (N) at t, one array each."""
     return (p.G1 * np.exp(p.a1 * t) * np.sin(p.w1 * t + p.p1) + p.E1,
             p.G2 * np.exp(p.a2 * t) * np.sin(p.w2 * t + p.p2) + p.E2,
             p.G3 * np.exp(p.a3 * t))
