@@ -307,11 +307,74 @@ class StanceSegmenter:
 
     def _feed(self, ns, finite, f) -> list[Stance]:
         out = []
-        for stamp, ok, value in zip(ns.tolist(), finite.tolist(), f.tolist()):
-            stance = self._step(stamp if ok else None, value)
+        stamps, ok, values = ns.tolist(), finite.tolist(), f.tolist()
+        i, n = 0, len(stamps)
+        while i < n:
+            j = self._run(ns, finite, f, stamps, values, i)
+            if j > i:
+                i = j
+                continue
+            stance = self._step(stamps[i] if ok[i] else None, values[i])
             if stance is not None:
                 out.append(stance)
+            i += 1
         return out
+
+    def _run(self, ns, finite, f, stamps, values, i) -> int:
+        """Take the samples i.. of a feed that need none of _step's checks (valid, in order, no
+        gap, the period not due for re-estimation) and no decision (a flight that stays below
+        the touchdown level; a loaded contact judged above the liftoff level and not too
+        long) as one run, bit for bit as _step would take them one by one; return the index
+        of the first sample left to _step."""
+        c = self._contact
+        if self._warm is not None or c is not None and not (
+                c.loaded and not c.below and c.end < 0 and c.low < 0
+                and len(c.smooth) + c.half == len(c.t)):
+            return i
+        if self.rate_hz > 0:
+            period, stop = self._period(), len(ns)
+        else:
+            period, stop = self._period_cache, min(len(ns), i + (-self._n) % 64)
+        if stop <= i or period <= 0:
+            return i
+        cfg = self.config
+        t, v = ns[i:stop], f[i:stop]
+        dt = np.diff(t, prepend=self._last_stamp)
+        ok = finite[i:stop] & (np.abs(v) <= cfg.max_abs_N) & (dt > 0) & (2 * dt <= 3 * period)
+        if c is not None:
+            ok &= t - c.t[0] <= self._ns['max_contact_s']
+        m = ok.size if ok.all() else int(np.argmin(ok))
+        if c is None:
+            m = self._in_flight(stamps[i:i + m], values[i:i + m], period)
+        elif m:
+            m = self._extend_loaded(c, t[:m], v[:m])
+        if m:
+            saturated = int(np.count_nonzero(v[:m] >= cfg.saturation_N))
+            if saturated:
+                self.counters['saturated_samples'] += saturated
+            self.counters['samples'] += m
+            self._n += m
+            self._dts.extend(dt[:m].tolist())
+            self._last_stamp = stamps[i + m - 1]
+        return i + m
+
+    def _extend_loaded(self, c, t, v) -> int:
+        """Append the samples (stamps ns, forces N) to a loaded contact up to the first whose
+        moving average is not above the liftoff level; return how many were appended."""
+        new = v.tolist()
+        if c.half == 0:
+            judged = (v - c.offset).tolist()
+        else:
+            h, first, raw = c.half, len(c.f), c.f + new
+            judged = [_mean(raw, j, h) - c.offset for j in range(first - h, first - h + len(new))]
+        m = next((k for k, above in enumerate(judged) if not above > c.lo_level), len(new))
+        if m:
+            if np.any(v[:m] >= self.config.saturation_N):
+                c.flags |= SATURATED
+            c.t.extend(t[:m].tolist())
+            c.f.extend(new[:m])
+            c.smooth.extend(judged[:m])
+        return m
 
     def push_ns(self, stamp_ns: int, fz_N: float) -> Stance | None:
         """Process one sample; the stance it completes, if any (the streaming hot path)."""
@@ -367,7 +430,8 @@ class StanceSegmenter:
         c = self._contact
         if c is not None:
             return self._in_contact(c, stamp, f, dt, period, gap)
-        self._in_flight(stamp, f, period)
+        if not self._in_flight((stamp,), (f,), period):
+            self._touchdown(stamp, f)
         return None
 
     def _warm_up(self, stamp, f):
@@ -394,7 +458,8 @@ class StanceSegmenter:
         period = self._period()
         for stamp, v in samples:
             if self._contact is None:
-                self._in_flight(stamp, v, period)
+                if not self._in_flight((stamp,), (v,), period):
+                    self._touchdown(stamp, v)
             else:
                 self._contact.t.append(stamp)
                 self._contact.f.append(v)
@@ -448,34 +513,56 @@ class StanceSegmenter:
         left = math.sqrt(max(0.0, noise ** 2 - white ** 2) + white ** 2 / (2 * half + 1))
         return half, left > 0.75 * self._edge
 
-    def _in_flight(self, stamp, f, period):
+    def _in_flight(self, stamps, values, period) -> int:
+        """Flight samples in order (stamps ns, forces N): each enters the pretrigger history
+        and, once guard_s old, the baseline and noise. Returns how many were taken: all, or
+        those before the first that rises above the touchdown level (it opens a contact)."""
+        h, p, ns = self._history, self._pending, self._ns
+        guard, min_flight = ns['guard_s'], ns['min_flight_s']
+        settled = self._last_liftoff + guard
+        earliest = self._last_liftoff + min_flight        # of a touchdown
+        alpha = self._alpha(period)
+        td_level, lo_level = self._levels
+        b, n_flight, need = self._baseline, self._n_flight, self._need_flight
+        deviations, flight = self._deviations, self._flight
+        taken = len(stamps)
+        for k, (stamp, f) in enumerate(zip(stamps, values)):
+            if need:                       # after an aborted contact: wait for a flight
+                h.append((stamp, f))
+                need = f - b >= lo_level
+                continue
+            if f - b > td_level and stamp >= earliest:
+                taken = k
+                break
+            h.append((stamp, f))
+            # Samples enter the baseline once guard_s old, so the start of a rise never does.
+            p.append((stamp, f))
+            due = stamp - guard
+            while p and p[0][0] <= due:
+                s, v = p.popleft()
+                if s >= settled:
+                    deviations.append(v - b)
+                    flight.append(v)
+                    n_flight += 1
+                    if n_flight % 16 == 0:
+                        self._update_noise()
+                        td_level, lo_level = self._levels
+                    b += alpha * (v - b)
+        self._baseline, self._n_flight, self._need_flight = b, n_flight, need
+        if h:                              # the history is trimmed once: the same samples
+            oldest = h[-1][0] - ns['pretrigger_s']
+            while h[0][0] < oldest:
+                h.popleft()
+        return taken
+
+    def _touchdown(self, stamp, f):
+        """Open the contact that the flight sample (stamp ns, force N) starts."""
         h = self._history
         h.append((stamp, f))
         oldest = stamp - self._ns['pretrigger_s']
         while h[0][0] < oldest:
             h.popleft()
-        above = f - self._baseline
-        td_level, lo_level = self._levels
-        if self._need_flight:
-            self._need_flight = above >= lo_level
-            return
-        if above > td_level and stamp - self._last_liftoff >= self._ns['min_flight_s']:
-            self._open_contact(list(h), len(h) - 1, partial=False)
-            return
-        # Samples enter the baseline once guard_s old, so the start of a rise never does.
-        p = self._pending
-        p.append((stamp, f))
-        guard = self._ns['guard_s']
-        due, settled = stamp - guard, self._last_liftoff + guard
-        while p and p[0][0] <= due:
-            s, v = p.popleft()
-            if s >= settled:
-                self._deviations.append(v - self._baseline)
-                self._flight.append(v)
-                self._n_flight += 1
-                if self._n_flight % 16 == 0:
-                    self._update_noise()
-                self._baseline += self._alpha(period) * (v - self._baseline)
+        self._open_contact(list(h), len(h) - 1, partial=False)
 
     def _open_contact(self, h, trigger, partial):
         """A contact from history h (stamp, force) whose sample `trigger` crossed the

@@ -380,3 +380,36 @@ def test_a_plate_under_one_foot_labels_every_stance_with_it(treadmill):
     assert len(stances) == 96 and {s.foot for s in stances} == {2}
     with pytest.raises(ConfigError, match='foot must be one of 0, 1, 2'):
         SegmenterConfig(foot=3).validate()
+
+
+@pytest.mark.parametrize('rate_hz', [0.0, 1000.0])
+@pytest.mark.parametrize('white_N', [0.0, 10.0])
+def test_whole_arrays_give_what_the_online_node_gets_sample_by_sample(treadmill, rate_hz,
+                                                                      white_N):
+    """feed() takes runs of plain samples in bulk; push_ns() (the node's path) never does. On
+    the real trial with NaNs, impossible values, saturation, duplicate and out-of-order
+    stamps, gaps, and white noise that smooths the edges, both give the same stances and
+    counters, bit for bit."""
+    rng = np.random.default_rng(7)
+    t, f = treadmill.t.copy(), treadmill.fz + rng.normal(0, white_N, treadmill.fz.size)
+    f[rng.integers(0, f.size, 200)] = np.nan
+    f[rng.integers(0, f.size, 40)] = 1e6
+    t[7000:7003] = t[6990]
+    keep = np.ones(t.size, bool)
+    keep[rng.integers(0, t.size, 300)] = False
+    keep[12000:12012] = False
+    t, f = t[keep], f[keep]
+    config = SegmenterConfig(saturation_N=1450.0)
+    whole = StanceSegmenter(config, rate_hz=rate_hz)
+    a = whole.feed(t, f) + whole.flush()
+    online = StanceSegmenter(config, rate_hz=rate_hz)
+    b = [s for s in map(online.push_ns, np.rint(t * 1e9).astype(np.int64).tolist(), f.tolist())
+         if s is not None] + online.flush()
+    assert len(a) == len(b) >= 90
+    for x, y in zip(a, b):
+        np.testing.assert_array_equal(x.t, y.t)
+        np.testing.assert_array_equal(x.fz, y.fz)
+        assert (x.touchdown_s, x.liftoff_s, x.flags, x.foot, x.offset_N, x.flight_noise_N) == (
+            y.touchdown_s, y.liftoff_s, y.flags, y.foot, y.offset_N, y.flight_noise_N)
+    assert whole.counters == online.counters
+    assert whole.counters['saturated_samples'] > 0 and whole.counters['gaps'] > 0
