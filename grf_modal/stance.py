@@ -46,6 +46,8 @@ contact is filled by linear interpolation and flagged, a longer one aborts the c
 """
 from __future__ import annotations
 
+from bisect import bisect_left
+from bisect import bisect_right
 from collections import Counter
 from collections import deque
 from dataclasses import dataclass
@@ -307,20 +309,21 @@ class StanceSegmenter:
 
     def _feed(self, ns, finite, f) -> list[Stance]:
         out = []
-        stamps, ok, values = ns.tolist(), finite.tolist(), f.tolist()
+        block = _Block(ns, finite, f, self.config)
+        stamps, values = block.stamps, block.values
         i, n = 0, len(stamps)
         while i < n:
-            j = self._run(ns, finite, f, stamps, values, i)
+            j = self._run(block, i)
             if j > i:
                 i = j
                 continue
-            stance = self._step(stamps[i] if ok[i] else None, values[i])
+            stance = self._step(stamps[i] if block.finite[i] else None, values[i])
             if stance is not None:
                 out.append(stance)
             i += 1
         return out
 
-    def _run(self, ns, finite, f, stamps, values, i) -> int:
+    def _run(self, block, i) -> int:
         """Take the samples i.. of a feed that need none of _step's checks (valid, in order, no
         gap, the period not due for re-estimation) and no decision (a flight that stays below
         the touchdown level; a loaded contact judged above the liftoff level and not too
@@ -332,46 +335,48 @@ class StanceSegmenter:
                 and len(c.smooth) + c.half == len(c.t)):
             return i
         if self.rate_hz > 0:
-            period, stop = self._period(), len(ns)
+            period, stop = self._period(), len(block.stamps)
         else:
-            period, stop = self._period_cache, min(len(ns), i + (-self._n) % 64)
-        if stop <= i or period <= 0:
+            period, stop = self._period_cache, min(len(block.stamps), i + (-self._n) % 64)
+        stamps = block.stamps
+        dt = stamps[i] - self._last_stamp if i < stop else 0
+        if not (period > 0 and block.valid[i] and 0 < dt and 2 * dt <= 3 * period):
             return i
-        cfg = self.config
-        t, v = ns[i:stop], f[i:stop]
-        dt = np.diff(t, prepend=self._last_stamp)
-        ok = finite[i:stop] & (np.abs(v) <= cfg.max_abs_N) & (dt > 0) & (2 * dt <= 3 * period)
-        if c is not None:
-            ok &= t - c.t[0] <= self._ns['max_contact_s']
-        m = ok.size if ok.all() else int(np.argmin(ok))
+        end = block.admissible_end(i, stop, period)
         if c is None:
-            m = self._in_flight(stamps[i:i + m], values[i:i + m], period)
-        elif m:
-            m = self._extend_loaded(c, t[:m], v[:m])
+            m = self._in_flight(stamps[i:end], block.values[i:end], period)
+        else:
+            end = bisect_right(stamps, c.t[0] + self._ns['max_contact_s'], i, end)
+            m = self._extend_loaded(c, block, i, end)
         if m:
-            saturated = int(np.count_nonzero(v[:m] >= cfg.saturation_N))
+            j = i + m
+            saturated = block.saturated(i, j)
             if saturated:
                 self.counters['saturated_samples'] += saturated
             self.counters['samples'] += m
             self._n += m
-            self._dts.extend(dt[:m].tolist())
-            self._last_stamp = stamps[i + m - 1]
+            if m <= 50:                    # the last 50 intervals: dt, then those in the run
+                self._dts.append(dt)
+                self._dts.extend(block.dt[i:j - 1])
+            else:
+                self._dts.extend(block.dt[j - 51:j - 1])
+            self._last_stamp = stamps[j - 1]
         return i + m
 
-    def _extend_loaded(self, c, t, v) -> int:
-        """Append the samples (stamps ns, forces N) to a loaded contact up to the first whose
+    def _extend_loaded(self, c, block, i, end) -> int:
+        """Append the samples i..end-1 of a feed to a loaded contact up to the first whose
         moving average is not above the liftoff level; return how many were appended."""
-        new = v.tolist()
+        new = block.values[i:end]
         if c.half == 0:
-            judged = (v - c.offset).tolist()
+            judged = [v - c.offset for v in new]
         else:
             h, first, raw = c.half, len(c.f), c.f + new
             judged = [_mean(raw, j, h) - c.offset for j in range(first - h, first - h + len(new))]
         m = next((k for k, above in enumerate(judged) if not above > c.lo_level), len(new))
         if m:
-            if np.any(v[:m] >= self.config.saturation_N):
+            if block.saturated(i, i + m):
                 c.flags |= SATURATED
-            c.t.extend(t[:m].tolist())
+            c.t.extend(block.stamps[i:i + m])
             c.f.extend(new[:m])
             c.smooth.extend(judged[:m])
         return m
@@ -748,6 +753,37 @@ class StanceSegmenter:
                     self._steps.append(step)
         self._foot = foot or 1
         return self._foot
+
+
+class _Block:
+    """The samples of one feed() call (stamps ns, validity, forces N) as lists, with what its
+    runs look up: where a sample is dropped or out of order, where one saturates."""
+
+    def __init__(self, ns, finite, f, config: SegmenterConfig):
+        self.stamps, self.values, self.finite = ns.tolist(), f.tolist(), finite.tolist()
+        self.valid = (finite & (np.abs(f) <= config.max_abs_N)).tolist()   # NaN is not <=
+        diff = np.diff(ns)
+        self._diff, self.dt = diff, diff.tolist()       # dt[k]: stamps[k + 1] - stamps[k]
+        bad = ~(finite & (np.abs(f) <= config.max_abs_N))
+        bad[1:] |= diff <= 0
+        self._bad = np.flatnonzero(bad).tolist()
+        self._saturated = np.flatnonzero(f >= config.saturation_N).tolist()
+
+    def admissible_end(self, i, stop, period) -> int:
+        """The first sample after i and before stop that is dropped, out of order, or after a
+        gap (more than 1.5 periods, ns), else stop; sample i itself is the caller's to check."""
+        end = self._bad[bisect_right(self._bad, i)] if self._bad and self._bad[-1] > i else stop
+        end = min(end, stop)
+        if end - i > 1:
+            gaps = np.flatnonzero(2 * self._diff[i:end - 1] > 3 * period)
+            if gaps.size:
+                end = i + 1 + int(gaps[0])
+        return end
+
+    def saturated(self, i, j) -> int:
+        """How many of the samples i..j-1 are at or above the saturation level."""
+        s = self._saturated
+        return bisect_left(s, j) - bisect_left(s, i) if s else 0
 
 
 class _Recent:

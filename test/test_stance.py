@@ -389,9 +389,10 @@ def test_whole_arrays_give_what_the_online_node_gets_sample_by_sample(treadmill,
     """feed() takes runs of plain samples in bulk; push_ns() (the node's path) never does. On
     the real trial with NaNs, impossible values, saturation, duplicate and out-of-order
     stamps, gaps, and white noise that smooths the edges, both give the same stances and
-    counters, bit for bit."""
+    counters, bit for bit, on a jittery clock."""
     rng = np.random.default_rng(7)
-    t, f = treadmill.t.copy(), treadmill.fz + rng.normal(0, white_N, treadmill.fz.size)
+    t = treadmill.t + rng.uniform(-2e-4, 2e-4, treadmill.t.size)    # a jittery clock
+    f = treadmill.fz + rng.normal(0, white_N, treadmill.fz.size)
     f[rng.integers(0, f.size, 200)] = np.nan
     f[rng.integers(0, f.size, 40)] = 1e6
     t[7000:7003] = t[6990]
@@ -409,7 +410,8 @@ def test_whole_arrays_give_what_the_online_node_gets_sample_by_sample(treadmill,
     for x, y in zip(a, b):
         np.testing.assert_array_equal(x.t, y.t)
         np.testing.assert_array_equal(x.fz, y.fz)
-        assert (x.touchdown_s, x.liftoff_s, x.flags, x.foot, x.offset_N, x.flight_noise_N) == (
-            y.touchdown_s, y.liftoff_s, y.flags, y.foot, y.offset_N, y.flight_noise_N)
+        assert (x.touchdown_s, x.liftoff_s, x.flags, x.foot, x.offset_N, x.flight_noise_N,
+                x.rate_hz) == (y.touchdown_s, y.liftoff_s, y.flags, y.foot, y.offset_N,
+                               y.flight_noise_N, y.rate_hz)
     assert whole.counters == online.counters
     assert whole.counters['saturated_samples'] > 0 and whole.counters['gaps'] > 0
