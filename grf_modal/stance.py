@@ -290,7 +290,7 @@ class StanceSegmenter:
         if self.rate_hz > 0:
             return to_ns(1.0 / self.rate_hz)
         if self._n % 64 == 1 or not self._period_cache:
-            self._period_cache = int(_middle(np.array(self._dts), scratch=True)) \
+            self._period_cache = int(_middle(np.array(self._dts))) \
                 if self._dts else 0
         return self._period_cache
 
@@ -491,7 +491,7 @@ class StanceSegmenter:
         if d.size >= 8:
             self._noise = MAD_TO_SD * _mad(d)
             self._white = min(self._noise,
-                              MAD_TO_SD / math.sqrt(2) * _mad(np.diff(d), scratch=True))
+                              MAD_TO_SD / math.sqrt(2) * _mad(np.diff(d)))
             self._set_levels()
 
     def _set_levels(self) -> None:
@@ -743,7 +743,7 @@ class StanceSegmenter:
         step = td - last if last is not None else None
         foot = 0
         if step is not None and self._foot:
-            period = _middle(np.array(self._steps), scratch=True) if self._steps \
+            period = _middle(np.array(self._steps)) if self._steps \
                 else float(step)
             n = step / period
             steps = round(n)                   # whole step periods since the last touchdown
@@ -805,21 +805,18 @@ class _Recent:
         return np.concatenate((self._buf[i:], self._buf[:i]))
 
 
-def _middle(x, scratch: bool = False) -> float:
-    """numpy.median of a 1-d array, from a partition around its middle (np.median's own call
-    overhead was half the segmenter's time); scratch: x may be reordered (else a copy is)."""
-    part = x if scratch else x.copy()
-    n = part.size
-    if n % 2:
-        part.partition(n // 2)
-        return float(part[n // 2])
-    part.partition((n // 2 - 1, n // 2))
-    return float((part[n // 2 - 1] + part[n // 2]) / 2)
+def _middle(x) -> float:
+    """numpy.median of a 1-d array, from its sorted copy (np.median's own call overhead was
+    half the segmenter's time; a sort of the few hundred values here is faster than a
+    partition around the two middle ones)."""
+    s = np.sort(x)
+    n = s.size
+    return float(s[n // 2] if n % 2 else (s[n // 2 - 1] + s[n // 2]) / 2)
 
 
-def _mad(x, scratch: bool = False) -> float:
-    """Median absolute deviation from the median; scratch: x may be reordered."""
-    return _middle(np.abs(x - _middle(x, scratch)), scratch=True)
+def _mad(x) -> float:
+    """Median absolute deviation from the median."""
+    return _middle(np.abs(x - _middle(x)))
 
 
 def _mean(f, j, half) -> float:
