@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import json
+from json.encoder import encode_basestring_ascii as _string   # as json.dumps quotes a str
 import math
 
 
@@ -16,6 +17,30 @@ def finite(row: dict) -> dict:
 def _nested(value) -> str:
     """value as json.dump(indent=1) writes it one level down."""
     return json.dumps(value, indent=1).replace('\n', '\n ')
+
+
+def _flat(row: dict, pad: str) -> str | None:
+    """A row of scalars as json.dumps(indent=1) lays it out with its items at pad (its closing
+    brace one space less), formatted as json formats each (~4x faster than the encoder's
+    pure-Python indent path); None for anything else (empty, nested, non-str keys)."""
+    items = []
+    for k, v in row.items():
+        if v is None:
+            text = 'null'
+        elif v is True or v is False:
+            text = 'true' if v else 'false'
+        elif isinstance(v, float) and math.isfinite(v):
+            text = float.__repr__(v)
+        elif isinstance(v, int):
+            text = int.__repr__(v)
+        elif isinstance(v, str):
+            text = _string(v)
+        else:
+            return None
+        if not isinstance(k, str):
+            return None
+        items.append(f'{pad}{_string(k)}: {text}')
+    return '{\n' + ',\n'.join(items) + f'\n{pad[:-1]}}}' if items else None
 
 
 def ended_by(exc: BaseException) -> dict:
@@ -36,7 +61,8 @@ class JsonRows:
                                  head.items()) + f' {json.dumps(key)}: [')
 
     def write(self, row: dict) -> None:
-        text = _nested(finite(row)).replace('\n', '\n ')
+        row = finite(row)
+        text = _flat(row, '   ') or _nested(row).replace('\n', '\n ')
         self.fh.write(('\n  ' if self.n == 0 else ',\n  ') + text)
         self.n += 1
 
