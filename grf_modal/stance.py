@@ -78,6 +78,7 @@ FLAG_NAMES = {PARTIAL_START: 'partial_start', PARTIAL_END: 'partial_end',
               RINGING: 'ringing'}
 PARTIAL = PARTIAL_START | PARTIAL_END
 MAD_TO_SD = 1.4826
+NOISE_EVERY = 16         # flight samples between re-estimates of the flight noise
 
 
 def flag_names(flags: int) -> list[str]:
@@ -249,11 +250,12 @@ class StanceSegmenter:
         self._baseline = self.config.initial_baseline_N
         self._pending: deque = deque()
         self._warm: list | None = []
-        self._deviations = _Recent(self.config.noise_window)
+        self._deviations = _Recent(self.config.noise_window, slack=NOISE_EVERY)
+        self._noise_due = -1           # deviations in the re-estimate due, -1: none due
         self._noise = math.nan
         self._white = math.nan         # its white (sample-to-sample) part
         self._set_levels()
-        self._n_flight = 0             # flight samples seen (the noise is re-estimated every 16)
+        self._n_flight = 0             # flight samples seen (noise re-estimated every 16)
         self._flight: list = []        # baseline samples of the current flight
         self._last_stamp = -(1 << 62)
         self._last_liftoff = -(1 << 62)
@@ -278,6 +280,7 @@ class StanceSegmenter:
     @property
     def flight_noise_N(self) -> float:
         """Robust SD of the recent flight samples around the baseline (N); NaN until known."""
+        self._settle_noise()
         return self._noise
 
     @property
@@ -486,8 +489,19 @@ class StanceSegmenter:
                 -period / (self.config.baseline_tau_s * NS)))
         return self._alpha_at[1]
 
-    def _update_noise(self):
-        d = self._deviations.values()
+    def _settle_noise(self) -> None:
+        """Make the noise re-estimate that is due, if any. The flight records it every
+        NOISE_EVERY samples and makes it only where its value is used (a sample reaching a
+        configured level, a contact opening, a reader): the same values, ~6x fewer medians."""
+        if self._noise_due >= 0:
+            self._update_noise(self._noise_due)
+            self._noise_due = -1
+
+    def _update_noise(self, upto: int | None = None):
+        """Noise and its white part from the last noise_window deviations of the first upto
+        (default: all)."""
+        self._noise_due = -1
+        d = self._deviations.values(upto)
         if d.size >= 8:
             self._noise = MAD_TO_SD * _mad(d)
             self._white = min(self._noise,
@@ -532,11 +546,15 @@ class StanceSegmenter:
         deviations, flight = self._deviations, self._flight
         taken = len(stamps)
         for k, (stamp, f) in enumerate(zip(stamps, values)):
+            above = f - b
+            if self._noise_due >= 0 and (above > self._td or need and above >= self._lo):
+                self._settle_noise()       # the levels can be above the configured ones
+                td_level, lo_level = self._levels
             if need:                       # after an aborted contact: wait for a flight
                 h.append((stamp, f))
-                need = f - b >= lo_level
+                need = above >= lo_level
                 continue
-            if f - b > td_level and stamp >= earliest:
+            if above > td_level and stamp >= earliest:
                 taken = k
                 break
             h.append((stamp, f))
@@ -549,9 +567,8 @@ class StanceSegmenter:
                     deviations.append(v - b)
                     flight.append(v)
                     n_flight += 1
-                    if n_flight % 16 == 0:
-                        self._update_noise()
-                        td_level, lo_level = self._levels
+                    if n_flight % NOISE_EVERY == 0:
+                        self._noise_due = deviations.n
                     b += alpha * (v - b)
         self._baseline, self._n_flight, self._need_flight = b, n_flight, need
         if h:                              # the history is trimmed once: the same samples
@@ -573,6 +590,7 @@ class StanceSegmenter:
         """A contact from history h (stamp, force) whose sample `trigger` crossed the
         touchdown level: touchdown is the last upward edge crossing before it."""
         cfg = self.config
+        self._settle_noise()
         if len(self._flight) >= 16:        # the whole flight's mean
             self._baseline = float(np.mean(self._flight))
         b = self._baseline
@@ -788,21 +806,26 @@ class _Block:
 
 class _Recent:
     """The last `size` floats appended, in order of arrival, in a ring buffer (a deque of
-    Python floats cost ~14 us to turn into an array at every noise update)."""
+    Python floats cost ~14 us to turn into an array at every noise update) that also keeps
+    the `slack` before them."""
 
-    def __init__(self, size: int):
-        self._buf = np.empty(size)
-        self._n = 0
+    def __init__(self, size: int, slack: int = 0):
+        self._buf = np.empty(size + slack)
+        self._size, self.n = size, 0
 
     def append(self, value: float) -> None:
-        self._buf[self._n % self._buf.size] = value
-        self._n += 1
+        self._buf[self.n % self._buf.size] = value
+        self.n += 1
 
-    def values(self) -> NDArray[np.float64]:
-        if self._n <= self._buf.size:
-            return self._buf[:self._n]
-        i = self._n % self._buf.size
-        return np.concatenate((self._buf[i:], self._buf[:i]))
+    def values(self, upto: int | None = None) -> NDArray[np.float64]:
+        """The last `size` of the first `upto` (default: all) values appended; upto may lag
+        the number appended by at most `slack`."""
+        end = self.n if upto is None else upto
+        start, cap = max(0, end - self._size), self._buf.size
+        i, j = start % cap, end % cap
+        if end - start < cap and (i < j or j == 0):
+            return self._buf[i:j or cap] if end > start else self._buf[:0]
+        return np.concatenate((self._buf[i:], self._buf[:j]))
 
 
 def _middle(x) -> float:

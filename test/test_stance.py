@@ -260,6 +260,21 @@ def test_thresholds_adapt_to_the_flight_noise_and_report_it():
     assert wrong                               # at fixed levels, noise opens or ends contacts
 
 
+def test_a_flights_rising_noise_raises_the_touchdown_level_before_the_next_rise():
+    """Flight noise of 15 N SD from 0.5 s to 1.79 s lifts the touchdown level to ~6 x 15 N
+    (the last 256 flight samples are nearly all noisy at 1.8 s); a 30 ms, 70 N bump there,
+    above the configured 60 N but below that level, opens no contact (a rejected tap)."""
+    t = np.arange(0.0, 2.0, 1.0 / RATE)
+    rng = np.random.default_rng(11)
+    f = rng.normal(0, 1.0, t.size)
+    noisy = (t >= 0.5) & (t < 1.79)
+    f[noisy] += rng.normal(0, 15.0, noisy.sum())
+    f[(t >= 1.8) & (t < 1.83)] += 70.0
+    seg = StanceSegmenter()
+    assert seg.feed(t, f) + seg.flush() == []
+    assert seg.counters['rejected_short_contact'] == 0
+
+
 def test_stamp_jump_back_restarts_the_stream_like_a_looped_replay():
     """A replay that loops (stamps back to 0) is a new stream: stances of both laps are found,
     the contact open at the jump is closed as partial."""
