@@ -201,7 +201,8 @@ def active_region_start(t: NDArray[np.float64], f: NDArray[np.float64]) -> int:
     in prominence are the candidate peaks; with two or more, the dip is the lowest point between
     the first (impact) and the second (active). The impact peak may be the larger one.
     """
-    dt = float(np.median(np.diff(t)))
+    d = np.sort(np.diff(t))                 # np.median's value, without its ~10 us of overhead
+    dt = float((d[(d.size - 1) // 2] + d[d.size // 2]) / 2)
     fs = _smooth(f, max(1, int(round(0.010 / dt))))
     peak = float(np.max(fs))
     maxima = _prominent_maxima(fs, height=0.3 * peak, prominence=0.02 * peak)
@@ -299,12 +300,12 @@ def fit_stance(t: NDArray[np.float64], f: NDArray[np.float64], *, method: str = 
         return failed(STATUS_ERROR, f't and f differ in length ({t.size} vs {f.size})')
     if t.size < MIN_SAMPLES:
         return failed(STATUS_TOO_SHORT, f'{t.size} samples, need >= {MIN_SAMPLES}')
-    if not (np.all(np.isfinite(t)) and np.all(np.isfinite(f))):
+    if not (np.isfinite(t).all() and np.isfinite(f).all()):
         return failed(STATUS_NOT_FINITE, 'NaN or inf in the stance samples')
-    if not np.all(np.diff(t) > 0):
+    if not (t[1:] > t[:-1]).all():
         return failed(STATUS_ERROR, 'times are not strictly increasing')
-    if not np.max(f) > 0:
-        return failed(STATUS_NO_LOAD, f'peak force {np.max(f):.3g} N is not positive')
+    if not f.max() > 0:
+        return failed(STATUS_NO_LOAD, f'peak force {f.max():.3g} N is not positive')
     t = t - t[0]
     stride = max(1, int(t.size / (t[-1] * FIT_RATE_HZ) + 1e-6)) if t[-1] > 0 else 1
     if stride > 1 and t.size // stride >= MIN_SAMPLES:
@@ -314,6 +315,7 @@ def fit_stance(t: NDArray[np.float64], f: NDArray[np.float64], *, method: str = 
     try:
         tf, dt = _uniform(ts)
         ambiguous, used, margin, free_params = False, 3, float('nan'), None
+        model = None                        # evaluate(params, t), where already made
         if method == 'stagewise':
             i0 = active_region_start(ts, fs)
             stage, nfev, ok = kernels.stagewise(tf, dt, fs, i0, max_nfev)
@@ -331,15 +333,19 @@ def fit_stance(t: NDArray[np.float64], f: NDArray[np.float64], *, method: str = 
                 if prior is not None:
                     params, ok = three, ok3
                 if auto:
-                    rss3 = free.rss if prior is None else float(
-                        np.sum((fs - evaluate(params, ts)) ** 2))
+                    if prior is None:
+                        rss3 = free.rss
+                    else:
+                        model = evaluate(params, ts)
+                        rss3 = float(np.sum((fs - model) ** 2))
                     margin = bic(rss2, fs.size, 9) - bic(rss3, fs.size, 11)
                     if margin <= 0:
-                        params, ok, used = two, ok2, 2
+                        params, ok, used, model = two, ok2, 2, None
     except (np.linalg.LinAlgError, ValueError, FloatingPointError) as exc:
         return failed(STATUS_ERROR, f'{type(exc).__name__}: {exc}')
-    model = evaluate(params, t)
-    if not np.all(np.isfinite(model)):
+    if model is None or ts is not t:
+        model = evaluate(params, t)
+    if not np.isfinite(model).all():
         return failed(STATUS_ERROR, 'the fitted model is not finite')
     rmse = float(np.sqrt(np.mean((f - model) ** 2)))
     se = {} if free_only else standard_errors(params, t, f, modes=used, model=model)
