@@ -8,7 +8,8 @@ The CLI rows are the per-stance cost of `grf-modal fit --json` through the comma
 (reading, segmenting, fitting, writing; start-up cancelled by the slope between a 5-minute
 recording -- the bundled trial's running part tiled, samples unaltered -- and a 3 s one): on
 one core like every other row, and with the default --workers 0 on all the machine's cores
-(wall time; its ratio is against the one-core baseline, so it is not like for like).
+(wall time; its ratio is against the one-core baseline, so it is not like for like). Their
+NRMSE is the median over all the long recording's fits, not over the --stances of the others.
 
     python bench/fit_speed.py [--stances N] [--repeats K]
 """
@@ -76,9 +77,11 @@ def de_stagewise(t, f, seed=0, vectorized=True):
     return nrmse_pct(f, evaluate(params, t))
 
 
-def cli_ms_per_stance(prior: str, long: Path, runs: int = 5, workers: int = 1) -> float:
+def cli_ms_per_stance(prior: str, long: Path, runs: int = 5, workers: int = 1
+                      ) -> tuple[float, float]:
     """Per-stance cost of `grf-modal fit --json --workers N` (reading, segmenting, fitting,
-    writing), its start-up cancelled: the slope between a long recording and the 3 s one, each
+    writing), its start-up cancelled, and the median NRMSE of the long recording's fits: the
+    cost is the slope between a long recording and the 3 s one, each
     run `runs` times and its fastest kept (on this shared machine a process's start-up alone
     varies by +-0.3 s: over ~1000 stances that is +-0.3 ms a stance, over the bundled 86 it was
     3 ms). workers 0 (all cores) runs on every core, not on the bench's one."""
@@ -95,10 +98,10 @@ def cli_ms_per_stance(prior: str, long: Path, runs: int = 5, workers: int = 1) -
                                  preexec_fn=cores and (lambda: os.sched_setaffinity(0, cores))
                                  ).stdout
             best = min(best, time.perf_counter() - start)
-        n = sum(r['status'] != 'partial' for r in json.loads(doc)['stances'])
-        out[path] = (best, n)
-    (t1, n1), (t0, n0) = out[long], out[short]
-    return 1e3 * (t1 - t0) / (n1 - n0)
+        fits = [r for r in json.loads(doc)['stances'] if r['status'] != 'partial']
+        out[path] = (best, len(fits), np.median([r['nrmse_pct'] for r in fits]))
+    (t1, n1, nrmse), (t0, n0, _) = out[long], out[short]
+    return 1e3 * (t1 - t0) / (n1 - n0), float(nrmse)
 
 
 def long_recording(rec, path: Path, seconds: float) -> Path:
@@ -158,8 +161,8 @@ def main():
         for prior, workers, name in (('trial', 1, 'CLI, --prior trial, 1 core'),
                                      ('none', 1, 'CLI, --prior none, 1 core'),
                                      ('trial', 0, f'CLI, default, {len(ALL_CORES)} cores: wall')):
-            ms = cli_ms_per_stance(prior, long, workers=workers)
-            print(f'{name:36} {ms:>10.1f} {"":>8} {"":>15} {base * 1e3 / ms:>20.1f}x',
+            ms, nrmse = cli_ms_per_stance(prior, long, workers=workers)
+            print(f'{name:36} {ms:>10.1f} {"":>8} {nrmse:>15.3f} {base * 1e3 / ms:>20.1f}x',
                   flush=True)
 
 
