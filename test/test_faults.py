@@ -139,6 +139,44 @@ def test_ctrl_c_while_waiting_for_subscribers_ends_at_once(tmp_path, node):
     assert 'publishing' not in g.log(node)
 
 
+HANGING_NODE = """
+import sys
+import time
+from grf_modal.nodes.common import GrfNode
+from grf_modal.nodes.common import run
+
+
+class Hanging(GrfNode):
+    NAME = 'hanging'
+
+    def __init__(self):
+        super().__init__('hanging')
+        self.get_logger().info('up')
+
+    def close(self):
+        time.sleep(60)              # a close that never ends
+
+
+sys.exit(run(Hanging))
+"""
+
+
+def test_a_node_that_does_not_stop_in_time_leaves_its_threads_stacks_in_its_log(tmp_path):
+    """Graph.stop sends SIGUSR1 before it kills a node that outlived its SIGINT timeout: the
+    node (faulthandler) writes every thread's stack to its log, so the hang can be read."""
+    script = tmp_path / 'hanging.py'
+    script.write_text(HANGING_NODE)
+    g = Graph(tmp_path)
+    try:
+        g.start('hanging', script=script)
+        g.wait_for_log('hanging', 'up', timeout=20)
+        assert g.stop('hanging', timeout=2.0) == -signal.SIGKILL
+    finally:
+        g.close()
+    log = g.log('hanging')
+    assert 'Current thread' in log and 'in close' in log, log
+
+
 def test_recorder_killed_loses_at_most_a_second_and_repair_opens_it(tmp_path):
     """SIGKILL once the segmenter has seen 12 stances (>= 3.9 s of 1 kHz data): after
     bag-repair the bag opens in rosbags and holds every sample from the first up to at most

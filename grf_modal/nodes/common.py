@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import fields
 from dataclasses import replace
+import faulthandler
 import importlib
 import signal
 import sys
@@ -454,8 +455,10 @@ def run(node_cls, args=None) -> int:
     runs while the context is still valid (final stances, diagnostics, the bag summary), and
     only then is rclpy shut down. A ConfigError at start-up ends with exit code 2; an
     exception in a callback (the executor stops) is logged with its traceback and ends the
-    node, still closed in order, with exit code 1 (it did not sit idle until stopped)."""
+    node, still closed in order, with exit code 1 (it did not sit idle until stopped). SIGUSR1
+    writes every thread's stack to stderr (Graph.stop asks for it before it kills a node)."""
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    faulthandler.register(signal.SIGUSR1, all_threads=True)   # every thread's stack, to stderr
     stop = threading.Event()
     for sig in (signal.SIGINT, signal.SIGTERM):
         signal.signal(sig, lambda *_: stop.set())

@@ -67,6 +67,11 @@ class Graph:
         try:
             return proc.wait(timeout=timeout)
         except subprocess.TimeoutExpired:
+            proc.send_signal(signal.SIGUSR1)       # a node dumps its threads' stacks to its log
+            try:
+                proc.wait(timeout=2.0)
+            except subprocess.TimeoutExpired:
+                pass
             proc.kill()
             return proc.wait()
 
