@@ -255,7 +255,7 @@ class StanceSegmenter:
         self._noise = math.nan
         self._white = math.nan         # its white (sample-to-sample) part
         self._set_levels()
-        self._n_flight = 0             # flight samples seen (noise re-estimated every 16)
+        self._n_flight = 0             # flight samples seen
         self._flight: list = []        # baseline samples of the current flight
         self._last_stamp = -(1 << 62)
         self._last_liftoff = -(1 << 62)
@@ -495,11 +495,10 @@ class StanceSegmenter:
         configured level, a contact opening, a reader): the same values, ~6x fewer medians."""
         if self._noise_due >= 0:
             self._update_noise(self._noise_due)
-            self._noise_due = -1
 
     def _update_noise(self, upto: int | None = None):
         """Noise and its white part from the last noise_window deviations of the first upto
-        (default: all)."""
+        (default: all); no re-estimate is due after it."""
         self._noise_due = -1
         d = self._deviations.values(upto)
         if d.size >= 8:
@@ -779,10 +778,11 @@ class _Block:
 
     def __init__(self, ns, finite, f, config: SegmenterConfig):
         self.stamps, self.values, self.finite = ns.tolist(), f.tolist(), finite.tolist()
-        self.valid = (finite & (np.abs(f) <= config.max_abs_N)).tolist()   # NaN is not <=
+        valid = finite & (np.abs(f) <= config.max_abs_N)            # NaN is not <=
+        self.valid = valid.tolist()
         diff = np.diff(ns)
         self._diff, self.dt = diff, diff.tolist()       # dt[k]: stamps[k + 1] - stamps[k]
-        bad = ~(finite & (np.abs(f) <= config.max_abs_N))
+        bad = ~valid
         bad[1:] |= diff <= 0
         self._bad = np.flatnonzero(bad).tolist()
         self._saturated = np.flatnonzero(f >= config.saturation_N).tolist()

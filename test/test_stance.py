@@ -430,3 +430,14 @@ def test_whole_arrays_give_what_the_online_node_gets_sample_by_sample(treadmill,
                                y.flight_noise_N, y.rate_hz)
     assert whole.counters == online.counters
     assert whole.counters['saturated_samples'] > 0 and whole.counters['gaps'] > 0
+
+
+def test_the_noise_window_is_the_last_noise_window_deviations_up_to_the_re_estimate():
+    """The ring of flight deviations gives the window ending where a re-estimate fell due,
+    up to 16 values after it, across its wrap-around."""
+    from grf_modal.stance import _Recent
+    ring, values = _Recent(256, slack=16), np.random.default_rng(2).normal(size=1000)
+    for n, v in enumerate(values, start=1):
+        ring.append(float(v))
+        for upto in range(max(0, n - 16), n + 1):
+            np.testing.assert_array_equal(ring.values(upto), values[max(0, upto - 256):upto])
