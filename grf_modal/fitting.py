@@ -178,9 +178,12 @@ def _prominent_maxima(x: NDArray[np.float64], height: float,
     scipy.signal.find_peaks(x, height=, prominence=) gives them (a flat maximum at its middle,
     rounded down; the ends are never maxima; a maximum's prominence is its height above the
     higher of the lowest points between it and the nearest higher sample on either side)."""
-    start = np.flatnonzero(np.r_[True, x[1:] != x[:-1]])      # runs of equal values
+    change = np.empty(x.size, dtype=bool)                      # runs of equal values
+    change[0] = True
+    np.not_equal(x[1:], x[:-1], out=change[1:])
+    start = np.flatnonzero(change)
     value = x[start]
-    end = np.r_[start[1:] - 1, x.size - 1]
+    end = np.append(start[1:] - 1, x.size - 1)
     top = np.flatnonzero((value[1:-1] > value[:-2]) & (value[1:-1] > value[2:])) + 1
     found = []
     for k in top[value[top] >= height]:

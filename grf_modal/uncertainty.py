@@ -26,16 +26,17 @@ def jacobian(params: ModalParams, t: NDArray[np.float64], modes: int = 3
              ) -> NDArray[np.float64]:
     """d F / d (G1 a1 w1 p1 G2 a2 w2 p2 [G3 a3] E) at t (s from touchdown), shape (n, 11), or
     (n, 9) for a two-mode fit."""
-    cols = []
-    for g, a, w, p in ((params.G1, params.a1, params.w1, params.p1),
-                       (params.G2, params.a2, params.w2, params.p2)):
-        e = np.exp(a * t)
-        s, c = e * np.sin(w * t + p), e * np.cos(w * t + p)
-        cols += [s, t * g * s, t * g * c, g * c]
+    rows = np.empty((11 if modes == 3 else 9, t.size))         # one row per parameter
+    for k, (g, a, w, p) in enumerate(((params.G1, params.a1, params.w1, params.p1),
+                                      (params.G2, params.a2, params.w2, params.p2))):
+        e, phase = np.exp(a * t), w * t + p
+        s, c, tg = e * np.sin(phase), e * np.cos(phase), t * g
+        rows[4 * k], rows[4 * k + 1], rows[4 * k + 2], rows[4 * k + 3] = s, tg * s, tg * c, g * c
     if modes == 3:
         e3 = np.exp(params.a3 * t)
-        cols += [e3, t * params.G3 * e3]
-    return np.column_stack(cols + [np.ones_like(t)])
+        rows[8], rows[9] = e3, t * params.G3 * e3
+    rows[-1] = 1.0
+    return np.ascontiguousarray(rows.T)              # (n, p), laid out as column_stack
 
 
 def standard_errors(params: ModalParams, t: NDArray[np.float64], f: NDArray[np.float64],
