@@ -79,6 +79,7 @@ FLAG_NAMES = {PARTIAL_START: 'partial_start', PARTIAL_END: 'partial_end',
 PARTIAL = PARTIAL_START | PARTIAL_END
 MAD_TO_SD = 1.4826
 NOISE_EVERY = 16         # flight samples between re-estimates of the flight noise
+BLOCK_SAMPLES = 1 << 16  # feed() takes arrays this long at a time (as Python lists: ~8 MB)
 
 
 def flag_names(flags: int) -> list[str]:
@@ -312,18 +313,20 @@ class StanceSegmenter:
 
     def _feed(self, ns, finite, f) -> list[Stance]:
         out = []
-        block = _Block(ns, finite, f, self.config)
-        stamps, values = block.stamps, block.values
-        i, n = 0, len(stamps)
-        while i < n:
-            j = self._run(block, i)
-            if j > i:
-                i = j
-                continue
-            stance = self._step(stamps[i] if block.finite[i] else None, values[i])
-            if stance is not None:
-                out.append(stance)
-            i += 1
+        for start in range(0, ns.size, BLOCK_SAMPLES):      # its lists stay small
+            part = slice(start, start + BLOCK_SAMPLES)
+            block = _Block(ns[part], finite[part], f[part], self.config)
+            stamps, values = block.stamps, block.values
+            i, n = 0, len(stamps)
+            while i < n:
+                j = self._run(block, i)
+                if j > i:
+                    i = j
+                    continue
+                stance = self._step(stamps[i] if block.finite[i] else None, values[i])
+                if stance is not None:
+                    out.append(stance)
+                i += 1
         return out
 
     def _run(self, block, i) -> int:

@@ -397,14 +397,17 @@ def test_a_plate_under_one_foot_labels_every_stance_with_it(treadmill):
         SegmenterConfig(foot=3).validate()
 
 
-@pytest.mark.parametrize('rate_hz', [0.0, 1000.0])
-@pytest.mark.parametrize('white_N', [0.0, 10.0])
-def test_whole_arrays_give_what_the_online_node_gets_sample_by_sample(treadmill, rate_hz,
-                                                                      white_N):
-    """feed() takes runs of plain samples in bulk; push_ns() (the node's path) never does. On
-    the real trial with NaNs, impossible values, saturation, duplicate and out-of-order
-    stamps, gaps, and white noise that smooths the edges, both give the same stances and
-    counters, bit for bit, on a jittery clock."""
+@pytest.mark.parametrize('rate_hz, white_N, block', [(0.0, 0.0, None), (1000.0, 0.0, None),
+                                                     (0.0, 10.0, None), (1000.0, 10.0, None),
+                                                     (0.0, 10.0, 777)])
+def test_whole_arrays_give_what_the_online_node_gets_sample_by_sample(
+        treadmill, monkeypatch, rate_hz, white_N, block):
+    """feed() takes runs of plain samples in bulk, BLOCK_SAMPLES at a time; push_ns() (the
+    node's path) never does. On the real trial with NaNs, impossible values, saturation,
+    duplicate and out-of-order stamps, gaps, and white noise that smooths the edges, both give
+    the same stances and counters, bit for bit, on a jittery clock."""
+    if block:
+        monkeypatch.setattr('grf_modal.stance.BLOCK_SAMPLES', block)
     rng = np.random.default_rng(7)
     t = treadmill.t + rng.uniform(-2e-4, 2e-4, treadmill.t.size)    # a jittery clock
     f = treadmill.fz + rng.normal(0, white_N, treadmill.fz.size)
