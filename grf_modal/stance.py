@@ -79,7 +79,7 @@ FLAG_NAMES = {PARTIAL_START: 'partial_start', PARTIAL_END: 'partial_end',
 PARTIAL = PARTIAL_START | PARTIAL_END
 MAD_TO_SD = 1.4826
 NOISE_EVERY = 16         # flight samples between re-estimates of the flight noise
-BLOCK_SAMPLES = 1 << 16  # feed() takes arrays this long at a time (as Python lists: ~8 MB)
+BLOCK_SAMPLES = 1 << 14  # feed() takes arrays this long at a time (as Python lists: ~2 MB)
 
 
 def flag_names(flags: int) -> list[str]:
