@@ -573,19 +573,22 @@ class StanceSegmenter:
                         self._noise_due = deviations.n
                     b += alpha * (v - b)
         self._baseline, self._n_flight, self._need_flight = b, n_flight, need
-        if h:                              # the history is trimmed once: the same samples
-            oldest = h[-1][0] - ns['pretrigger_s']
-            while h[0][0] < oldest:
-                h.popleft()
+        if h:                              # trimmed once: the same samples as at each one
+            self._trim_history()
         return taken
+
+    def _trim_history(self):
+        """Drop the history older than pretrigger_s before its last sample."""
+        h = self._history
+        oldest = h[-1][0] - self._ns['pretrigger_s']
+        while h[0][0] < oldest:
+            h.popleft()
 
     def _touchdown(self, stamp, f):
         """Open the contact that the flight sample (stamp ns, force N) starts."""
+        self._history.append((stamp, f))
+        self._trim_history()
         h = self._history
-        h.append((stamp, f))
-        oldest = stamp - self._ns['pretrigger_s']
-        while h[0][0] < oldest:
-            h.popleft()
         self._open_contact(list(h), len(h) - 1, partial=False)
 
     def _open_contact(self, h, trigger, partial):
