@@ -42,6 +42,7 @@ from grf_modal.fit_status import STATUS_NOT_CONVERGED
 from grf_modal.fit_status import STATUS_NOT_FINITE
 from grf_modal.fit_status import STATUS_OK
 from grf_modal.fit_status import STATUS_TOO_SHORT
+from grf_modal.median import median
 from grf_modal.modal_model import evaluate
 from grf_modal.modal_model import ModalParams
 from grf_modal.modal_model import nrmse_pct
@@ -204,8 +205,7 @@ def active_region_start(t: NDArray[np.float64], f: NDArray[np.float64]) -> int:
     in prominence are the candidate peaks; with two or more, the dip is the lowest point between
     the first (impact) and the second (active). The impact peak may be the larger one.
     """
-    d = np.sort(np.diff(t))                 # np.median's value, without its ~10 us of overhead
-    dt = float((d[(d.size - 1) // 2] + d[d.size // 2]) / 2)
+    dt = median(np.diff(t))
     fs = _smooth(f, max(1, int(round(0.010 / dt))))
     peak = float(np.max(fs))
     maxima = _prominent_maxima(fs, height=0.3 * peak, prominence=0.02 * peak)

@@ -58,6 +58,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from grf_modal.errors import ConfigError
+from grf_modal.median import mad
+from grf_modal.median import median
 from grf_modal.params import check
 from grf_modal.params import param
 from grf_modal.stamps import NS
@@ -294,7 +296,7 @@ class StanceSegmenter:
         if self.rate_hz > 0:
             return to_ns(1.0 / self.rate_hz)
         if self._n % 64 == 1 or not self._period_cache:
-            self._period_cache = int(_middle(np.array(self._dts))) \
+            self._period_cache = int(median(np.array(self._dts))) \
                 if self._dts else 0
         return self._period_cache
 
@@ -344,9 +346,11 @@ class StanceSegmenter:
             period, stop = self._period(), len(block.stamps)
         else:
             period, stop = self._period_cache, min(len(block.stamps), i + (-self._n) % 64)
+        if stop <= i or period <= 0:
+            return i
         stamps = block.stamps
-        dt = stamps[i] - self._last_stamp if i < stop else 0
-        if not (period > 0 and block.valid[i] and 0 < dt and 2 * dt <= 3 * period):
+        dt = stamps[i] - self._last_stamp
+        if not (block.valid[i] and 0 < dt and 2 * dt <= 3 * period):
             return i
         end = block.admissible_end(i, stop, period)
         if c is None:
@@ -505,9 +509,9 @@ class StanceSegmenter:
         self._noise_due = -1
         d = self._deviations.values(upto)
         if d.size >= 8:
-            self._noise = MAD_TO_SD * _mad(d)
+            self._noise = MAD_TO_SD * mad(d)
             self._white = min(self._noise,
-                              MAD_TO_SD / math.sqrt(2) * _mad(np.diff(d)))
+                              MAD_TO_SD / math.sqrt(2) * mad(np.diff(d)))
             self._set_levels()
 
     def _set_levels(self) -> None:
@@ -766,7 +770,7 @@ class StanceSegmenter:
         step = td - last if last is not None else None
         foot = 0
         if step is not None and self._foot:
-            period = _middle(np.array(self._steps)) if self._steps \
+            period = median(np.array(self._steps)) if self._steps \
                 else float(step)
             n = step / period
             steps = round(n)                   # whole step periods since the last touchdown
@@ -824,28 +828,10 @@ class _Recent:
         self.n += 1
 
     def values(self, upto: int | None = None) -> NDArray[np.float64]:
-        """The last `size` of the first `upto` (default: all) values appended; upto may lag
-        the number appended by at most `slack`."""
+        """The last `size` of the first `upto` (default: all) values appended, in order; upto
+        may lag the number appended by at most `slack`."""
         end = self.n if upto is None else upto
-        start, cap = max(0, end - self._size), self._buf.size
-        i, j = start % cap, end % cap
-        if end - start < cap and (i < j or j == 0):
-            return self._buf[i:j or cap] if end > start else self._buf[:0]
-        return np.concatenate((self._buf[i:], self._buf[:j]))
-
-
-def _middle(x) -> float:
-    """numpy.median of a 1-d array, from its sorted copy (np.median's own call overhead was
-    half the segmenter's time; a sort of the few hundred values here is faster than a
-    partition around the two middle ones)."""
-    s = np.sort(x)
-    n = s.size
-    return float(s[n // 2] if n % 2 else (s[n // 2 - 1] + s[n // 2]) / 2)
-
-
-def _mad(x) -> float:
-    """Median absolute deviation from the median."""
-    return _middle(np.abs(x - _middle(x)))
+        return self._buf[np.arange(max(0, end - self._size), end) % self._buf.size]
 
 
 def _mean(f, j, half) -> float:

@@ -26,17 +26,18 @@ def jacobian(params: ModalParams, t: NDArray[np.float64], modes: int = 3
              ) -> NDArray[np.float64]:
     """d F / d (G1 a1 w1 p1 G2 a2 w2 p2 [G3 a3] E) at t (s from touchdown), shape (n, 11), or
     (n, 9) for a two-mode fit."""
-    rows = np.empty((11 if modes == 3 else 9, t.size))         # one row per parameter
+    jac = np.empty((t.size, 11 if modes == 3 else 9))
     for k, (g, a, w, p) in enumerate(((params.G1, params.a1, params.w1, params.p1),
                                       (params.G2, params.a2, params.w2, params.p2))):
         e, phase = np.exp(a * t), w * t + p
         s, c, tg = e * np.sin(phase), e * np.cos(phase), t * g
-        rows[4 * k], rows[4 * k + 1], rows[4 * k + 2], rows[4 * k + 3] = s, tg * s, tg * c, g * c
+        jac[:, 4 * k], jac[:, 4 * k + 1], jac[:, 4 * k + 2], jac[:, 4 * k + 3] = \
+            s, tg * s, tg * c, g * c
     if modes == 3:
         e3 = np.exp(params.a3 * t)
-        rows[8], rows[9] = e3, t * params.G3 * e3
-    rows[-1] = 1.0
-    return np.ascontiguousarray(rows.T)              # (n, p), laid out as column_stack
+        jac[:, 8], jac[:, 9] = e3, t * params.G3 * e3
+    jac[:, -1] = 1.0
+    return jac
 
 
 def standard_errors(params: ModalParams, t: NDArray[np.float64], f: NDArray[np.float64],
