@@ -14,10 +14,10 @@ NODES = ('player', 'segmenter', 'decomposer', 'simulator', 'recorder', 'bag_play
 # `ros2 run grf_modal player` looks: there the nodes also get their short names. A pip install
 # (PEP 517 wheel) gets only the prefixed grf-modal-* scripts, so bin/ is not polluted.
 ROS_LAYOUT = bool({'install', 'develop'} & set(sys.argv[1:]))
-# The fit kernels built ahead of time for this machine (python -m grf_modal.aot, which
+# The fit kernels built ahead of time for this machine (python -m grf_modal.fit.aot, which
 # scripts/setup.sh runs) go into a colcon install, built where it runs; never into a wheel,
-# which another CPU may install (grf_modal.kernels falls back to numba's JIT without them).
-AOT_BUILD = ['_search_aot*'] if ROS_LAYOUT else []
+# which another CPU may install (grf_modal.fit.search falls back to numba's JIT without them).
+AOT_BUILD = ['fit/_search_aot*'] if ROS_LAYOUT else []
 
 setup(
     name=PACKAGE,

@@ -26,15 +26,15 @@ import time
 import numpy as np
 from scipy.optimize import differential_evolution
 
-from grf_modal.fitting import active_region_start
+from grf_modal.fit.fitting import active_region_start
 from grf_modal.io.csv_reader import write_csv
-from grf_modal.fitting import fit_stance
+from grf_modal.fit.fitting import fit_stance
 from grf_modal.io.recording import default_recording_path
 from grf_modal.io.recording import read_recording
-from grf_modal.modal_model import evaluate
-from grf_modal.modal_model import ModalParams
-from grf_modal.modal_model import nrmse_pct
-from grf_modal.stance import segment
+from grf_modal.model.modal_model import evaluate
+from grf_modal.model.modal_model import ModalParams
+from grf_modal.model.modal_model import nrmse_pct
+from grf_modal.segment.segmenter import segment
 from grf_modal.synthetic import long_run
 
 TWO_PI = 2 * np.pi

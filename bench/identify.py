@@ -11,17 +11,17 @@ import time
 
 import numpy as np
 
-from grf_modal.fitting import fit_stance
-from grf_modal.gravity import GRAVITY
-from grf_modal.identification import identify
-from grf_modal.identification import NotIdentifiable
+from grf_modal.fit.fitting import fit_stance
+from grf_modal.model.gravity import GRAVITY
+from grf_modal.model.identification import identify
+from grf_modal.model.identification import NotIdentifiable
 from grf_modal.io.recording import default_recording_path
 from grf_modal.io.recording import read_recording
 from grf_modal.lpm import fittable
 from grf_modal.lpm.fitting import fit_lpm
 from grf_modal.lpm.fitting import model_grf
-from grf_modal.modal_model import nrmse_pct
-from grf_modal.stance import segment
+from grf_modal.model.modal_model import nrmse_pct
+from grf_modal.segment.segmenter import segment
 
 
 def main():

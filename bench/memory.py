@@ -28,7 +28,7 @@ CASES = {'10min_1000Hz': (600.0, 1000.0), '1h_1000Hz': (3600.0, 1000.0),
 def compiled(tree: Path) -> Path:
     """tree, its fit kernels compiled (as scripts/setup.sh does): a first compilation (~370 MB,
     once per install) is not what a long recording costs."""
-    subprocess.run([sys.executable, '-c', 'from grf_modal.fitting import warm_up; warm_up()'],
+    subprocess.run([sys.executable, '-c', 'from grf_modal.fit.fitting import warm_up; warm_up()'],
                    cwd=tree, check=True, env={**os.environ, 'PYTHONPATH': str(tree)})
     return tree
 

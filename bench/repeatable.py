@@ -11,11 +11,11 @@ import time
 
 import numpy as np
 
-from grf_modal.batch import analyse
+from grf_modal.offline.analysis import analyse
 from grf_modal.io.csv_reader import read_csv
 from grf_modal.io.recording import Recording
-from grf_modal.modal_model import damped_mode_properties
-from grf_modal.report import robust_cv
+from grf_modal.model.modal_model import damped_mode_properties
+from grf_modal.offline.report import robust_cv
 from grf_modal.synthetic import stress_cases
 
 DATA = Path(__file__).resolve().parents[1] / 'data' / 'dryft_treadmill' / \

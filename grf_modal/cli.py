@@ -26,9 +26,9 @@ import sys
 
 import numpy as np
 
-from grf_modal import interrupt
+from grf_modal.offline import interrupt
 from grf_modal.errors import GrfModalError
-from grf_modal.interrupt import DeferredInterrupt
+from grf_modal.offline.interrupt import DeferredInterrupt
 
 EXIT_BAD_INPUT = 2
 EXIT_INTERRUPTED = 130           # 128 + SIGINT, as a shell reports it
@@ -71,7 +71,7 @@ def add_segmenter_options(p) -> None:
 
 def segmenter_config(args):
     """SegmenterConfig from the command line (its defaults where an option is not given)."""
-    from grf_modal.stance import SegmenterConfig
+    from grf_modal.segment.segmenter import SegmenterConfig
     changes = {k: getattr(args, k) for k in ('touchdown', 'liftoff', 'edge')
                if getattr(args, k, None) is not None}
     if getattr(args, 'body_weight', None) is not None:
@@ -199,8 +199,8 @@ def workers(n: int) -> int:
 
 def analysis(args, **options):
     """(stream, progress bar, StanceFits) of the recording named on the command line."""
-    from grf_modal.batch import analyse_stream
-    from grf_modal.progress import progress_for
+    from grf_modal.offline.analysis import analyse_stream
+    from grf_modal.offline.progress import progress_for
     stream = open_input(args)
     bar = progress_for(stream, passes=2 if args.prior == 'trial' else 1)
     results = analyse_stream(stream, config=segmenter_config(args),
@@ -227,10 +227,10 @@ FIT_COLUMNS = [('index', 'index', '{:>5}'), ('foot', 'foot', '{:>4}'),
 
 
 def cmd_segment(args) -> int:
-    from grf_modal.batch import stances_of
-    from grf_modal.progress import progress_for
-    from grf_modal.stance import flag_names
-    from grf_modal.stance import StanceSegmenter
+    from grf_modal.offline.analysis import stances_of
+    from grf_modal.offline.progress import progress_for
+    from grf_modal.segment.segmenter import flag_names
+    from grf_modal.segment.segmenter import StanceSegmenter
     stream = open_input(args)
     seg = StanceSegmenter(segmenter_config(args))
     bar = progress_for(stream)
@@ -293,9 +293,9 @@ IDENTIFY_COLUMNS = [('index', 'index', '{:>5}'), ('foot', 'foot', '{:>4}'),
 
 def cmd_identify(args) -> int:
     import time
-    from grf_modal.identification import identify
-    from grf_modal.identification import NotIdentifiable
-    from grf_modal.modal_model import nrmse_pct
+    from grf_modal.model.identification import identify
+    from grf_modal.model.identification import NotIdentifiable
+    from grf_modal.model.modal_model import nrmse_pct
     stream, bar, results = analysis(args)
 
     def rows():
@@ -324,9 +324,9 @@ def cmd_identify(args) -> int:
 
 def cmd_batch(args) -> int:
     import time
-    from grf_modal.study import DIED
-    from grf_modal.study import run_batch
-    from grf_modal.study import STATUS_FILE_ERROR
+    from grf_modal.offline.batch import DIED
+    from grf_modal.offline.batch import run_batch
+    from grf_modal.offline.batch import STATUS_FILE_ERROR
     n_workers = workers(args.workers)
     options = {'reader': reader_options(args), 'config': segmenter_config(args),
                'method': args.method, 'prior': args.prior, 'modes': args.modes}
@@ -448,7 +448,7 @@ def cmd_bag_repair(args) -> int:
 
 
 def cmd_report(args) -> int:
-    from grf_modal.report import write_report
+    from grf_modal.offline.report import write_report
     paths = write_report(args.path, args.out, workers=workers(args.workers), stance=args.stance,
                          method=args.method, options=reader_options(args),
                          config=segmenter_config(args), prior=args.prior, modes=args.modes)
@@ -458,7 +458,7 @@ def cmd_report(args) -> int:
 
 
 def cmd_lpm_compare(args) -> int:
-    from grf_modal.report import lpm_compare
+    from grf_modal.offline.report import lpm_compare
     rows = lpm_compare(args.path, args.model, body_mass_kg=args.body_mass)
     print(f'{"index":>5} {"touchdown_s":>11} {"lpm_nrmse_pct":>14} {"modal_nrmse_pct":>16}')
     for r in rows:

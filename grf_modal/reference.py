@@ -9,8 +9,8 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from grf_modal.modal_model import evaluate
-from grf_modal.modal_model import ModalParams
+from grf_modal.model.modal_model import evaluate
+from grf_modal.model.modal_model import ModalParams
 
 TABLES_PATH = Path(__file__).with_name('resources') / 'thesis_tables.json'
 

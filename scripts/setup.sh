@@ -10,6 +10,6 @@ fi
 .venv/bin/python -c 'import grf_modal, rclpy, rosbags, mcap' \
   || { echo "setup failed: grf_modal or its ROS wheels do not import" >&2; exit 1; }
 echo "setup: the fit kernels, compiled ahead of time (once per checkout, ~65 s)"
-.venv/bin/python -m grf_modal.aot 2>&1 | grep -v -i "warning\|^ *return\|^ *$" \
+.venv/bin/python -m grf_modal.fit.aot 2>&1 | grep -v -i "warning\|^ *return\|^ *$" \
   || echo "setup: no ahead-of-time kernels (a C compiler is needed); numba compiles them at first use"
-.venv/bin/python -c 'from grf_modal.fitting import warm_up; from grf_modal import kernels; print(f"setup: fit kernels ({kernels.SOURCE}) ready in {warm_up():.1f} s")'
+.venv/bin/python -c 'from grf_modal.fit.fitting import warm_up; from grf_modal.fit import search; print(f"setup: fit kernels ({search.SOURCE}) ready in {warm_up():.1f} s")'

@@ -5,7 +5,7 @@ import sys
 import pyarrow as pa
 import pytest
 
-from grf_modal import arrow
+from grf_modal.offline import arrow
 
 KINDS = {'x': 'float64', 'n': 'int64', 'ok': 'bool', 's': 'string'}
 ROWS = [{'x': 1.5, 'n': 3, 'ok': True, 's': 'ok'},
@@ -39,7 +39,8 @@ def test_an_unknown_kind_is_refused():
 def test_building_and_writing_a_table_imports_no_pandas():
     """pyarrow's own conversions import pandas (~0.2 s of a batch's start-up)."""
     rows = [r for r in ROWS if r.get('x') == r.get('x')]           # no NaN: a literal
-    code = ('import sys, pyarrow as pa, pyarrow.parquet as pq; from grf_modal import arrow; '
+    code = ('import sys, pyarrow as pa, pyarrow.parquet as pq; '
+            'from grf_modal.offline import arrow; '
             f'pq.write_table(arrow.table({rows!r}, {KINDS!r}), pa.BufferOutputStream()); '
             'print("pandas" in sys.modules)')
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,

@@ -7,7 +7,7 @@ import sys
 import pytest
 
 from grf_modal.io.recording import default_recording_path
-from grf_modal.modal_model import PARAM_NAMES
+from grf_modal.model.modal_model import PARAM_NAMES
 
 DATA = str(default_recording_path())
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from grf_modal.errors import CodecError
-from grf_modal.fitting import fit_stance
+from grf_modal.fit.fitting import fit_stance
 from grf_modal.io.codec import decode
 from grf_modal.io.codec import decode_window
 from grf_modal.io.codec import encode
@@ -17,8 +17,8 @@ from grf_modal.io.codec import window_fields
 from grf_modal.ros.procs import Graph
 from grf_modal.ros.procs import wait_graph
 from grf_modal.reference import thesis_stance
-from grf_modal.rows import fit_row
-from grf_modal.stance import Stance
+from grf_modal.offline.rows import fit_row
+from grf_modal.segment.segmenter import Stance
 
 
 def test_window_round_trip_is_exact():
@@ -64,8 +64,8 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from grf_modal.io.codec import encode, window_fields
 from grf_modal.nodes.common import array_msg
 from grf_modal.reference import thesis_stance
-from grf_modal.rows import fit_row
-from grf_modal.stance import Stance
+from grf_modal.offline.rows import fit_row
+from grf_modal.segment.segmenter import Stance
 rclpy.init()
 n = rclpy.create_node('bad_pub')
 p = n.create_publisher(Float64MultiArray, 'stance/window', 10)

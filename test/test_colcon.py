@@ -43,8 +43,8 @@ def test_colcon_build_installs_every_node_where_ros2_run_looks(tmp_path):
                            env=run_env, capture_output=True, text=True, timeout=60,
                            cwd=tmp_path)
     assert str(site) in probe.stdout
-    if list((ROOT / 'grf_modal').glob('_search_aot*.so')):    # the source tree has a build
-        probe = subprocess.run([sys.executable, '-c', 'from grf_modal import kernels; '
-                                'print(kernels.SOURCE)'], env=run_env, capture_output=True,
+    if list((ROOT / 'grf_modal' / 'fit').glob('_search_aot*.so')):    # the source tree has a build
+        probe = subprocess.run([sys.executable, '-c', 'from grf_modal.fit import search; '
+                                'print(search.SOURCE)'], env=run_env, capture_output=True,
                                text=True, timeout=60, cwd=tmp_path)
         assert probe.stdout.strip() == 'aot', probe.stderr     # ros2 run needs no JIT

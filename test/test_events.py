@@ -4,12 +4,12 @@ stances: stances found, edges where the force crosses 10-40 N above the flight b
 import numpy as np
 import pytest
 
-from grf_modal.events import reference_contacts
-from grf_modal.events import score_edges
-from grf_modal.fitting import fit_stance
+from events import reference_contacts
+from events import score_edges
+from grf_modal.fit.fitting import fit_stance
 from grf_modal.reference import THESIS_STANCES
 from grf_modal.reference import thesis_stance
-from grf_modal.stance import segment
+from grf_modal.segment.segmenter import segment
 from grf_modal.synthetic import stress_cases
 
 

@@ -2,13 +2,13 @@
 import numpy as np
 import pytest
 
-from grf_modal.fitting import _prominent_maxima
-from grf_modal.fitting import active_region_start
-from grf_modal.fitting import fit_stance
-from grf_modal.modal_model import evaluate
+from grf_modal.fit.fitting import _prominent_maxima
+from grf_modal.fit.fitting import active_region_start
+from grf_modal.fit.fitting import fit_stance
+from grf_modal.model.modal_model import evaluate
 from grf_modal.reference import THESIS_STANCES
 from grf_modal.reference import thesis_stance
-from grf_modal.stance import segment
+from grf_modal.segment.segmenter import segment
 
 
 @pytest.mark.parametrize('name', THESIS_STANCES)

@@ -9,11 +9,11 @@ from mcap_ros2.decoder import DecoderFactory
 import numpy as np
 import pytest
 
-from grf_modal.batch import analyse
+from grf_modal.offline.analysis import analyse
 from grf_modal.io.codec import MODES_FIELDS
 from grf_modal.io.csv_reader import read_csv
 from grf_modal.io.csv_reader import write_csv
-from grf_modal.modal_model import PARAM_NAMES
+from grf_modal.model.modal_model import PARAM_NAMES
 from grf_modal.ros.procs import Graph
 from grf_modal.ros.procs import ROOT
 from grf_modal.ros.procs import wait_graph
@@ -215,8 +215,8 @@ def test_simulator_streams_the_identified_lpm_of_each_stance(tmp_path):
     identified from its stance/modes at its window's stamps, and lpm/comparison an LPM NRMSE
     equal to the modal fit's (the identified model reproduces the modes); the others are
     counted as not identifiable."""
-    from grf_modal.identification import identified_row
-    from grf_modal.modal_model import ModalParams
+    from grf_modal.model.identification import identified_row
+    from grf_modal.model.modal_model import ModalParams
     g = Graph(tmp_path)
     bag = tmp_path / 'bag'
     topics = ['stance/window', 'stance/modes', 'lpm/wrench', 'lpm/comparison']
@@ -257,7 +257,7 @@ def test_two_plates_run_two_namespaced_pipelines_in_one_domain(tmp_path, treadmi
     per plate (-p plate:=fz_belt<k>) and one segmenter and decomposer per plate, each set in
     its namespace. Each plate's stances are its foot's, labelled so, and none appears in the
     other plate's topics."""
-    from grf_modal.stance import segment
+    from grf_modal.segment.segmenter import segment
     from grf_modal.synthetic import flight_baseline
     t, fz = treadmill.t[:4000], treadmill.fz[:4000]
     stances = [s for s in segment(t, fz) if s.complete]

@@ -7,14 +7,14 @@ import sys
 import numpy as np
 import pytest
 
-from grf_modal.fitting import fit_stance
-from grf_modal.identification import identify
-from grf_modal.identification import NotIdentifiable
-from grf_modal.identification import TwoMassLPM
+from grf_modal.fit.fitting import fit_stance
+from grf_modal.model.identification import identify
+from grf_modal.model.identification import NotIdentifiable
+from grf_modal.model.identification import TwoMassLPM
 from grf_modal.lpm import get_model
 from grf_modal.lpm.network import contact_window
-from grf_modal.modal_model import ModalParams
-from grf_modal.modal_model import nrmse_pct
+from grf_modal.model.modal_model import ModalParams
+from grf_modal.model.modal_model import nrmse_pct
 from grf_modal.ros.procs import ROOT
 
 

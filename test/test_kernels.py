@@ -6,19 +6,20 @@ import sys
 import numpy as np
 import pytest
 
-from grf_modal import fitting
-from grf_modal import kernels
-from grf_modal import search
-from grf_modal.stance import segment
+from grf_modal.fit import fitting
+from grf_modal.fit import search
+from grf_modal.fit import search_kernels
+from grf_modal.segment.segmenter import segment
 
 ENTRY_POINTS = ('stagewise', 'free_fit', 'refit')
 
 
 def aot_module():
     try:
-        from grf_modal import _search_aot
+        from grf_modal.fit import _search_aot
     except ImportError:
-        pytest.skip('no ahead-of-time build (scripts/setup.sh makes it: python -m grf_modal.aot)')
+        pytest.skip('no ahead-of-time build '
+                    '(scripts/setup.sh makes it: python -m grf_modal.fit.aot)')
     return _search_aot
 
 
@@ -30,34 +31,34 @@ def test_the_ahead_of_time_kernels_fit_real_stances_exactly_as_the_jit(treadmill
 
     def fits(module):
         for name in ENTRY_POINTS:
-            monkeypatch.setattr(kernels, name, getattr(module, name))
+            monkeypatch.setattr(search, name, getattr(module, name))
         free = [fitting.fit_stance(s.t, s.fz) for s in stances]
         prior = fitting.Prior.from_params([f.free for f in free])
         return [(f.params.as_array(), f.nrmse_pct, f.iterations)
                 for f in free + [fitting.fit_stance(s.t, s.fz, prior=prior) for s in stances]]
 
-    for (p_aot, e_aot, n_aot), (p_jit, e_jit, n_jit) in zip(fits(aot), fits(search)):
+    for (p_aot, e_aot, n_aot), (p_jit, e_jit, n_jit) in zip(fits(aot), fits(search_kernels)):
         assert np.array_equal(p_aot, p_jit) and e_aot == e_jit and n_aot == n_jit
 
 
 def test_a_build_from_another_source_is_not_used(tmp_path, monkeypatch):
     stale = tmp_path / 'stale.sha256'
     stale.write_text('0' * 64 + '\n')
-    monkeypatch.setattr(kernels, 'AOT_HASH', stale)
-    assert kernels._load()[1] == 'jit'
-    stale.write_text(kernels.source_hash() + '\n')
+    monkeypatch.setattr(search, 'AOT_HASH', stale)
+    assert search._load()[1] == 'jit'
+    stale.write_text(search.source_hash() + '\n')
     aot_module()
-    assert kernels._load()[1] == 'aot'
+    assert search._load()[1] == 'aot'
 
 
 def test_with_the_build_a_fit_imports_neither_numba_nor_scipy():
     """The ~0.8 s of numba's import and LLVM start, and the ~0.15 s of scipy's BLAS that
     numba's matrix products would load, are off every process's start-up."""
     aot_module()
-    if kernels.SOURCE != 'aot':
+    if search.SOURCE != 'aot':
         pytest.fail('the ahead-of-time build does not match its source: run python -m '
-                    'grf_modal.aot')
-    code = ('import sys; from grf_modal.fitting import warm_up; warm_up(); '
+                    'grf_modal.fit.aot')
+    code = ('import sys; from grf_modal.fit.fitting import warm_up; warm_up(); '
             'print(sorted({"numba", "scipy"} & set(sys.modules)))')
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                          check=True).stdout

@@ -17,7 +17,7 @@ from grf_modal.lpm.fitting import fit_lpm
 from grf_modal.lpm.network import GROUND
 from grf_modal.lpm.network import LinearLPM
 from grf_modal.lpm.nigg_liu import NiggLiu
-from grf_modal.modal_model import nrmse_pct
+from grf_modal.model.modal_model import nrmse_pct
 from grf_modal.reference import tables
 
 

@@ -3,13 +3,13 @@ import numpy as np
 from numpy.testing import assert_allclose
 import pytest
 
-from grf_modal.modal_model import damped_mode_properties
-from grf_modal.modal_model import evaluate
-from grf_modal.modal_model import features
-from grf_modal.modal_model import ModalParams
-from grf_modal.modal_model import modes
-from grf_modal.modal_model import nrmse_pct
-from grf_modal.modal_model import PARAM_NAMES
+from grf_modal.model.modal_model import damped_mode_properties
+from grf_modal.model.modal_model import evaluate
+from grf_modal.model.modal_model import features
+from grf_modal.model.modal_model import ModalParams
+from grf_modal.model.modal_model import modes
+from grf_modal.model.modal_model import nrmse_pct
+from grf_modal.model.modal_model import PARAM_NAMES
 
 
 def test_modes_sum_to_the_total_and_follow_eq_126():

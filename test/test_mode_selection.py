@@ -5,8 +5,8 @@ import zlib
 import numpy as np
 import pytest
 
-from grf_modal.fitting import bic
-from grf_modal.fitting import fit_stance
+from grf_modal.fit.fitting import bic
+from grf_modal.fit.fitting import fit_stance
 from grf_modal.reference import thesis_stance
 
 NEEDS_THIRD = {'tongen_wunderlich_avg10': 3, 'derrick_2000': 3, 'wojtusch_female_2mps': 2,

@@ -32,7 +32,7 @@ def test_csv_bad_row_is_skipped_and_the_stances_around_it_are_kept(tmp_path, tre
     """One corrupt line in the middle of a stance of the bundled trial: skipped, reported in
     one line with its line number, and the same stances are found (the lost sample is a
     repaired one-sample gap)."""
-    from grf_modal.stance import segment
+    from grf_modal.segment.segmenter import segment
     lines = open(treadmill.source).read().splitlines()
     lines[1001] = 'oops,not-a-number'                     # file line 1002, t = 1.000 s
     p = tmp_path / 'one_bad_row.csv'

@@ -3,18 +3,18 @@ runner's modes stance after stance (per foot) on the bundled trial and its stres
 import numpy as np
 import pytest
 
-from grf_modal.batch import analyse
-from grf_modal.consensus import RunningConsensus
-from grf_modal.fitting import fit_stance
-from grf_modal.fitting import Prior
+from grf_modal.offline.analysis import analyse
+from grf_modal.fit.consensus import RunningConsensus
+from grf_modal.fit.fitting import fit_stance
+from grf_modal.fit.fitting import Prior
 from grf_modal.io.recording import Recording
-from grf_modal.modal_model import damped_mode_properties
-from grf_modal.modal_model import evaluate
+from grf_modal.model.modal_model import damped_mode_properties
+from grf_modal.model.modal_model import evaluate
 from grf_modal.reference import THESIS_STANCES
 from grf_modal.reference import thesis_params
 from grf_modal.reference import thesis_stance
 from grf_modal.synthetic import stress_cases
-from grf_modal.uncertainty import SE_NAMES
+from grf_modal.fit.uncertainty import SE_NAMES
 
 
 def robust_cv(x):

@@ -2,7 +2,7 @@
 import numpy as np
 import pytest
 
-from grf_modal.spool import Spool
+from grf_modal.offline.spool import Spool
 
 
 def test_objects_beyond_the_memory_head_come_back_equal_from_the_file():

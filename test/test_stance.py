@@ -3,17 +3,17 @@ import numpy as np
 import pytest
 
 from grf_modal.errors import ConfigError
-from grf_modal.fitting import fit_stance
-from grf_modal.stance import DRIFT
-from grf_modal.stance import GAP_REPAIRED
-from grf_modal.stance import OUT_OF_RANGE
-from grf_modal.stance import PARTIAL_END
-from grf_modal.stance import PARTIAL_START
-from grf_modal.stance import RINGING
-from grf_modal.stance import SATURATED
-from grf_modal.stance import segment
-from grf_modal.stance import SegmenterConfig
-from grf_modal.stance import StanceSegmenter
+from grf_modal.fit.fitting import fit_stance
+from grf_modal.segment.segmenter import DRIFT
+from grf_modal.segment.segmenter import GAP_REPAIRED
+from grf_modal.segment.segmenter import OUT_OF_RANGE
+from grf_modal.segment.segmenter import PARTIAL_END
+from grf_modal.segment.segmenter import PARTIAL_START
+from grf_modal.segment.segmenter import RINGING
+from grf_modal.segment.segmenter import SATURATED
+from grf_modal.segment.segmenter import segment
+from grf_modal.segment.segmenter import SegmenterConfig
+from grf_modal.segment.segmenter import StanceSegmenter
 
 RATE = 1000.0
 
@@ -407,7 +407,7 @@ def test_whole_arrays_give_what_the_online_node_gets_sample_by_sample(
     duplicate and out-of-order stamps, gaps, and white noise that smooths the edges, both give
     the same stances and counters, bit for bit, on a jittery clock."""
     if block:
-        monkeypatch.setattr('grf_modal.stance.BLOCK_SAMPLES', block)
+        monkeypatch.setattr('grf_modal.segment.segmenter.BLOCK_SAMPLES', block)
     rng = np.random.default_rng(7)
     t = treadmill.t + rng.uniform(-2e-4, 2e-4, treadmill.t.size)    # a jittery clock
     f = treadmill.fz + rng.normal(0, white_N, treadmill.fz.size)
@@ -438,7 +438,7 @@ def test_whole_arrays_give_what_the_online_node_gets_sample_by_sample(
 def test_the_noise_window_is_the_last_noise_window_deviations_up_to_the_re_estimate():
     """The ring of flight deviations gives the window ending where a re-estimate fell due,
     up to 16 values after it, across its wrap-around."""
-    from grf_modal.stance import _Recent
+    from grf_modal.segment.segmenter import _Recent
     ring, values = _Recent(256, slack=16), np.random.default_rng(2).normal(size=1000)
     for n, v in enumerate(values, start=1):
         ring.append(float(v))

@@ -10,14 +10,14 @@ import time
 
 import numpy as np
 import pytest
-from grf_modal.batch import analyse
-from grf_modal.batch import analyse_stream
+from grf_modal.offline.analysis import analyse
+from grf_modal.offline.analysis import analyse_stream
 from grf_modal.io import text_rows
 from grf_modal.io.recording import Block
 from grf_modal.io.results import finite
 from grf_modal.io.recording import open_recording
 from grf_modal.io.recording import read_recording
-from grf_modal.stance import segment
+from grf_modal.segment.segmenter import segment
 from grf_modal.synthetic import long_run
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -10,7 +10,7 @@ import numpy as np
 import pyarrow.parquet as pq
 import pytest
 
-from grf_modal import study
+from grf_modal.offline import batch
 from grf_modal.io.csv_reader import write_csv
 from grf_modal.ros.procs import ROOT
 from grf_modal.synthetic import long_run
@@ -53,7 +53,7 @@ def same(a: dict, b: dict) -> bool:
 def test_batch_rows_are_grf_modal_fit_rows_and_a_bad_file_is_a_row(recordings, tmp_path):
     d, inputs = recordings
     out = tmp_path / 'out'
-    files = study.run_batch(inputs, out, options=OPTIONS, workers=2)
+    files = batch.run_batch(inputs, out, options=OPTIONS, workers=2)
     by_source = {Path(f['source']).name: f for f in files}
     assert {k: v['status'] for k, v in by_source.items()} == {
         'run0.csv': 'ok', 'run1.csv': 'ok', 'run2.csv': 'ok', 'broken.csv': 'file_error',
@@ -72,21 +72,21 @@ def test_batch_rows_are_grf_modal_fit_rows_and_a_bad_file_is_a_row(recordings, t
 def test_resume_skips_content_already_in_the_output_whatever_its_name(recordings, tmp_path):
     d, _ = recordings
     out = tmp_path / 'out'
-    study.run_batch([d / 'run0.csv'], out, options=OPTIONS, workers=1)
+    batch.run_batch([d / 'run0.csv'], out, options=OPTIONS, workers=1)
     shutil.copy(d / 'run0.csv', d / 'renamed.csv')
     seen = []
-    study.run_batch([d / 'renamed.csv', d / 'run1.csv'], out, options=OPTIONS, workers=1,
+    batch.run_batch([d / 'renamed.csv', d / 'run1.csv'], out, options=OPTIONS, workers=1,
                     resume=True, progress=lambda s, n, total: seen.append(total))
     assert seen[0] == 1                       # only run1.csv was new
-    with pytest.raises(study.GrfModalError, match='--resume'):
-        study.run_batch([d / 'run1.csv'], out, options=OPTIONS)
+    with pytest.raises(batch.GrfModalError, match='--resume'):
+        batch.run_batch([d / 'run1.csv'], out, options=OPTIONS)
 
 
 def test_a_worker_that_dies_is_retried_once_then_reported(recordings, tmp_path, monkeypatch):
     """A recording whose process dies once is analysed on its retry; one whose process dies
     every time is reported as worker_died; the others' rows are intact."""
     d, _ = recordings
-    real = study.analyse_file
+    real = batch.analyse_file
     marker = tmp_path / 'died_once'
 
     def flaky(path, out, options, attempt=1):
@@ -96,8 +96,8 @@ def test_a_worker_that_dies_is_retried_once_then_reported(recordings, tmp_path, 
         if path.endswith('run1.csv'):
             os._exit(4)
         return real(path, out, options, attempt)
-    monkeypatch.setattr(study, 'analyse_file', flaky)       # inherited by the forked workers
-    files = study.run_batch([d / 'run0.csv', d / 'run1.csv', d / 'sub'], tmp_path / 'out',
+    monkeypatch.setattr(batch, 'analyse_file', flaky)       # inherited by the forked workers
+    files = batch.run_batch([d / 'run0.csv', d / 'run1.csv', d / 'sub'], tmp_path / 'out',
                             options=OPTIONS, workers=2)
     status = {Path(f['source']).name: (f['status'], f['attempts']) for f in files}
     assert status == {'run0.csv': ('ok', 2), 'run1.csv': ('worker_died', 2),
@@ -110,10 +110,10 @@ def test_a_dask_cluster_gives_the_same_rows(recordings, tmp_path):
     from dask.distributed import LocalCluster
     d, _ = recordings
     inputs = [d / 'run0.csv', d / 'broken.csv']
-    study.run_batch(inputs, tmp_path / 'local', options=OPTIONS, workers=2)
+    batch.run_batch(inputs, tmp_path / 'local', options=OPTIONS, workers=2)
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                       dashboard_address=None) as cluster:
-        study.run_batch(inputs, tmp_path / 'dask', options=OPTIONS,
+        batch.run_batch(inputs, tmp_path / 'dask', options=OPTIONS,
                         scheduler=cluster.scheduler_address)
     local, remote = dataset(tmp_path / 'local'), dataset(tmp_path / 'dask')
     key = (lambda r: (r['source'], r['index']))
@@ -127,7 +127,7 @@ def test_inputs_expand_directories_globs_and_bags(tmp_path):
     for name in ('a/x.csv', 'a/b/y.mot', 'a/notes.txt'):
         (tmp_path / name).write_text('')
     shutil.copytree(ROOT / 'bags' / 'sample_treadmill_3s', tmp_path / 'a' / 'bag')
-    found = study.expand([tmp_path / 'a', str(tmp_path / 'a' / '*.csv')])
+    found = batch.expand([tmp_path / 'a', str(tmp_path / 'a' / '*.csv')])
     assert found == [str(tmp_path / 'a' / 'b' / 'y.mot'), str(tmp_path / 'a' / 'bag'),
                      str(tmp_path / 'a' / 'x.csv')]
 

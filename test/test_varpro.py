@@ -2,10 +2,10 @@
 import numpy as np
 import pytest
 
-from grf_modal import varpro
-from grf_modal.terms import CONST
-from grf_modal.terms import EXP
-from grf_modal.terms import OSC
+from grf_modal.fit import varpro
+from grf_modal.fit.terms import CONST
+from grf_modal.fit.terms import EXP
+from grf_modal.fit.terms import OSC
 
 RATE = 1000.0
 THETA = np.array([-2.0, 2 * np.pi * 3.5, -40.0, 2 * np.pi * 17.0, -60.0])   # a1 w1 a2 w2 a3

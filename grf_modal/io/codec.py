@@ -9,11 +9,11 @@ from __future__ import annotations
 import numpy as np
 
 from grf_modal.errors import CodecError
-from grf_modal.fit_status import STATUSES
-from grf_modal.modal_model import FEATURE_NAMES
-from grf_modal.modal_model import PARAM_NAMES
-from grf_modal.stance import Stance
-from grf_modal.uncertainty import SE_NAMES
+from grf_modal.fit.status import STATUSES
+from grf_modal.model.modal_model import FEATURE_NAMES
+from grf_modal.model.modal_model import PARAM_NAMES
+from grf_modal.segment.segmenter import Stance
+from grf_modal.fit.uncertainty import SE_NAMES
 
 WINDOW_HEAD = ('stream', 'index', 'touchdown_s', 'liftoff_s', 'rate_hz', 'offset_N', 'flags',
                'foot', 'flight_noise_N')
@@ -85,7 +85,7 @@ def status_name(code: float) -> str:
 
 
 def modes_fields(row: dict, flags: int, fit) -> dict:
-    """stance/modes fields from a stance's row (grf_modal.rows.fit_row: NaN parameters and
+    """stance/modes fields from a stance's row (grf_modal.offline.rows.fit_row: NaN parameters and
     features when the fit failed), its flags and its FitResult (rmse, iterations)."""
     out = {k: row[k] for k in ('index', 'touchdown_s', 'liftoff_s', *PARAM_NAMES, 'nrmse_pct')}
     out.update({'rmse_N': fit.rmse_N, 'fit_ms': row['fit_ms'],

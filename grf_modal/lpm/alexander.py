@@ -25,7 +25,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from grf_modal.gravity import GRAVITY
+from grf_modal.model.gravity import GRAVITY
 
 
 @dataclass(frozen=True)

@@ -8,7 +8,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.integrate import solve_ivp
 
-from grf_modal.gravity import GRAVITY
+from grf_modal.model.gravity import GRAVITY
 from grf_modal.lpm.network import GROUND
 from grf_modal.lpm.network import LinearLPM
 

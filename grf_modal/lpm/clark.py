@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from grf_modal.gravity import GRAVITY
+from grf_modal.model.gravity import GRAVITY
 from grf_modal.reference import tables
 
 

@@ -10,7 +10,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.optimize import least_squares
 
-from grf_modal.modal_model import nrmse_pct
+from grf_modal.model.modal_model import nrmse_pct
 
 
 @dataclass(frozen=True)

@@ -3,9 +3,9 @@ dampers to each other or to the ground, the GRF being the force in the ground el
 
 Coordinates are displacements from touchdown, positive downwards (thesis convention), so
 gravity is the constant force m g on each mass. The solution is exact: the state-space modes
-(grf_modal.modal_analysis) superposed on the static solution, which handles stiff systems (the
-AZM's m0 = 0.01 kg gives a pole near -1.6e5 1/s) that fixed-step RK4 cannot. ``integrate`` is an
-independent check with an implicit (Radau) integrator.
+(grf_modal.model.modal_analysis) superposed on the static solution, which handles stiff systems
+(the AZM's m0 = 0.01 kg gives a pole near -1.6e5 1/s) that fixed-step RK4 cannot. ``integrate``
+is an independent check with an implicit (Radau) integrator.
 """
 from __future__ import annotations
 
@@ -16,10 +16,10 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.integrate import solve_ivp
 
-from grf_modal.gravity import GRAVITY
-from grf_modal.modal_analysis import analyse
-from grf_modal.modal_analysis import ModalAnalysis
-from grf_modal.modal_analysis import Mode
+from grf_modal.model.gravity import GRAVITY
+from grf_modal.model.modal_analysis import analyse
+from grf_modal.model.modal_analysis import ModalAnalysis
+from grf_modal.model.modal_analysis import Mode
 
 GROUND = -1
 

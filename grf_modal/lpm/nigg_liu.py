@@ -18,7 +18,7 @@ import numpy as np
 from numpy.typing import NDArray
 from scipy.integrate import solve_ivp
 
-from grf_modal.gravity import GRAVITY
+from grf_modal.model.gravity import GRAVITY
 from grf_modal.lpm.catalogue import NLM_BODY
 from grf_modal.lpm.network import contact_window
 from grf_modal.lpm.network import LinearLPM

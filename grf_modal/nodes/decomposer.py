@@ -16,20 +16,20 @@ import sys
 from geometry_msgs.msg import WrenchStamped
 from std_msgs.msg import Float64MultiArray
 
-from grf_modal.consensus import RunningConsensus
+from grf_modal.fit.consensus import RunningConsensus
 from grf_modal.errors import CodecError
 from grf_modal.errors import ConfigError
-from grf_modal.fitting import METHODS
-from grf_modal.fitting import MODES
-from grf_modal.fitting import Prior
-from grf_modal.fitting import warm_up
+from grf_modal.fit.fitting import METHODS
+from grf_modal.fit.fitting import MODES
+from grf_modal.fit.fitting import Prior
+from grf_modal.fit.fitting import warm_up
 from grf_modal.io.codec import decode_window
 from grf_modal.io.codec import encode
 from grf_modal.io.codec import modes_fields
 from grf_modal.io.wrench_cdr import pack
 from grf_modal.ledger import default_path
 from grf_modal.ledger import Ledger
-from grf_modal.modal_model import evaluate
+from grf_modal.model.modal_model import evaluate
 from grf_modal.nodes.common import array_dims
 from grf_modal.nodes.common import array_msg
 from grf_modal.nodes.common import declare_config
@@ -40,7 +40,7 @@ from grf_modal.nodes.common import StanceSubscription
 from grf_modal.nodes.common import stream_qos
 from grf_modal.params import check
 from grf_modal.params import param
-from grf_modal.rows import fit_row
+from grf_modal.offline.rows import fit_row
 from grf_modal.stamps import to_ns
 
 

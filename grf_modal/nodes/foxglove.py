@@ -19,14 +19,14 @@ from std_msgs.msg import Float64MultiArray
 from grf_modal.errors import CodecError
 from grf_modal.errors import ConfigError
 from grf_modal.errors import GrfModalError
-from grf_modal.identification import identified_row
+from grf_modal.model.identification import identified_row
 from grf_modal.io.bag_writer import ros2msg_schema
 from grf_modal.io.codec import decode
 from grf_modal.io.codec import MODES_FIELDS
 from grf_modal.io.codec import status_name
 from grf_modal.io.results import finite
-from grf_modal.modal_model import ModalParams
-from grf_modal.modal_model import PARAM_NAMES
+from grf_modal.model.modal_model import ModalParams
+from grf_modal.model.modal_model import PARAM_NAMES
 from grf_modal.nodes.common import array_dims
 from grf_modal.nodes.common import declare_config
 from grf_modal.nodes.common import GrfNode
@@ -37,7 +37,7 @@ from grf_modal.nodes.common import StanceSubscription
 from grf_modal.nodes.common import stream_qos
 from grf_modal.params import check
 from grf_modal.params import param
-from grf_modal.uncertainty import SE_NAMES
+from grf_modal.fit.uncertainty import SE_NAMES
 
 WRENCH = 'geometry_msgs/msg/WrenchStamped'
 ARRAY = 'std_msgs/msg/Float64MultiArray'

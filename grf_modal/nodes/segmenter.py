@@ -26,9 +26,9 @@ from grf_modal.nodes.common import run
 from grf_modal.nodes.common import stance_qos
 from grf_modal.nodes.common import stream_qos
 from grf_modal.params import param
-from grf_modal.stance import flag_names
-from grf_modal.stance import SegmenterConfig
-from grf_modal.stance import StanceSegmenter
+from grf_modal.segment.segmenter import flag_names
+from grf_modal.segment.segmenter import SegmenterConfig
+from grf_modal.segment.segmenter import StanceSegmenter
 
 
 @dataclass(frozen=True)

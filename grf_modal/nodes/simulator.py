@@ -4,7 +4,7 @@ compare: for each stance/window, the chosen LPM (catalogue parameters, or fitted
 when fit is true) aligned to the touchdown is published on lpm/wrench at the stance's stamps;
 when the stance's stance/modes has arrived too, lpm/comparison carries the NRMSE of the LPM and
 of the modal fit against the measured stance. model 'identified': the two-mass LPM identified
-from the stance's own modes (grf_modal.identification), published once both have arrived; a
+from the stance's own modes (grf_modal.model.identification), published once both have arrived; a
 stance whose modes no positive body reproduces is counted (not_identifiable) and skipped.
 runner: force_plate/wrench from the LPM's stance repeated at step_frequency_hz, with flights
 between, at sample_rate_hz (seeded noise optional), so the graph runs with no dataset.
@@ -20,8 +20,8 @@ from std_msgs.msg import Float64MultiArray
 
 from grf_modal.errors import CodecError
 from grf_modal.errors import ConfigError
-from grf_modal.identification import identify
-from grf_modal.identification import NotIdentifiable
+from grf_modal.model.identification import identify
+from grf_modal.model.identification import NotIdentifiable
 from grf_modal.io.codec import COMPARISON_FIELDS
 from grf_modal.io.codec import decode
 from grf_modal.io.codec import decode_window
@@ -33,9 +33,9 @@ from grf_modal.lpm import get_model
 from grf_modal.lpm import MODELS
 from grf_modal.lpm.fitting import fit_lpm
 from grf_modal.lpm.fitting import model_grf
-from grf_modal.modal_model import ModalParams
-from grf_modal.modal_model import nrmse_pct
-from grf_modal.modal_model import PARAM_NAMES
+from grf_modal.model.modal_model import ModalParams
+from grf_modal.model.modal_model import nrmse_pct
+from grf_modal.model.modal_model import PARAM_NAMES
 from grf_modal.nodes.common import array_dims
 from grf_modal.nodes.common import array_msg
 from grf_modal.nodes.common import declare_config

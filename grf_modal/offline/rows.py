@@ -4,15 +4,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from grf_modal.fitting import FitResult
-from grf_modal.identification import identified_row
-from grf_modal.identification import ROW_NAMES as ID_NAMES
-from grf_modal.modal_model import FEATURE_NAMES
-from grf_modal.modal_model import features
-from grf_modal.modal_model import PARAM_NAMES
-from grf_modal.stance import flag_names
-from grf_modal.stance import Stance
-from grf_modal.uncertainty import SE_NAMES
+from grf_modal.fit.fitting import FitResult
+from grf_modal.model.identification import identified_row
+from grf_modal.model.identification import ROW_NAMES as ID_NAMES
+from grf_modal.model.modal_model import FEATURE_NAMES
+from grf_modal.model.modal_model import features
+from grf_modal.model.modal_model import PARAM_NAMES
+from grf_modal.segment.segmenter import flag_names
+from grf_modal.segment.segmenter import Stance
+from grf_modal.fit.uncertainty import SE_NAMES
 
 STATUS_PARTIAL = 'partial'      # a stance cut by the recording's start or end: not fitted
 ROW_COLUMNS = ('index', 'foot', 'touchdown_s', 'liftoff_s', *PARAM_NAMES, *SE_NAMES,

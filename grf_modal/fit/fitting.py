@@ -13,11 +13,11 @@ Solver: amplitudes, phases and offsets enter linearly, G sin(w t + p) = A sin(w 
 so every fit is a separable least-squares problem (variable projection, Golub & Pereyra). Only the
 decay rates and angular frequencies are nonlinear unknowns; for each trial of those the linear
 coefficients are the least-squares solution. Starts come from screens of the projected cost over
-grids of the nonlinear parameters (grf_modal.search_space); a Levenberg-Marquardt compiled with
-numba (grf_modal.varpro: MINPACK lmder's scaling and tests, Kaufman's analytic Jacobian of the
+grids of the nonlinear parameters (grf_modal.fit.search_space); a Levenberg-Marquardt compiled with
+numba (grf_modal.fit.varpro: MINPACK lmder's scaling and tests, Kaufman's analytic Jacobian of the
 projected residual) runs the multi-start, and a fresh run of it from the best start has the
-last word. The whole search of a stance is compiled (grf_modal.search); this module checks the
-samples, finds the active region, weighs the prior and chooses the number of modes.
+last word. The whole search of a stance is compiled (grf_modal.fit.search_kernels); this module
+checks the samples, finds the active region, weighs the prior and chooses the number of modes.
 
 Degeneracy: E1 and E2 enter the total only as their sum, so the joint model has 11 identifiable
 parameters. The joint fit estimates the sum E = E1 + E2 as one linear coefficient and keeps E2 at
@@ -35,19 +35,19 @@ import time
 import numpy as np
 from numpy.typing import NDArray
 
-from grf_modal import kernels
-from grf_modal.fit_status import STATUS_ERROR
-from grf_modal.fit_status import STATUS_NO_LOAD
-from grf_modal.fit_status import STATUS_NOT_CONVERGED
-from grf_modal.fit_status import STATUS_NOT_FINITE
-from grf_modal.fit_status import STATUS_OK
-from grf_modal.fit_status import STATUS_TOO_SHORT
+from grf_modal.fit import search
+from grf_modal.fit.status import STATUS_ERROR
+from grf_modal.fit.status import STATUS_NO_LOAD
+from grf_modal.fit.status import STATUS_NOT_CONVERGED
+from grf_modal.fit.status import STATUS_NOT_FINITE
+from grf_modal.fit.status import STATUS_OK
+from grf_modal.fit.status import STATUS_TOO_SHORT
 from grf_modal.median import median
-from grf_modal.modal_model import evaluate
-from grf_modal.modal_model import ModalParams
-from grf_modal.modal_model import nrmse_pct
-from grf_modal.search_space import PROBE_NFEV
-from grf_modal.uncertainty import standard_errors
+from grf_modal.model.modal_model import evaluate
+from grf_modal.model.modal_model import ModalParams
+from grf_modal.model.modal_model import nrmse_pct
+from grf_modal.fit.search_space import PROBE_NFEV
+from grf_modal.fit.uncertainty import standard_errors
 
 METHODS = ('joint', 'stagewise')
 MODES = ('auto', '3')
@@ -149,7 +149,7 @@ class FitResult:
     message: str = ''
     active_start_s: float = 0.0
     stagewise: ModalParams | None = field(default=None, repr=False)
-    se: dict = field(default_factory=dict, repr=False)   # se_<name>, grf_modal.uncertainty
+    se: dict = field(default_factory=dict, repr=False)   # se_<name>, grf_modal.fit.uncertainty
     ambiguous: bool = False       # a materially different decomposition fits within 0.05 pts
     prior: bool = False           # fitted with a consensus prior
     free: ModalParams | None = field(default=None, repr=False)   # the fit without the prior
@@ -214,22 +214,22 @@ def active_region_start(t: NDArray[np.float64], f: NDArray[np.float64]) -> int:
     return int(maxima[0] + np.argmin(fs[maxima[0]:maxima[1] + 1]))
 
 
-# --- the methods (compiled: grf_modal.search) ------------------------------------------------
+# --- the methods (compiled: grf_modal.fit.search_kernels) -------------------------------------
 
 def _free(tf, dt, fs, i0, max_nfev) -> FreeFit:
-    """The stagewise and the free joint fit (grf_modal.search.free_fit)."""
+    """The stagewise and the free joint fit (grf_modal.fit.search_kernels.free_fit)."""
     stage, stage_ok, stage_nfev, theta, free, rss, others, ok, ambiguous, nfev = \
-        kernels.free_fit(tf, dt, fs, i0, max_nfev, PROBE_NFEV)
+        search.free_fit(tf, dt, fs, i0, max_nfev, PROBE_NFEV)
     return FreeFit(i0, ModalParams(*stage), bool(stage_ok), int(stage_nfev), theta,
                    ModalParams(*free), float(rss), others, bool(ok), bool(ambiguous),
                    int(nfev))
 
 
 def _refit(tf, dt, fs, free: FreeFit, prior: Prior | None, two_modes: bool, max_nfev):
-    """grf_modal.search.refit: (three-mode params, converged, two-mode params or None, their
-    residual sum of squares, converged, evaluations)."""
+    """grf_modal.fit.search_kernels.refit: (three-mode params, converged, two-mode params or
+    None, their residual sum of squares, converged, evaluations)."""
     mu, w = (prior.mu, prior.weights(free.rss)) if prior else (np.zeros(5), np.zeros(5))
-    three, ok3, two, rss2, ok2, nfev = kernels.refit(
+    three, ok3, two, rss2, ok2, nfev = search.refit(
         tf, dt, fs, free.stage.as_array(), free.theta, free.free.as_array(), free.others,
         np.ascontiguousarray(mu, dtype=float), w, prior is not None, two_modes, max_nfev,
         PROBE_NFEV)
@@ -321,7 +321,7 @@ def fit_stance(t: NDArray[np.float64], f: NDArray[np.float64], *, method: str = 
         model = None                        # evaluate(params, t), where already made
         if method == 'stagewise':
             i0 = active_region_start(ts, fs)
-            stage, nfev, ok = kernels.stagewise(tf, dt, fs, i0, max_nfev)
+            stage, nfev, ok = search.stagewise(tf, dt, fs, i0, max_nfev)
             params = stage = ModalParams(*stage)
         else:
             if free is None:

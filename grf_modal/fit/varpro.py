@@ -30,8 +30,8 @@ from __future__ import annotations
 import numba
 import numpy as np
 
-from grf_modal.terms import CONST
-from grf_modal.terms import OSC
+from grf_modal.fit.terms import CONST
+from grf_modal.fit.terms import OSC
 
 RIDGE = 1e-12       # added to the unit diagonal of an equilibrated Gram matrix that is singular
 ANCHOR = 64         # samples between direct evaluations of the column recurrence

@@ -30,8 +30,8 @@ from dataclasses import replace
 import numpy as np
 from numpy.typing import NDArray
 
-from grf_modal.gravity import GRAVITY
-from grf_modal.modal_model import ModalParams
+from grf_modal.model.gravity import GRAVITY
+from grf_modal.model.modal_model import ModalParams
 
 UNDAMPED = 1e-6         # damping ratio below which a fitted mode counts as undamped
 KINDS = ('kelvin_voigt', 'zener')

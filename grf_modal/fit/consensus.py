@@ -3,7 +3,7 @@
 The free 12-parameter fit is ill-conditioned: nearly equivalent decompositions lie within a
 few hundredths of a point of NRMSE, and the optimum jumps between them from one stance to the
 next. Each foot of one runner at one speed has its own modes, so the fits of a foot's earlier
-stances say where its modes are; a weak prior toward their consensus (grf_modal.fitting.Prior)
+stances say where its modes are; a weak prior toward their consensus (grf_modal.fit.fitting.Prior)
 picks the decomposition that agrees with them where the data cannot tell.
 
 * ``trial_priors`` (offline, two passes): the per-foot consensus of a whole trial's free fits.
@@ -17,10 +17,10 @@ from collections import deque
 
 import numpy as np
 
-from grf_modal.fitting import fit_stance
-from grf_modal.fitting import FitResult
-from grf_modal.fitting import Prior
-from grf_modal.fitting import THETA_NAMES
+from grf_modal.fit.fitting import fit_stance
+from grf_modal.fit.fitting import FitResult
+from grf_modal.fit.fitting import Prior
+from grf_modal.fit.fitting import THETA_NAMES
 
 PRIOR_MODES = ('trial', 'running', 'none')
 

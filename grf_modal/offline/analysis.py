@@ -1,7 +1,7 @@
 """Offline analysis of a recording of any length: the online segmenter fed block by block,
 each stance fitted as it completes (optionally over several processes, with results identical
 to serial), by default in two passes: free fits, then every stance again with a prior toward
-its foot's consensus (grf_modal.consensus). Memory is bounded whatever the length."""
+its foot's consensus (grf_modal.fit.consensus). Memory is bounded whatever the length."""
 from __future__ import annotations
 
 from collections import Counter
@@ -15,21 +15,21 @@ import os
 import signal
 from typing import Iterator
 
-from grf_modal import interrupt
-from grf_modal.consensus import PRIOR_MODES
-from grf_modal.consensus import RunningConsensus
-from grf_modal.consensus import TrialConsensus
-from grf_modal.fitting import fit_stance
-from grf_modal.fitting import FitResult
-from grf_modal.fitting import Prior
-from grf_modal.fitting import warm_up
+from grf_modal.offline import interrupt
+from grf_modal.fit.consensus import PRIOR_MODES
+from grf_modal.fit.consensus import RunningConsensus
+from grf_modal.fit.consensus import TrialConsensus
+from grf_modal.fit.fitting import fit_stance
+from grf_modal.fit.fitting import FitResult
+from grf_modal.fit.fitting import Prior
+from grf_modal.fit.fitting import warm_up
 from grf_modal.io.recording import Block
 from grf_modal.io.recording import Recording
-from grf_modal.rows import fit_row
-from grf_modal.spool import Spool
-from grf_modal.stance import SegmenterConfig
-from grf_modal.stance import Stance
-from grf_modal.stance import StanceSegmenter
+from grf_modal.offline.rows import fit_row
+from grf_modal.offline.spool import Spool
+from grf_modal.segment.segmenter import SegmenterConfig
+from grf_modal.segment.segmenter import Stance
+from grf_modal.segment.segmenter import StanceSegmenter
 
 
 @dataclass(frozen=True)
@@ -39,7 +39,7 @@ class StanceFit:
     fitted_row: dict | None = field(default=None, repr=False, compare=False)  # by the fitter
 
     def row(self) -> dict:
-        """The stance's named values (grf_modal.rows.fit_row), made where it was fitted."""
+        """The stance's named values (grf_modal.offline.rows.fit_row), made where it was fitted."""
         if self.fitted_row is not None:
             return self.fitted_row
         return fit_row(self.stance, self.fit)

@@ -14,9 +14,9 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from grf_modal.modal_model import evaluate
-from grf_modal.modal_model import ModalParams
-from grf_modal.modal_model import PARAM_NAMES
+from grf_modal.model.modal_model import evaluate
+from grf_modal.model.modal_model import ModalParams
+from grf_modal.model.modal_model import PARAM_NAMES
 
 SE_NAMES = tuple(f'se_{name}' for name in PARAM_NAMES)
 _IDENTIFIABLE = ('G1', 'a1', 'w1', 'p1', 'G2', 'a2', 'w2', 'p2', 'G3', 'a3', 'E1')

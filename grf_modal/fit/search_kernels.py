@@ -1,6 +1,6 @@
-"""The modal fit's search, compiled with numba (grf_modal.fitting's method, without its ~1 ms
+"""The modal fit's search, compiled with numba (grf_modal.fit.fitting's method, without its ~1 ms
 a stance of Python around the kernels): screens of the projected cost choose the starts, the
-compiled multi-start LM of grf_modal.varpro runs from them, a fresh run from the best has the
+compiled multi-start LM of grf_modal.fit.varpro runs from them, a fresh run from the best has the
 last word.
 
 * stagewise -- the thesis' method: mode 1 on the active region (from the dip at i0 to the end),
@@ -11,8 +11,8 @@ last word.
   materially different run, taken to convergence, within AMBIGUOUS_PTS of NRMSE).
 * refit -- the same stance with a prior toward a consensus, and without the overdamped mode.
 
-Parameters come back as arrays in grf_modal.modal_model.PARAM_NAMES order (G1 a1 w1 p1 E1 G2 a2
-w2 p2 E2 G3 a3); E1 and E2 enter the model only as their sum, which the joint fits estimate,
+Parameters come back as arrays in grf_modal.model.modal_model.PARAM_NAMES order (G1 a1 w1 p1 E1
+G2 a2 w2 p2 E2 G3 a3); E1 and E2 enter the model only as their sum, which the joint fits estimate,
 keeping E2 at the stagewise split.
 """
 from __future__ import annotations
@@ -22,35 +22,35 @@ import math
 import numba
 import numpy as np
 
-from grf_modal import varpro
-from grf_modal.search_space import A3_MAX
-from grf_modal.search_space import A3_MIN
-from grf_modal.search_space import A_MIN
-from grf_modal.search_space import AMBIGUOUS_PTS
-from grf_modal.search_space import COARSE1_A
-from grf_modal.search_space import COARSE2_A
-from grf_modal.search_space import COARSE2_W
-from grf_modal.search_space import COARSE3_A
-from grf_modal.search_space import JOINT_HI
-from grf_modal.search_space import JOINT_LO
-from grf_modal.search_space import LOCAL2_A
-from grf_modal.search_space import LOCAL2_F_MAX
-from grf_modal.search_space import LOCAL3_A
-from grf_modal.search_space import MARGIN
-from grf_modal.search_space import POLISH_MARGIN
-from grf_modal.search_space import STAGE1_A
-from grf_modal.search_space import STAGE2_A
-from grf_modal.search_space import STAGE2_W
-from grf_modal.search_space import STAGE3_A
-from grf_modal.search_space import TOL
-from grf_modal.search_space import TWO_PI
-from grf_modal.search_space import W1_MAX
-from grf_modal.search_space import W1_MIN
-from grf_modal.search_space import W2_MAX
-from grf_modal.search_space import W2_MIN
-from grf_modal.terms import CONST
-from grf_modal.terms import EXP
-from grf_modal.terms import OSC
+from grf_modal.fit import varpro
+from grf_modal.fit.search_space import A3_MAX
+from grf_modal.fit.search_space import A3_MIN
+from grf_modal.fit.search_space import A_MIN
+from grf_modal.fit.search_space import AMBIGUOUS_PTS
+from grf_modal.fit.search_space import COARSE1_A
+from grf_modal.fit.search_space import COARSE2_A
+from grf_modal.fit.search_space import COARSE2_W
+from grf_modal.fit.search_space import COARSE3_A
+from grf_modal.fit.search_space import JOINT_HI
+from grf_modal.fit.search_space import JOINT_LO
+from grf_modal.fit.search_space import LOCAL2_A
+from grf_modal.fit.search_space import LOCAL2_F_MAX
+from grf_modal.fit.search_space import LOCAL3_A
+from grf_modal.fit.search_space import MARGIN
+from grf_modal.fit.search_space import POLISH_MARGIN
+from grf_modal.fit.search_space import STAGE1_A
+from grf_modal.fit.search_space import STAGE2_A
+from grf_modal.fit.search_space import STAGE2_W
+from grf_modal.fit.search_space import STAGE3_A
+from grf_modal.fit.search_space import TOL
+from grf_modal.fit.search_space import TWO_PI
+from grf_modal.fit.search_space import W1_MAX
+from grf_modal.fit.search_space import W1_MIN
+from grf_modal.fit.search_space import W2_MAX
+from grf_modal.fit.search_space import W2_MIN
+from grf_modal.fit.terms import CONST
+from grf_modal.fit.terms import EXP
+from grf_modal.fit.terms import OSC
 
 _jit = numba.njit(cache=True, nogil=True, error_model='numpy')
 

@@ -1,7 +1,7 @@
-"""Where and how long the modal fit searches (numba-free, for grf_modal.search and its callers):
-the physical bounds of the nonlinear parameters (1/s for a decay rate a, rad/s for an angular
-frequency w), the fixed axes of the screens that choose the starts, and the solver's budgets
-and tolerances."""
+"""Where and how long the modal fit searches (numba-free, for grf_modal.fit.search_kernels and its
+callers): the physical bounds of the nonlinear parameters (1/s for a decay rate a, rad/s for an
+angular frequency w), the fixed axes of the screens that choose the starts, and the solver's
+budgets and tolerances."""
 from __future__ import annotations
 
 import numpy as np
@@ -18,7 +18,7 @@ JOINT_LO = np.array([A_MIN, W1_MIN, A_MIN, W2_MIN, A3_MIN])     # a1 w1 a2 w2 a3
 JOINT_HI = np.array([0.0, W1_MAX, 0.0, W2_MAX, A3_MAX])
 
 # Screen axes; the frequency axes of mode 1 and the fine one of mode 2 scale with the stance's
-# duration T and are made per stance (grf_modal.search).
+# duration T and are made per stance (grf_modal.fit.search_kernels).
 STAGE1_A = np.array([0.0, -2.0, -8.0, -25.0])                    # mode 1 on the active region
 STAGE2_A = np.array([-5.0, -25.0, -70.0, -150.0])                # modes 2 and 3 on its residual
 STAGE2_W = TWO_PI * np.geomspace(4.0, 60.0, 10)

@@ -6,8 +6,9 @@ import sys
 
 
 class Progress:
-    """progress(found, fitted, total) for grf_modal.batch.analyse_stream; stream.fraction()
-    measures the first pass, fitted / total the second (total given once known)."""
+    """progress(found, fitted, total) for grf_modal.offline.analysis.analyse_stream;
+    stream.fraction() measures the first pass, fitted / total the second (total given once
+    known)."""
 
     def __init__(self, stream, passes: int = 1, label: str = ''):
         from tqdm import tqdm

@@ -1,6 +1,6 @@
 """Large studies: many recordings analysed into one Parquet dataset (`grf-modal batch`).
 
-Each recording is one task: the streaming analysis of grf_modal.batch (the same rows as
+Each recording is one task: the streaming analysis of grf_modal.offline.analysis (the same rows as
 `grf-modal fit`), written by the task itself as one Parquet file per recording, named by the
 recording's content (a SHA-256 of its bytes), in row groups as the stances are fitted; a JSON
 summary of the recording goes beside it. Tasks run in forked processes on this machine (a
@@ -23,11 +23,11 @@ import os
 from pathlib import Path
 import time
 
-from grf_modal.arrow import table
-from grf_modal.batch import analyse_stream
+from grf_modal.offline.arrow import table
+from grf_modal.offline.analysis import analyse_stream
 from grf_modal.errors import GrfModalError
 from grf_modal.io.recording import open_recording
-from grf_modal.rows import ROW_COLUMNS
+from grf_modal.offline.rows import ROW_COLUMNS
 
 SUFFIXES = ('.csv', '.mot', '.sto', '.c3d', '.mcap')
 ROW_GROUP = 2048                 # stances per Parquet row group
@@ -80,7 +80,7 @@ def content_key(path: str) -> str:
 
 
 def _kinds() -> dict[str, str]:
-    """Column -> grf_modal.arrow kind of the stance table."""
+    """Column -> grf_modal.offline.arrow kind of the stance table."""
     kind = {**dict.fromkeys(INTS, 'int64'), **dict.fromkeys(BOOLS, 'bool'),
             **dict.fromkeys((*STRINGS, 'source', 'file_key', 'error'), 'string')}
     return {c: kind.get(c, 'float64') for c in COLUMNS}
@@ -156,7 +156,7 @@ def _warm(paths) -> None:
     ~0.1 s, and its recordings' reader)."""
     import pyarrow as pa
     import pyarrow.parquet as pq
-    from grf_modal.fitting import warm_up
+    from grf_modal.fit.fitting import warm_up
     warm_up()
     pq.write_table(table([], _kinds()), pa.BufferOutputStream())
     kinds = {}

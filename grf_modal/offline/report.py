@@ -11,13 +11,13 @@ import sys
 
 import numpy as np
 
-from grf_modal import interrupt
-from grf_modal.batch import analyse_stream
-from grf_modal.batch import StanceFit
-from grf_modal.fitting import fit_stance
-from grf_modal.gravity import GRAVITY
-from grf_modal.identification import VALUE_NAMES
-from grf_modal.interrupt import DeferredInterrupt
+from grf_modal.offline import interrupt
+from grf_modal.offline.analysis import analyse_stream
+from grf_modal.offline.analysis import StanceFit
+from grf_modal.fit.fitting import fit_stance
+from grf_modal.model.gravity import GRAVITY
+from grf_modal.model.identification import VALUE_NAMES
+from grf_modal.offline.interrupt import DeferredInterrupt
 from grf_modal.io.recording import open_recording
 from grf_modal.io.recording import read_recording
 from grf_modal.io.results import CsvRows
@@ -25,17 +25,17 @@ from grf_modal.io.results import ended_by
 from grf_modal.io.results import JsonRows
 from grf_modal.lpm import fittable
 from grf_modal.lpm.fitting import fit_lpm
-from grf_modal.modal_model import evaluate
-from grf_modal.modal_model import FEATURE_NAMES
-from grf_modal.modal_model import modes
-from grf_modal.modal_model import PARAM_NAMES
-from grf_modal.progress import progress_for
-from grf_modal.rows import ROW_COLUMNS
-from grf_modal.spool import Spool
-from grf_modal.stance import MAD_TO_SD
-from grf_modal.stance import segment
-from grf_modal.stance import SegmenterConfig
-from grf_modal.uncertainty import SE_NAMES
+from grf_modal.model.modal_model import evaluate
+from grf_modal.model.modal_model import FEATURE_NAMES
+from grf_modal.model.modal_model import modes
+from grf_modal.model.modal_model import PARAM_NAMES
+from grf_modal.offline.progress import progress_for
+from grf_modal.offline.rows import ROW_COLUMNS
+from grf_modal.offline.spool import Spool
+from grf_modal.segment.segmenter import MAD_TO_SD
+from grf_modal.segment.segmenter import segment
+from grf_modal.segment.segmenter import SegmenterConfig
+from grf_modal.fit.uncertainty import SE_NAMES
 
 
 OVERLAY_MAX = 200      # stances drawn in overlay.png (evenly spaced when there are more)
@@ -127,8 +127,8 @@ def write_report(path, out_dir, *, workers: int = 0, stance: int = -1,
                  modes: str = 'auto') -> list[Path]:
     """Analyse the recording at path and write stances.csv, stances.json, summary.json and
     fig27.png, overlay.png, parameters.png into out_dir; returns the paths. Rows are written
-    as the stances are fitted, the fitted stances wait in a spool (grf_modal.spool: beyond the
-    first 2048, on disk) for the figures: memory does not grow with the recording. On an error
+    as the stances are fitted, the fitted stances wait in a spool (grf_modal.offline.spool: beyond
+    the first 2048, on disk) for the figures: memory does not grow with the recording. On an error
     or Ctrl-C the tables hold the stances done so far."""
     stream = open_recording(path, **(options or {}))
     out = Path(out_dir)

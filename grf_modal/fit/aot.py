@@ -1,0 +1,65 @@
+"""Build the fit kernels ahead of time: ``python -m grf_modal.fit.aot [--force]`` compiles
+grf_modal.fit.search_kernels's three entry points into grf_modal/fit/_search_aot (an extension
+module for this machine's CPU, as numba's JIT compiles them) and stores the source's SHA-256
+beside it, so that grf_modal.fit.search uses the build only while it matches the source (an
+up-to-date build is kept unless --force). Needs numba and a C compiler at build time only; ~6 s,
+~25 s when numba's own cache is cold."""
+from __future__ import annotations
+
+import sys
+import time
+
+from numba.pycc import CC
+
+from grf_modal.fit import search
+from grf_modal.fit import search_kernels
+
+V, M, B = 'f8[::1]', 'f8[:, ::1]', 'b1'      # C-contiguous float64 vector, matrix; a bool
+
+
+# Each entry point calls the search's own jitted function, so that it is compiled with its
+# options (error_model='numpy'): the results are the JIT's, bit for bit (tested).
+
+def stagewise(t, dt, f, i0, max_nfev):
+    return search_kernels.stagewise(t, dt, f, i0, max_nfev)
+
+
+def free_fit(t, dt, f, i0, max_nfev, probe_nfev):
+    return search_kernels.free_fit(t, dt, f, i0, max_nfev, probe_nfev)
+
+
+def refit(t, dt, f, stage, free_theta, free_params, others, mu, w, with_prior, two_modes,
+          max_nfev, probe_nfev):
+    return search_kernels.refit(t, dt, f, stage, free_theta, free_params, others, mu, w,
+                                with_prior, two_modes, max_nfev, probe_nfev)
+
+
+SIGNATURES = {
+    stagewise: f'Tuple(({V}, i8, {B}))({V}, f8, {V}, i8, i8)',
+    free_fit: f'Tuple(({V}, {B}, i8, {V}, {V}, f8, {M}, {B}, {B}, i8))({V}, f8, {V}, i8, i8, i8)',
+    refit: f'Tuple(({V}, {B}, {V}, f8, {B}, i8))({V}, f8, {V}, {V}, {V}, {V}, {M}, {V}, {V}, '
+           f'{B}, {B}, i8, i8)',
+}
+
+
+def build() -> float:
+    """Compile the extension and write its source hash; the seconds it took."""
+    start = time.perf_counter()
+    cc = CC('_search_aot')
+    cc.output_dir = str(search.HERE)
+    cc.target_cpu = 'host'
+    for fn, signature in SIGNATURES.items():
+        cc.export(fn.__name__, signature)(fn)
+    search.AOT_HASH.unlink(missing_ok=True)        # a half-written build is never used
+    cc.compile()
+    search.AOT_HASH.write_text(search.source_hash() + '\n')
+    return time.perf_counter() - start
+
+
+if __name__ == '__main__':
+    if search.SOURCE == 'aot' and '--force' not in sys.argv:
+        print(f'grf_modal.fit.aot: the ahead-of-time kernels are up to date ({search.HERE})',
+              file=sys.stderr)
+    else:
+        print(f'grf_modal.fit.aot: fit kernels built ahead of time in {build():.1f} s '
+              f'({search.HERE})', file=sys.stderr)

@@ -1,0 +1,2 @@
+"""The modal model (Eq. 126), the modal analysis of LPMs and the two-mass body identified from
+the modes."""

@@ -1,0 +1,1 @@
+"""The offline application: streaming analysis of a recording, batch studies, rows, reports."""

@@ -1,0 +1,1 @@
+"""Stance segmentation of a vertical GRF stream."""

@@ -1,3 +1,0 @@
-"""Term kinds of a basis screen (grf_modal.varpro.screen), numba-free for its callers."""
-
-OSC, EXP, CONST = 0, 1, 2
