@@ -10,5 +10,5 @@ decomposer:
     prior: 'running'  # 'running': a weak prior toward each foot's consensus; 'none': the free fit; one of running, none
     prior_window: 20  # stances of a foot in its running consensus; >= 1
     prior_min_stances: 5  # a foot is fitted free until it has this many stances (<= prior_window); >= 1
-    prior_weight: 0.25  # pull of the prior (one width costs weight x the free fit's sum of squares); > 0
+    prior_budget_pct: 0.1  # the most NRMSE (points) the prior may cost a stance against its free fit; > 0
     modes: 'auto'  # 'auto': with or without the overdamped mode, by BIC; '3': always three; one of auto, 3

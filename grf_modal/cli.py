@@ -84,11 +84,26 @@ def segmenter_config(args):
     return SegmenterConfig(**changes).validate()
 
 
+def _positive(text: str) -> float:
+    """A number > 0 (argparse type)."""
+    value = float(text)
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f'must be > 0, got {text}')
+    return value
+
+
 def _prior_option(p) -> None:
     p.add_argument('--prior', choices=('trial', 'running', 'none'), default='trial',
                    help="repeatable fit: 'trial' refits each stance with a weak prior toward "
                    "its foot's consensus over the trial (default), 'running' as the live "
                    "decomposer does (the last 20 stances of the foot), 'none' the free fit")
+    p.add_argument('--prior-budget', type=_positive, default=0.10, metavar='POINTS',
+                   help="the most NRMSE (points) the prior may cost a stance against its free "
+                   "fit (default 0.10)")
+    p.add_argument('--profile', metavar='JSON', help="a runner profile (--save-profile): "
+                   "every stance fitted with its foot's saved consensus, in one pass")
+    p.add_argument('--save-profile', metavar='JSON', help="with --prior trial: write each "
+                   "foot's consensus as a runner profile")
     p.add_argument('--modes', choices=('auto', '3'), default='auto',
                    help="'auto': each stance with or without the overdamped mode, whichever "
                    "has the lower BIC (default); '3': always three modes")
@@ -201,11 +216,19 @@ def analysis(args, **options):
     """(stream, progress bar, StanceFits) of the recording named on the command line."""
     from grf_modal.offline.analysis import analyse_stream
     from grf_modal.offline.progress import progress_for
+    from grf_modal.fit.profile import load_profile
+    from grf_modal.fit.profile import save_profile
+    if args.save_profile and (args.prior != 'trial' or args.profile):
+        raise GrfModalError('--save-profile needs --prior trial (and no --profile)')
+    profile = load_profile(args.profile, args.prior_budget) if args.profile else None
     stream = open_input(args)
-    bar = progress_for(stream, passes=2 if args.prior == 'trial' else 1)
+    bar = progress_for(stream, passes=2 if args.prior == 'trial' and not profile else 1)
+    on_priors = (lambda priors: save_profile(args.save_profile, priors, args.path)) \
+        if args.save_profile else None
     results = analyse_stream(stream, config=segmenter_config(args),
                              workers=workers(args.workers), prior=args.prior, modes=args.modes,
-                             progress=bar, **options)
+                             prior_budget_pct=args.prior_budget, progress=bar,
+                             profile=profile, on_priors=on_priors, **options)
     return stream, bar, results
 
 
@@ -451,7 +474,8 @@ def cmd_report(args) -> int:
     from grf_modal.offline.report import write_report
     paths = write_report(args.path, args.out, workers=workers(args.workers), stance=args.stance,
                          method=args.method, options=reader_options(args),
-                         config=segmenter_config(args), prior=args.prior, modes=args.modes)
+                         config=segmenter_config(args), prior=args.prior, modes=args.modes,
+                         prior_budget_pct=args.prior_budget)
     for p in paths:
         print(p)
     return 0

@@ -125,3 +125,90 @@ def long_run(t, fz, duration_s: float, *, rate_hz: float = 0.0, seed: int = 0,
         f = tile_f[:m] * (1.0 + gain_sd * rng.standard_normal()) + rng.normal(0, noise_N, m)
         yield (n + np.arange(m)) / rate, f
         n += m
+
+
+def _contacts(t, fz, *, level_N: float = 10.0, min_s: float = 0.05):
+    """(start, stop) sample ranges where fz rises level_N above its flight baseline for at
+    least min_s, those cut by the recording's ends left out."""
+    loaded = np.concatenate([[0], (fz - flight_baseline(t, fz)) > level_N, [0]]).astype(np.int8)
+    edges = np.flatnonzero(np.diff(loaded))
+    rate = 1.0 / float(np.median(np.diff(t)))
+    return [(a, b) for a, b in zip(edges[::2], edges[1::2])
+            if b - a >= min_s * rate and a > 0 and b < fz.size]
+
+
+def _sprint_stream(shapes, rate_hz, flight_s, vibration_N, noise_N, seed):
+    """(t s, fz N): the contact shapes (arrays on the rate_hz grid, zero-based at both ends)
+    one after another with flight_s of flight between them (0.2 s at both ends), white noise
+    of noise_N, belt vibration of vibration_N SD in the flights and a drifting baseline."""
+    lead = int(round(0.2 * rate_hz))
+    gap = int(round(flight_s * rate_hz))
+    parts = [np.zeros(lead)]
+    for f in shapes:
+        parts += [f, np.zeros(gap)]
+    parts.append(np.zeros(lead - gap))
+    clean = np.concatenate(parts)
+    t = np.arange(clean.size) / rate_hz
+    rng = np.random.default_rng(seed)
+    vib = belt_vibration(t, clean < 10.0, vibration_N, seed=seed + 1) if vibration_N else 0.0
+    return t, clean + vib + rng.normal(0.0, noise_N, t.size) + _drift(t)
+
+
+def sprint_from_recording(t, fz, *, rate_hz: float = 2000.0, contact_s=(0.150, 0.110),
+                          peak_bw=(2.5, 4.0), flight_s: float = 0.11,
+                          vibration_N: float = 50.0, noise_N: float = 3.0, seed: int = 0):
+    """A sprint-like trial made from a running recording: each stance, in order, time-scaled to
+    a contact time going linearly from contact_s[0] to contact_s[1] over the trial (a runner
+    who speeds up) and scaled to an active peak going from peak_bw[0] to peak_bw[1] body
+    weights (the body weight: the recording's mean force over whole strides), cubic-
+    interpolated onto a rate_hz grid; flights of flight_s with belt vibration and noise, a
+    drifting baseline. Returns (t s, fz N, clean contact shapes N)."""
+    from scipy.interpolate import CubicSpline
+    base = flight_baseline(t, fz)
+    above = fz - base
+    contacts = _contacts(t, fz)
+    body_weight = float(np.mean(above[contacts[0][0]:contacts[-1][0]]))
+    n = len(contacts)
+    shapes = []
+    for k, (a, b) in enumerate(contacts):
+        share = k / max(1, n - 1)
+        duration = contact_s[0] + share * (contact_s[1] - contact_s[0])
+        peak = (peak_bw[0] + share * (peak_bw[1] - peak_bw[0])) * body_weight
+        seg = np.maximum(above[a - 1:b + 1], 0.0)
+        tau = (t[a - 1:b + 1] - t[a - 1]) / (t[b] - t[a - 1])
+        new = CubicSpline(tau, seg)(np.arange(1, int(duration * rate_hz)) /
+                                    int(duration * rate_hz))
+        new = np.maximum(new, 0.0)
+        shapes.append(new * peak / new.max())
+    t_out, f_out = _sprint_stream(shapes, rate_hz, flight_s, vibration_N, noise_N, seed)
+    return t_out, f_out, shapes
+
+
+def sprint_from_lpm(n_steps: int = 40, *, body_mass_kg: float = 75.0,
+                    rate_hz: float = 2000.0, stiffening=(1.63, 1.95), peak_bw=(2.5, 4.0),
+                    flight_s: float = 0.11, vibration_N: float = 50.0, noise_N: float = 3.0,
+                    seed: int = 0):
+    """A sprint-like trial from Verheul et al.'s optimized two-mass model (Table 5): step k's
+    natural frequencies scaled by a factor going linearly from stiffening[0] to stiffening[1]
+    (contacts ~150 to ~110 ms: a stiffening leg), its touchdown velocities scaled so that the
+    peak goes from peak_bw[0] to peak_bw[1] body weights; flights as sprint_from_recording.
+    Returns (t s, fz N, clean contact shapes N)."""
+    from grf_modal.lpm.catalogue import verheul_table5
+    _, p = verheul_table5('optimized')
+    from grf_modal.lpm.catalogue import verheul
+    weight = body_mass_kg * 9.81
+    shapes = []
+    for k in range(n_steps):
+        share = k / max(1, n_steps - 1)
+        s = stiffening[0] + share * (stiffening[1] - stiffening[0])
+        target = (peak_bw[0] + share * (peak_bw[1] - peak_bw[0])) * weight
+        v = 1.0
+        for _ in range(3):                    # the peak is nearly proportional to v
+            model = verheul(p['p1_m'], p['p2_m'], v * p['v1_mps'], v * p['v2_mps'],
+                            s * p['w1'], s * p['w2'], p['lambda'], p['zeta'],
+                            body_mass=body_mass_kg)
+            _, f = model.stance(rate_hz)
+            v *= target / f.max()
+        shapes.append(f[1:])
+    t_out, f_out = _sprint_stream(shapes, rate_hz, flight_s, vibration_N, noise_N, seed)
+    return t_out, f_out, shapes

@@ -101,3 +101,40 @@ def test_decomposer_counts_malformed_windows_and_fits_the_next_valid_one(tmp_pat
         assert 'stances_fitted=1' in log
     finally:
         g.close()
+
+
+def test_the_readme_lists_every_stance_modes_field_in_order():
+    """The README's message table follows the schema: every MODES_FIELDS label, in order."""
+    import re
+    from grf_modal.fit.uncertainty import SE_NAMES
+    from grf_modal.ros.procs import ROOT
+    row = next(line for line in (ROOT / 'README.md').read_text().splitlines()
+               if line.startswith('| `stance/modes` |'))
+    names = re.findall(r'`([A-Za-z_0-9/*]+)`', row.replace('`se_G1` … `se_a3`', '`se_*`'))
+    names = names[1:]
+    expanded = [x for n in names for x in (SE_NAMES if n == 'se_*' else (n,))]
+    assert tuple(expanded) == MODES_FIELDS
+
+
+def test_a_bag_recorded_with_an_earlier_modes_layout_is_still_read():
+    """bags/sample_treadmill_3s was recorded before modes_used, bic_margin, t0_s, t1_s,
+    offset_N and prior_reason existed: every stance/modes message decodes, the new fields
+    NaN, and the Foxglove bridge's values follow (all three modes, as every fit was then)."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    from grf_modal.io.codec import decode_modes
+    from grf_modal.nodes.foxglove import stance_values
+    from grf_modal.ros.procs import ROOT
+    decoded = []
+    with (ROOT / 'bags' / 'sample_treadmill_3s' / 'sample_treadmill_3s_0.mcap').open('rb') as fh:
+        reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+        for _, channel, _, msg in reader.iter_decoded_messages(topics=['/stance/modes']):
+            dims = [(d.label, d.size, d.stride) for d in msg.layout.dim]
+            assert 'modes_used' not in [d[0] for d in dims]
+            decoded.append(decode_modes(dims, msg.data))
+    assert len(decoded) >= 5
+    models = []
+    for m in decoded:
+        assert set(m) == set(MODES_FIELDS) and np.isnan(m['t0_s']) and np.isfinite(m['G1'])
+        models.append(stance_values(m)['id_model'])
+    assert set(models) <= {'zener', 'kelvin_voigt', ''} and set(models) - {''}

@@ -13,6 +13,9 @@ from grf_modal.offline.analysis import analyse
 from grf_modal.io.codec import MODES_FIELDS
 from grf_modal.io.csv_reader import read_csv
 from grf_modal.io.csv_reader import write_csv
+from grf_modal.model.modal_model import evaluate
+from grf_modal.model.modal_model import ModalParams
+from grf_modal.model.modal_model import nrmse_pct
 from grf_modal.model.modal_model import PARAM_NAMES
 from grf_modal.ros.procs import Graph
 from grf_modal.ros.procs import ROOT
@@ -56,9 +59,8 @@ def run_pipeline(tmp_path, source: list[str], source_node: str, bag: Path, last_
         counts = {t: n for t, n in PIPE_TOPICS.items() if t[1:] in record}
         counts['/force_plate/wrench'] = 2 if 'force_plate/wrench' in record else 1
         wait_graph(g.env, counts)
-        g.wait_for_log('segmenter', f'stance/window: {counts["/stance/window"]} subscriber(s) '
-                       'matched', timeout=20)
-        g.wait_for_log('decomposer', 'stance/modes: 1 subscriber(s) matched', timeout=20)
+        g.wait_for_matched('segmenter', 'stance/window', counts['/stance/window'], timeout=20)
+        g.wait_for_matched('decomposer', 'stance/modes', 1, timeout=20)
         g.start(source_node, *source)
         assert g.wait(source_node, timeout=120) == 0, g.log(source_node)
         g.wait_for_log('decomposer', last_fit, timeout=120)      # fits may queue up
@@ -113,6 +115,28 @@ def test_every_stance_arrives_and_fits_equal_grf_modal_fit(live_bag, trial_2k):
     assert len(msgs['/stance/window']) == 96          # 94 + 2 partial, flagged
 
 
+def test_a_modes_message_alone_evaluates_to_its_fit_on_the_recorded_wrench(live_bag):
+    """Eq. (126) at stamp - t0_s, plus offset_N, from each stance/modes message alone, against
+    the bag's own wrench samples from t0_s to t1_s: its nrmse_pct to 0.01 points."""
+    bag, _ = live_bag
+    msgs = read_bag(bag)
+    stamps = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
+                       for m in msgs['/force_plate/wrench']])
+    fz = np.array([m.wrench.force.z for m in msgs['/force_plate/wrench']])
+    checked = 0
+    for m in msgs['/stance/modes']:
+        field = {d.label: m.data[d.stride] for d in m.layout.dim}
+        if not np.isfinite(field['nrmse_pct']):
+            continue
+        first = np.searchsorted(stamps, field['t0_s'] - 1e-9)
+        last = np.searchsorted(stamps, field['t1_s'] - 1e-9)
+        t, f = stamps[first:last + 1], fz[first:last + 1] - field['offset_N']
+        model = evaluate(ModalParams(*[field[p] for p in PARAM_NAMES]), t - field['t0_s'])
+        assert nrmse_pct(f, model) == pytest.approx(field['nrmse_pct'], abs=0.01)
+        checked += 1
+    assert checked == 94
+
+
 def test_recorded_counts_equal_published_counts(live_bag):
     bag, g = live_bag
     import yaml
@@ -151,8 +175,8 @@ def test_runner_mode_feeds_the_graph_and_a_user_script_prints_modes(tmp_path):
         g.start('decomposer')
         g.start('print_modes', script=ROOT / 'examples' / 'print_modes.py')
         # matched as seen by the publishers themselves (a third party's view is not enough)
-        g.wait_for_log('decomposer', 'stance/modes: 1 subscriber(s) matched', timeout=20)
-        g.wait_for_log('segmenter', 'stance/window: 1 subscriber(s) matched', timeout=20)
+        g.wait_for_matched('decomposer', 'stance/modes', 1, timeout=20)
+        g.wait_for_matched('segmenter', 'stance/window', 1, timeout=20)
         g.start('simulator', 'mode:=runner', 'model:=lpm3_soft', 'n_steps:=8',
                 'step_frequency_hz:=2.0', 'noise_N:=5.0', 'rate:=2.0', 'wait_for_subscribers:=1')
         assert g.wait('simulator', timeout=60) == 0, g.log('simulator')
@@ -227,7 +251,7 @@ def test_simulator_streams_the_identified_lpm_of_each_stance(tmp_path):
         g.start('segmenter')
         wait_graph(g.env, {'/stance/window': 3, '/stance/modes': 2, '/lpm/wrench': 1,
                            '/lpm/comparison': 1, '/force_plate/wrench': 1})
-        g.wait_for_log('segmenter', 'stance/window: 3 subscriber(s) matched', timeout=20)
+        g.wait_for_matched('segmenter', 'stance/window', 3, timeout=20)
         g.start('player', f'file:={ROOT / "test" / "data" / "treadmill_3s.csv"}',
                 'wait_for_subscribers:=1')
         assert g.wait('player', timeout=60) == 0, g.log('player')

@@ -46,3 +46,19 @@ def test_modes_3_forces_the_overdamped_mode():
 
 def test_bic_penalises_each_parameter_by_ln_n():
     assert bic(100.0, 200, 11) - bic(100.0, 200, 9) == pytest.approx(2 * np.log(200))
+
+
+def test_exact_data_at_rounding_error_chooses_the_simpler_model_on_any_cpu():
+    """A noiseless two-mode stance (Wojtusch female 4 m/s, Table 17) and the same stance
+    perturbed by 1e-13 of its peak (a CPU's other last digits): both fits reach rounding
+    error, whose floor n (1e-12 peak)^2 makes BIC choose two modes every time."""
+    t, f, _ = thesis_stance('wojtusch_female_4mps')
+    rng = np.random.default_rng(13)
+    for scale in (0.0, 1e-13, 1e-13, 1e-13):
+        fit = fit_stance(t, f + rng.normal(0, scale * f.max(), f.size))
+        assert fit.modes_used == 2 and fit.bic_margin < 0
+
+
+def test_the_rounding_floor_leaves_real_residuals_alone():
+    assert bic(1e-6, 100, 9, 2000.0) == bic(1e-6, 100, 9)
+    assert bic(0.0, 100, 9, 2000.0) == bic(100 * (1e-12 * 2000.0) ** 2, 100, 9)

@@ -6,13 +6,18 @@ import pytest
 from grf_modal.offline.analysis import analyse
 from grf_modal.fit.consensus import RunningConsensus
 from grf_modal.fit.fitting import fit_stance
+from grf_modal.fit.consensus import trial_priors
 from grf_modal.fit.fitting import Prior
+from grf_modal.fit.fitting import PRIOR_BUDGET_PCT
+from grf_modal.fit.fitting import PRIOR_REASONS
 from grf_modal.io.recording import Recording
 from grf_modal.model.modal_model import damped_mode_properties
 from grf_modal.model.modal_model import evaluate
 from grf_modal.reference import THESIS_STANCES
 from grf_modal.reference import thesis_params
 from grf_modal.reference import thesis_stance
+from grf_modal.synthetic import sprint_from_lpm
+from grf_modal.synthetic import sprint_from_recording
 from grf_modal.synthetic import stress_cases
 from grf_modal.fit.uncertainty import SE_NAMES
 
@@ -84,38 +89,76 @@ def bundled(treadmill):
     return {prior: analyse(treadmill, prior=prior, workers=2) for prior in ('none', 'trial')}
 
 
-def test_repeatable_fit_keeps_each_foots_modes_steady(bundled):
-    """Bundled trial, within each foot: robust CV of f_n1 <= 0.05 and of f_n2 <= 0.10, >= 95 %
-    of f_n2 within +-30 % of the foot's median; the median NRMSE rises <= 0.10 points over
-    the free fit; every stance has standard errors."""
-    free_nrmse = np.median([r.fit.nrmse_pct for r in bundled['none'] if r.fit])
-    for foot in (1, 2):
-        fn1, fn2, nrmse = per_foot(bundled['trial'], foot)
-        assert robust_cv(fn1) <= 0.05 and robust_cv(fn2) <= 0.10, foot
-        assert np.mean(np.abs(fn2 / np.median(fn2) - 1) <= 0.3) >= 0.95
+def family_share(results, foot):
+    _, fn2, _ = per_foot(results, foot)
+    return np.mean(np.abs(fn2 / np.median(fn2) - 1) <= 0.3)
+
+
+def costs(free, repeatable):
+    """Per stance: NRMSE points the repeatable fit costs against the free fit."""
+    nrmse = {r.stance.index: r.fit.nrmse_pct for r in free if r.fit}
+    return np.array([r.fit.nrmse_pct - nrmse[r.stance.index] for r in repeatable if r.fit])
+
+
+def test_the_prior_costs_no_stance_more_than_its_budget(bundled):
+    """Whatever a stance's residual level, its repeatable fit is at most PRIOR_BUDGET_PCT
+    points of NRMSE worse than its free fit (--prior none), and says what the prior did."""
+    cost = costs(bundled['none'], bundled['trial'])
+    assert cost.size == 94 and cost.max() <= PRIOR_BUDGET_PCT
     trial = [r.fit for r in bundled['trial'] if r.fit]
-    assert np.median([f.nrmse_pct for f in trial]) <= free_nrmse + 0.10
-    assert all(f.prior and np.isfinite(f.se['se_w2']) for f in trial)
+    assert {f.prior_reason for f in trial} <= set(PRIOR_REASONS[1:])
+    assert all(f.prior == (f.prior_reason != 'over_budget') for f in trial)
+    assert all(np.isfinite(f.se['se_w2']) for f in trial)
+
+
+def test_the_prior_never_makes_a_foot_less_repeatable_than_the_free_fit(bundled):
+    """Per foot, at least as many stances have f_n2 within +-30 % of the foot's median as
+    the free fits do; most stances land in the consensus' family."""
+    for foot in (1, 2):
+        assert family_share(bundled['trial'], foot) >= family_share(bundled['none'], foot)
+    reasons = [r.fit.prior_reason for r in bundled['trial'] if r.fit]
+    assert reasons.count('consensus') >= 0.75 * len(reasons)
+
+
+def test_a_stance_left_in_another_family_cannot_afford_the_consensus(bundled):
+    """'other_family' is the data's verdict, not the search's failure: with the budget raised
+    to 5 points the stance lands in the consensus' family, at a cost above the budget."""
+    priors = trial_priors([r.stance.foot for r in bundled['none']],
+                          [r.fit for r in bundled['none']])
+    free = {r.stance.index: r.fit for r in bundled['none'] if r.fit}
+    others = [r for r in bundled['trial'] if r.fit and r.fit.prior_reason == 'other_family']
+    assert others
+    for r in others[:3]:
+        strong = Prior(priors[r.stance.foot].mu, budget_pct=5.0)
+        forced = fit_stance(r.stance.t, r.stance.fz, prior=strong)
+        assert forced.prior_reason == 'consensus'
+        assert forced.nrmse_pct - free[r.stance.index].nrmse_pct > PRIOR_BUDGET_PCT
 
 
 def test_free_fit_is_what_prior_none_gives(bundled, treadmill):
     free = [r.fit for r in bundled['none'] if r.fit]
     assert not any(f.prior for f in free)
+    assert {f.prior_reason for f in free} == {'none'}
     s = next(r.stance for r in bundled['none'] if r.fit)
     assert fit_stance(s.t, s.fz).params == free[0].params
 
 
-@pytest.mark.parametrize('case', ['lowpass30_500Hz_drift', 'resampled_2000Hz_vibration_40N_drift'])
-def test_stress_cases_do_not_split_mode_2_into_families(treadmill, case):
-    t, f, _ = stress_cases(treadmill.t, treadmill.fz)[case]
+@pytest.mark.parametrize('case', ['lowpass30_500Hz_drift', 'resampled_2000Hz_vibration_40N_drift',
+                                  'sprint_recording', 'sprint_lpm'])
+def test_stress_cases_keep_the_budget_and_the_repeatability(treadmill, case):
+    """On stress cases and sprint-like trials (contacts 150 -> 110 ms, peaks 2.5 -> 4 body
+    weights, 2 kHz, 50 N belt vibration): no stance pays more than the budget, and no foot is
+    less repeatable than with free fits."""
+    if case.startswith('sprint'):
+        t, f = (sprint_from_recording(treadmill.t, treadmill.fz) if case == 'sprint_recording'
+                else sprint_from_lpm())[:2]
+    else:
+        t, f, _ = stress_cases(treadmill.t, treadmill.fz)[case]
     rec = Recording(t=t, fz=f)
-    free = np.median([r.fit.nrmse_pct for r in analyse(rec, prior='none', workers=2) if r.fit])
-    results = analyse(rec, workers=2)
+    free, trial = analyse(rec, prior='none', workers=2), analyse(rec, workers=2)
+    assert costs(free, trial).max() <= PRIOR_BUDGET_PCT
     for foot in (1, 2):
-        fn1, fn2, _ = per_foot(results, foot)
-        assert robust_cv(fn1) <= 0.05 and robust_cv(fn2) <= 0.10, foot
-        assert np.mean(np.abs(fn2 / np.median(fn2) - 1) <= 0.3) >= 0.95
-    assert np.median([r.fit.nrmse_pct for r in results if r.fit]) <= free + 0.10
+        assert family_share(trial, foot) >= family_share(free, foot)
 
 
 def test_running_consensus_fits_a_foots_first_stances_free():

@@ -20,6 +20,7 @@ import numpy as np
 from grf_modal.fit.fitting import fit_stance
 from grf_modal.fit.fitting import FitResult
 from grf_modal.fit.fitting import Prior
+from grf_modal.fit.fitting import PRIOR_BUDGET_PCT
 from grf_modal.fit.fitting import THETA_NAMES
 
 PRIOR_MODES = ('trial', 'running', 'none')
@@ -37,31 +38,32 @@ class TrialConsensus:
             self._theta.setdefault(foot, []).append(
                 [getattr(fit.free, n) for n in THETA_NAMES])
 
-    def priors(self, weight: float = Prior.weight) -> dict[int, Prior]:
+    def priors(self, budget_pct: float = PRIOR_BUDGET_PCT) -> dict[int, Prior]:
         """foot -> Prior from the fitted stances of that foot (feet without a fit get none)."""
-        return {foot: Prior.from_theta(np.array(rows), weight)
+        return {foot: Prior.from_theta(np.array(rows), budget_pct)
                 for foot, rows in sorted(self._theta.items())}
 
 
 def trial_priors(feet: list[int], fits: list[FitResult | None], *,
-                 weight: float = Prior.weight) -> dict[int, Prior]:
+                 budget_pct: float = PRIOR_BUDGET_PCT) -> dict[int, Prior]:
     """foot -> Prior from the fitted stances of that foot (feet without a fit get none)."""
     trial = TrialConsensus()
     for foot, fit in zip(feet, fits):
         trial.add(foot, fit)
-    return trial.priors(weight)
+    return trial.priors(budget_pct)
 
 
 class RunningConsensus:
     """Per-foot consensus of the last `window` fits (foot 0, unknown, has none)."""
 
-    def __init__(self, window: int = 20, min_stances: int = 5, weight: float = Prior.weight):
-        self.window, self.min_stances, self.weight = window, min_stances, weight
+    def __init__(self, window: int = 20, min_stances: int = 5,
+                 budget_pct: float = PRIOR_BUDGET_PCT):
+        self.window, self.min_stances, self.budget_pct = window, min_stances, budget_pct
         self._fits: dict[int, deque] = {}
 
-    def reconfigure(self, window: int, min_stances: int, weight: float) -> None:
+    def reconfigure(self, window: int, min_stances: int, budget_pct: float) -> None:
         """New settings; the most recent fits are kept."""
-        self.window, self.min_stances, self.weight = window, min_stances, weight
+        self.window, self.min_stances, self.budget_pct = window, min_stances, budget_pct
         self._fits = {f: deque(q, maxlen=window) for f, q in self._fits.items()}
 
     def prior(self, foot: int) -> Prior | None:
@@ -69,7 +71,7 @@ class RunningConsensus:
         fits = self._fits.get(foot, ())
         if foot == 0 or len(fits) < self.min_stances:
             return None
-        return Prior.from_params(list(fits), self.weight)
+        return Prior.from_params(list(fits), self.budget_pct)
 
     def add(self, foot: int, fit: FitResult) -> None:
         if foot and fit.ok:

@@ -57,31 +57,49 @@ MIN_SAMPLES = 20
 # them 4x over; the cost of every evaluation halves at 2 kHz. NRMSE is on all the samples.
 FIT_RATE_HZ = 1000.0
 THETA_NAMES = ('a1', 'w1', 'a2', 'w2', 'a3')     # the joint fit's nonlinear parameters
+RSS_FLOOR_REL = 1e-12    # rounding error of an evaluation of Eq. (126), relative to the peak
+
+
+PRIOR_BUDGET_PCT = 0.10
+FAMILY_REL = 0.3      # a fit is of a consensus' family if its f_n2 lies within 30 % of it
+# What a fit with a prior did (the code on stance/modes is the index): none asked; the prior's
+# fit kept, in the consensus' family; the prior's fit kept, in another family (the consensus'
+# family costs the stance more than the budget); the free fit kept (the prior's fit, through
+# the choice of modes, cost more than the budget).
+PRIOR_REASONS = ('none', 'consensus', 'other_family', 'over_budget')
 
 
 @dataclass(frozen=True)
 class Prior:
-    """A weak Gaussian prior on the joint fit's nonlinear parameters (a1, w1, a2, w2, a3),
-    centred on a consensus (per-foot medians of earlier fits), entered as augmented residuals
-    w (theta - mu) of the variable-projection least squares.
+    """A Gaussian prior on the joint fit's angular frequencies w1 and w2 (rad/s: they set the
+    decomposition's family), centred on a consensus (per-foot medians of earlier fits),
+    entered as augmented residuals w (theta - mu) of the variable-projection least squares;
+    the decay rates are left to the data.
 
-    Widths: 15 % of the consensus for w1 and w2, 20/s for a1 and a2, max(30 %, 20/s) for a3.
-    Weight: a deviation of one width costs `weight` times the free fit's own sum of squares
-    (n rmse_free^2 weight), so the prior pulls as hard on a clean low-passed stance as on a
-    raw one: it decides only between decompositions the data cannot tell apart.
+    Widths: 15 % of the consensus. Weight, from the stance's residual level and the budget:
+    with the free fit's rmse r over n samples and the peak P, the budget b (NRMSE points)
+    allows the sum of squares to grow by D = n ((r + b P / 100)^2 - r^2) (r of the free fit
+    with its choice of modes, the growth from the free three-mode fit). A deviation of one
+    width costs D, and the free fit's whole deviation d (in widths) costs at most D (the weight
+    is D / max(d^2, 1)). The free fit is a start of the prior's search, so the prior's optimum
+    has a sum of squares at most D above the free one: its NRMSE at most b points above, on a
+    clean stance as on a 5 % sprint stance. It decides only between decompositions the data
+    cannot tell apart by more than the budget.
     """
 
     mu: NDArray[np.float64]
-    weight: float = 0.25
+    budget_pct: float = PRIOR_BUDGET_PCT
 
     @classmethod
-    def from_params(cls, params: list[ModalParams], weight: float = 0.25) -> Prior:
+    def from_params(cls, params: list[ModalParams],
+                    budget_pct: float = PRIOR_BUDGET_PCT) -> Prior:
         """The consensus of params (see from_theta)."""
         return cls.from_theta(np.array([[getattr(p, n) for n in THETA_NAMES] for p in params]),
-                              weight)
+                              budget_pct)
 
     @classmethod
-    def from_theta(cls, theta: NDArray[np.float64], weight: float = 0.25) -> Prior:
+    def from_theta(cls, theta: NDArray[np.float64],
+                   budget_pct: float = PRIOR_BUDGET_PCT) -> Prior:
         """The consensus of fits' nonlinear parameters (rows a1, w1, a2, w2, a3): their median
         over the largest family, the fits whose mode-2 natural frequency lies within 30 % of
         the value that has the most others within 30 % (free fits of one foot can split into
@@ -89,15 +107,24 @@ class Prior:
         neither). O(n log n): a day of stances has its consensus in bounded memory."""
         theta = np.asarray(theta, dtype=float).reshape(-1, len(THETA_NAMES))
         fn2 = np.hypot(theta[:, 2], theta[:, 3])
-        best = int(np.argmax(_within_counts(fn2, 0.3)))
-        family = np.abs(fn2 / fn2[best] - 1.0) <= 0.3
-        return cls(np.median(theta[family], axis=0), weight)
+        best = int(np.argmax(_within_counts(fn2, FAMILY_REL)))
+        family = np.abs(fn2 / fn2[best] - 1.0) <= FAMILY_REL
+        return cls(np.median(theta[family], axis=0), budget_pct)
 
-    def weights(self, rss_free: float) -> NDArray[np.float64]:
-        """w of the prior residuals w (theta - mu), given the free fit's sum of squares."""
-        mu = self.mu
-        width = np.array([20.0, 0.15 * mu[1], 20.0, 0.15 * mu[3], max(0.3 * abs(mu[4]), 20.0)])
-        return np.sqrt(self.weight * rss_free) / width
+    def weights(self, rss_free: float, theta_free: NDArray[np.float64], n: int,
+                peak_N: float, rss_ref: float) -> NDArray[np.float64]:
+        """w of the prior residuals w (theta - mu) of (a1, w1, a2, w2, a3) for a stance whose
+        free three-mode fit has the sum of squares rss_free (N^2) over n samples at
+        theta_free, its free fit (the choice of modes made) rss_ref >= rss_free, its peak
+        force peak_N (N); zero for the decay rates."""
+        rmse = np.sqrt(rss_ref / n)
+        allowed = n * (rmse + self.budget_pct * peak_N / 100.0) ** 2 - rss_free
+        width = np.zeros(5)
+        width[[1, 3]] = 0.15 * np.abs(self.mu[[1, 3]])
+        w = np.zeros(5)
+        w[[1, 3]] = 1.0 / width[[1, 3]]
+        d2 = float(np.sum((w * (theta_free - self.mu)) ** 2))
+        return np.sqrt(max(allowed, 0.0) / max(d2, 1.0)) * w
 
 
 def _within_counts(x: NDArray[np.float64], rel: float) -> NDArray[np.int64]:
@@ -152,6 +179,7 @@ class FitResult:
     se: dict = field(default_factory=dict, repr=False)   # se_<name>, grf_modal.fit.uncertainty
     ambiguous: bool = False       # a materially different decomposition fits within 0.05 pts
     prior: bool = False           # fitted with a consensus prior
+    prior_reason: str = 'none'    # PRIOR_REASONS: what the prior did
     free: ModalParams | None = field(default=None, repr=False)   # the fit without the prior
     modes_used: int = 3           # 2: no overdamped mode (G3 = a3 = 0), chosen by BIC
     bic_margin: float = float('nan')   # BIC(2 modes) - BIC(3 modes); > 0 favours 3
@@ -225,10 +253,12 @@ def _free(tf, dt, fs, i0, max_nfev) -> FreeFit:
                    int(nfev))
 
 
-def _refit(tf, dt, fs, free: FreeFit, prior: Prior | None, two_modes: bool, max_nfev):
+def _refit(tf, dt, fs, free: FreeFit, prior: Prior | None, two_modes: bool, max_nfev,
+           peak_N: float, rss_ref: float):
     """grf_modal.fit.search_kernels.refit: (three-mode params, converged, two-mode params or
     None, their residual sum of squares, converged, evaluations)."""
-    mu, w = (prior.mu, prior.weights(free.rss)) if prior else (np.zeros(5), np.zeros(5))
+    mu, w = (prior.mu, prior.weights(free.rss, free.theta, fs.size, peak_N, rss_ref)) \
+        if prior else (np.zeros(5), np.zeros(5))
     three, ok3, two, rss2, ok2, nfev = search.refit(
         tf, dt, fs, free.stage.as_array(), free.theta, free.free.as_array(), free.others,
         np.ascontiguousarray(mu, dtype=float), w, prior is not None, two_modes, max_nfev,
@@ -237,9 +267,54 @@ def _refit(tf, dt, fs, free: FreeFit, prior: Prior | None, two_modes: bool, max_
             float(rss2), bool(ok2), int(nfev))
 
 
-def bic(rss: float, n: int, k: int) -> float:
+def _choose(tf, dt, ts, fs, free: FreeFit, prior: Prior | None, auto: bool, max_nfev,
+            peak_N: float, rss_ref: float):
+    """(params, converged, modes used, BIC margin, evaluations): the stance refitted with the
+    prior (the free fit kept without one), then with or without the overdamped mode (auto;
+    with a prior, two modes only in the three-mode fit's family: dropping a mode must not
+    change the decomposition)."""
+    three, ok3, two, rss2, ok2, nfev = _refit(tf, dt, fs, free, prior, auto, max_nfev, peak_N,
+                                              rss_ref)
+    params, ok = (three, ok3) if prior is not None else (free.free, free.ok)
+    if not auto:
+        return params, ok, 3, float('nan'), nfev
+    rss3 = free.rss if prior is None else float(np.sum((fs - evaluate(params, ts)) ** 2))
+    margin = bic(rss2, fs.size, 9, peak_N) - bic(rss3, fs.size, 11, peak_N)
+    if margin <= 0 and (prior is None or _same_family(two, params)):
+        return two, ok2, 2, margin, nfev
+    return params, ok, 3, margin, nfev
+
+
+def _same_family(p: ModalParams, q: ModalParams) -> bool:
+    """True when mode 2's natural frequencies (rad/s) of p and q lie within FAMILY_REL."""
+    return abs(np.hypot(p.a2, p.w2) / np.hypot(q.a2, q.w2) - 1.0) <= FAMILY_REL
+
+
+def _within_budget(t, f, ts, fs, free: FreeFit, prior: Prior | None, auto: bool, choose):
+    """choose(prior)'s (params, converged, modes used, BIC margin, evaluations) and the prior's
+    reason (PRIOR_REASONS): the fit with the prior while it costs at most prior.budget_pct
+    points of NRMSE (on all the samples t, f) against the free fit as fit_stance gives it
+    without a prior (the same choice of modes), else that free fit. choose(prior, rss_ref):
+    see _choose; ts, fs are the fit's samples."""
+    free_fit = choose(None, 0.0) if auto else (free.free, free.ok, 3, float('nan'), 0)
+    if prior is None:
+        return *free_fit, 'none'
+    fitted = choose(prior, float(np.sum((fs - evaluate(free_fit[0], ts)) ** 2)))
+    p = fitted[0]
+    kept = 'consensus' if abs(np.hypot(p.a2, p.w2) / np.hypot(prior.mu[2], prior.mu[3]) - 1.0) \
+        <= FAMILY_REL else 'other_family'
+    nfev = fitted[4] + free_fit[4]
+    if nrmse_pct(f, evaluate(p, t)) - nrmse_pct(f, evaluate(free_fit[0], t)) <= prior.budget_pct:
+        return *fitted[:4], nfev, kept
+    return *free_fit[:4], nfev, 'over_budget'
+
+
+def bic(rss: float, n: int, k: int, peak_N: float = 0.0) -> float:
     """Bayesian information criterion of a least-squares fit with k parameters (Gaussian
-    residuals): n ln(RSS / n) + k ln n."""
+    residuals): n ln(RSS / n) + k ln n, RSS floored at what rounding leaves of an exact fit,
+    n (1e-12 peak_N)^2 (two fits at rounding error then choose the one with fewer
+    parameters, whatever the CPU's last digits)."""
+    rss = max(rss, n * (RSS_FLOOR_REL * peak_N) ** 2)
     return n * np.log(rss / n) + k * np.log(n)
 
 
@@ -318,7 +393,7 @@ def fit_stance(t: NDArray[np.float64], f: NDArray[np.float64], *, method: str = 
     try:
         tf, dt = _uniform(ts)
         ambiguous, used, margin, free_params = False, 3, float('nan'), None
-        model = None                        # evaluate(params, t), where already made
+        reason = 'none'
         if method == 'stagewise':
             i0 = active_region_start(ts, fs)
             stage, nfev, ok = search.stagewise(tf, dt, fs, i0, max_nfev)
@@ -329,25 +404,16 @@ def fit_stance(t: NDArray[np.float64], f: NDArray[np.float64], *, method: str = 
             i0, stage, free_params, ambiguous = free.active_start, free.stage, free.free, \
                 free.ambiguous
             params, ok, nfev = free.free, free.ok, free.stage_nfev + free.nfev
-            auto = modes == 'auto'
-            if not free_only and (prior is not None or auto):
-                three, ok3, two, rss2, ok2, n = _refit(tf, dt, fs, free, prior, auto, max_nfev)
+            if not free_only and (prior is not None or modes == 'auto'):
+                fitted = _within_budget(t, f, ts, fs, free, prior, modes == 'auto',
+                                        lambda p, ref: _choose(tf, dt, ts, fs, free, p,
+                                                               modes == 'auto', max_nfev,
+                                                               float(f.max()), ref))
+                params, ok, used, margin, n, reason = fitted
                 nfev += n
-                if prior is not None:
-                    params, ok = three, ok3
-                if auto:
-                    if prior is None:
-                        rss3 = free.rss
-                    else:
-                        model = evaluate(params, ts)
-                        rss3 = float(np.sum((fs - model) ** 2))
-                    margin = bic(rss2, fs.size, 9) - bic(rss3, fs.size, 11)
-                    if margin <= 0:
-                        params, ok, used, model = two, ok2, 2, None
     except (np.linalg.LinAlgError, ValueError, FloatingPointError) as exc:
         return failed(STATUS_ERROR, f'{type(exc).__name__}: {exc}')
-    if model is None or ts is not t:
-        model = evaluate(params, t)
+    model = evaluate(params, t)
     if not np.isfinite(model).all():
         return failed(STATUS_ERROR, 'the fitted model is not finite')
     rmse = float(np.sqrt(np.mean((f - model) ** 2)))
@@ -359,6 +425,6 @@ def fit_stance(t: NDArray[np.float64], f: NDArray[np.float64], *, method: str = 
                      active_start_s=float(ts[i0]), stagewise=stage,
                      se=se,
                      ambiguous=ambiguous,
-                     prior=prior is not None and method == 'joint' and not free_only,
+                     prior=reason in ('consensus', 'other_family'), prior_reason=reason,
                      free=free_params or params, modes_used=used, bic_margin=float(margin),
                      free_fit=free if free_only else None)

@@ -2,13 +2,17 @@
 
 A layout is a list of (label, size) pairs; the message's layout.dim[i] has label = field name,
 size = number of values, stride = offset of the field in data (so a reader needs no table).
-Stamps are float seconds; see the README for every layout.
+Decoding goes by label: a field a layout lacks (a message of an earlier version) reads NaN
+unless it is required, a field it adds is ignored (``unknown_labels`` names them), so bags
+recorded before an upgrade stay readable. Stamps are float seconds; see the README for every
+layout.
 """
 from __future__ import annotations
 
 import numpy as np
 
 from grf_modal.errors import CodecError
+from grf_modal.fit.fitting import PRIOR_REASONS
 from grf_modal.fit.status import STATUSES
 from grf_modal.model.modal_model import FEATURE_NAMES
 from grf_modal.model.modal_model import PARAM_NAMES
@@ -20,7 +24,9 @@ WINDOW_HEAD = ('stream', 'index', 'touchdown_s', 'liftoff_s', 'rate_hz', 'offset
 WINDOW_ARRAYS = ('t_s', 'fz_N')
 MODES_FIELDS = ('index', 'touchdown_s', 'liftoff_s', *PARAM_NAMES, 'nrmse_pct', 'rmse_N',
                 'fit_ms', 'status', 'iterations', 'flags', 'foot', *FEATURE_NAMES, *SE_NAMES,
-                'ambiguous', 'prior', 'modes_used', 'bic_margin')
+                'ambiguous', 'prior', 'modes_used', 'bic_margin', 't0_s', 't1_s', 'offset_N',
+                'prior_reason')
+MODES_REQUIRED = ('index', 'touchdown_s', 'liftoff_s', *PARAM_NAMES, 'nrmse_pct', 'status')
 COMPARISON_FIELDS = ('index', 'touchdown_s', 'lpm_nrmse_pct', 'modal_nrmse_pct')
 
 
@@ -34,14 +40,31 @@ def encode(fields: dict) -> tuple[list[tuple[str, int, int]], list[float]]:
     return dims, data
 
 
-def decode(dims, data, expected: tuple[str, ...]) -> dict:
-    """label -> value (float, or ndarray for sized fields) checked against expected labels."""
+def unknown_labels(dims, expected: tuple[str, ...]) -> list[str]:
+    """The labels of a layout that expected does not name (a later version's fields)."""
+    known = set(expected)
+    return [d[0] for d in dims if d[0] not in known]
+
+
+def decode(dims, data, expected: tuple[str, ...], required: tuple[str, ...] | None = None
+           ) -> dict:
+    """label -> value (float, or ndarray for sized fields) of every expected label, by label: a
+    label the layout lacks reads NaN, one it adds is ignored. CodecError for a duplicate
+    label, a field outside the data or a missing required label (default: every expected
+    one)."""
     labels = [d[0] for d in dims]
-    if tuple(labels) != tuple(expected):
-        raise CodecError(f'layout labels {labels} do not match {list(expected)}')
+    if len(set(labels)) != len(labels):
+        raise CodecError(f'layout labels {labels} repeat a label')
+    missing = [x for x in (expected if required is None else required) if x not in labels]
+    if missing:
+        raise CodecError(f'layout labels {labels} do not match {list(expected)}: missing '
+                         f'{missing}')
     data = np.asarray(data, dtype=float)
-    out = {}
+    out = dict.fromkeys(expected, float('nan'))
+    wanted = set(expected)
     for label, size, offset in dims:
+        if label not in wanted:
+            continue
         if offset < 0 or offset + size > data.size:
             raise CodecError(f'field {label!r} [{offset}:{offset + size}] is outside the '
                              f'data of length {data.size}')
@@ -84,6 +107,12 @@ def status_name(code: float) -> str:
     return STATUSES[i] if 0 <= i < len(STATUSES) else f'unknown({i})'
 
 
+def decode_modes(dims, data) -> dict:
+    """label -> value of a stance/modes message (every MODES_FIELDS label; NaN where an earlier
+    version's layout lacks it); CodecError if it is malformed."""
+    return decode(dims, data, MODES_FIELDS, MODES_REQUIRED)
+
+
 def modes_fields(row: dict, flags: int, fit) -> dict:
     """stance/modes fields from a stance's row (grf_modal.offline.rows.fit_row: NaN parameters and
     features when the fit failed), its flags and its FitResult (rmse, iterations)."""
@@ -94,5 +123,7 @@ def modes_fields(row: dict, flags: int, fit) -> dict:
     out.update({name: row.get(name, float('nan')) for name in FEATURE_NAMES})
     out.update({name: row[name] for name in SE_NAMES})
     out.update({'ambiguous': float(row['ambiguous']), 'prior': float(row['prior']),
-                'modes_used': float(row['modes_used']), 'bic_margin': row['bic_margin']})
+                'modes_used': float(row['modes_used']), 'bic_margin': row['bic_margin'],
+                't0_s': row['t0_s'], 't1_s': row['t1_s'], 'offset_N': row['offset_N'],
+                'prior_reason': float(PRIOR_REASONS.index(row['prior_reason']))})
     return out

@@ -21,7 +21,7 @@ from grf_modal.errors import CodecError
 from grf_modal.errors import ConfigError
 from grf_modal.fit.fitting import METHODS
 from grf_modal.fit.fitting import MODES
-from grf_modal.fit.fitting import Prior
+from grf_modal.fit.fitting import PRIOR_BUDGET_PCT
 from grf_modal.fit.fitting import warm_up
 from grf_modal.io.codec import decode_window
 from grf_modal.io.codec import encode
@@ -60,8 +60,8 @@ class DecomposerConfig:
     prior_window: int = param(20, 'stances of a foot in its running consensus', min=1)
     prior_min_stances: int = param(5, 'a foot is fitted free until it has this many stances '
                                    '(<= prior_window)', min=1)
-    prior_weight: float = param(Prior.weight, "pull of the prior (one width costs weight x "
-                                "the free fit's sum of squares)", gt=0)
+    prior_budget_pct: float = param(PRIOR_BUDGET_PCT, "the most NRMSE (points) the prior may "
+                                    "cost a stance against its free fit", gt=0)
     modes: str = param('auto', "'auto': with or without the overdamped mode, by BIC; '3': "
                        'always three', choices=MODES)
 
@@ -86,7 +86,7 @@ class Decomposer(GrfNode):
         except OSError as exc:
             raise ConfigError(f'ledger: {exc}') from None
         self.consensus = RunningConsensus(cfg.prior_window, cfg.prior_min_stances,
-                                          cfg.prior_weight)
+                                          cfg.prior_budget_pct)
         self.modes_pub = self.matched_publisher(Float64MultiArray, 'stance/modes', stance_qos())
         self.model_pub = self.matched_publisher(WrenchStamped, 'model/wrench', stream_qos(1000))
         self.windows = StanceSubscription(self, Float64MultiArray, 'stance/window',
@@ -98,7 +98,7 @@ class Decomposer(GrfNode):
 
     def on_config(self, config):
         self.consensus.reconfigure(config.prior_window, config.prior_min_stances,
-                                   config.prior_weight)
+                                   config.prior_budget_pct)
 
     def _on_window(self, msg):
         self.diagnostics.count('windows_in')

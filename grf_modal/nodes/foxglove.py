@@ -21,8 +21,9 @@ from grf_modal.errors import ConfigError
 from grf_modal.errors import GrfModalError
 from grf_modal.model.identification import identified_row
 from grf_modal.io.bag_writer import ros2msg_schema
-from grf_modal.io.codec import decode
+from grf_modal.io.codec import decode_modes
 from grf_modal.io.codec import MODES_FIELDS
+from grf_modal.io.codec import unknown_labels
 from grf_modal.io.codec import status_name
 from grf_modal.io.results import finite
 from grf_modal.model.modal_model import ModalParams
@@ -45,7 +46,9 @@ PIPELINE = {'/force_plate/wrench': WRENCH, '/model/wrench': WRENCH, '/lpm/wrench
             '/stance/window': ARRAY, '/stance/modes': ARRAY, '/lpm/comparison': ARRAY,
             '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray'}
 VALUES_TOPIC = '/stance/values'
-VALUE_NAMES = ('index', 'foot', 'touchdown_s', 'liftoff_s', 'nrmse_pct', 'modes_used',
+VALUE_NAMES = ('index', 'foot', 'touchdown_s', 'liftoff_s', 't0_s', 't1_s', 'offset_N',
+               'nrmse_pct',
+               'modes_used',
                'impact_peak_N', 'active_peak_N', 'loading_rate_N_per_s', 'fn1_hz', 'zeta1',
                'fn2_hz', 'zeta2', 'bic_margin', 'fit_ms', *SE_NAMES)
 
@@ -74,9 +77,11 @@ def stance_values(m: dict) -> dict:
     out['status'] = status_name(m['status'])
     params = ModalParams.from_array([m[k] for k in PARAM_NAMES]) if math.isfinite(m['G1']) \
         else None
-    out.update(identified_row(params, int(m['modes_used'])))
+    # a message recorded before mode selection existed has no modes_used: all three
+    modes = int(m['modes_used']) if math.isfinite(m['modes_used']) else 3
+    out.update(identified_row(params, modes))
     for k in ('index', 'foot', 'modes_used'):
-        out[k] = int(out[k])
+        out[k] = int(out[k]) if math.isfinite(out[k]) else out[k]
     return finite(out)
 
 
@@ -146,10 +151,13 @@ class Foxglove(GrfNode):
         from rclpy.serialization import deserialize_message
         msg = deserialize_message(data, Float64MultiArray)
         try:
-            m = decode(array_dims(msg), msg.data, MODES_FIELDS)
+            dims = array_dims(msg)
+            m = decode_modes(dims, msg.data)
         except CodecError as exc:
             self.diagnostics.reject('malformed_modes', str(exc))
             return
+        if unknown_labels(dims, MODES_FIELDS):
+            self.diagnostics.count('modes_with_unknown_fields')
         self.values.log(stance_values(m), log_time=now)
 
     def close(self):

@@ -23,10 +23,11 @@ from grf_modal.errors import ConfigError
 from grf_modal.model.identification import identify
 from grf_modal.model.identification import NotIdentifiable
 from grf_modal.io.codec import COMPARISON_FIELDS
-from grf_modal.io.codec import decode
 from grf_modal.io.codec import decode_window
 from grf_modal.io.codec import encode
+from grf_modal.io.codec import decode_modes
 from grf_modal.io.codec import MODES_FIELDS
+from grf_modal.io.codec import unknown_labels
 from grf_modal.io.wrench_cdr import pack
 from grf_modal.lpm import fittable
 from grf_modal.lpm import get_model
@@ -182,10 +183,13 @@ class Simulator(GrfNode):
 
     def _on_modes(self, msg):
         try:
-            m = decode(array_dims(msg), msg.data, MODES_FIELDS)
+            dims = array_dims(msg)
+            m = decode_modes(dims, msg.data)
         except CodecError as exc:
             self.diagnostics.reject('malformed_modes', str(exc))
             return
+        if unknown_labels(dims, MODES_FIELDS):
+            self.diagnostics.count('modes_with_unknown_fields')
         self._trim()
         index = int(m['index'])
         self.modal[index] = m['nrmse_pct']

@@ -21,7 +21,7 @@ from grf_modal.fit.consensus import RunningConsensus
 from grf_modal.fit.consensus import TrialConsensus
 from grf_modal.fit.fitting import fit_stance
 from grf_modal.fit.fitting import FitResult
-from grf_modal.fit.fitting import Prior
+from grf_modal.fit.fitting import PRIOR_BUDGET_PCT
 from grf_modal.fit.fitting import warm_up
 from grf_modal.io.recording import Block
 from grf_modal.io.recording import Recording
@@ -121,15 +121,19 @@ def _pool(workers: int):
 
 def analyse_stream(blocks, *, config: SegmenterConfig | None = None, method: str = 'joint',
                    workers: int = 1, progress=None, prior: str = 'trial',
-                   prior_weight: float = Prior.weight, modes: str = 'auto',
-                   segmenter: StanceSegmenter | None = None) -> Iterator[StanceFit]:
+                   prior_budget_pct: float = PRIOR_BUDGET_PCT, modes: str = 'auto',
+                   segmenter: StanceSegmenter | None = None, profile: dict | None = None,
+                   on_priors=None) -> Iterator[StanceFit]:
     """StanceFits of a stream of Blocks, in stance order, as they are fitted: memory does not
     grow with the recording. Partial stances come unfitted.
 
     prior: 'trial' (default) free fits, then each stance again with a prior toward its foot's
     consensus (the stances wait in a spool in between: beyond the first 2048, on disk);
     'running' the live decomposer's running consensus (the same fits it gives); 'none' the
-    free fit. modes: 'auto' (with or without the overdamped mode, by BIC) or '3'. workers > 1
+    free fit; profile (foot -> Prior, grf_modal.fit.profile) one pass with those priors instead
+    (prior is then not used). on_priors(foot -> Prior) is called with the trial's consensus
+    once the first pass is done. modes: 'auto' (with or without the overdamped mode, by BIC)
+    or '3'. workers > 1
     fits in that many processes (0: one per core), with results identical to one.
     progress(found, fitted, total) is called as fits end; total is the number of fits to make
     once known, else None.
@@ -169,7 +173,7 @@ def analyse_stream(blocks, *, config: SegmenterConfig | None = None, method: str
 
     priors: dict = {}
     if prior == 'running':
-        consensus = RunningConsensus(weight=prior_weight)
+        consensus = RunningConsensus(budget_pct=prior_budget_pct)
         for s in found(stances):
             fit = consensus.fit(s.t, s.fz, s.foot, method=method, modes=modes) \
                 if s.complete else None
@@ -178,6 +182,14 @@ def analyse_stream(blocks, *, config: SegmenterConfig | None = None, method: str
             yield StanceFit(s, fit)
         return
     with _pool(workers) as pool:
+        if profile is not None and method == 'joint':
+            priors = profile
+            stances = ((s, None) for s in found(stances))
+            for (s, _), result in _in_order(stances, job(second_pass=True), pool, workers):
+                done = fitted(s, result)
+                report()
+                yield done
+            return
         if prior == 'none' or method != 'joint':
             for s, result in _in_order(found(stances), job(), pool, workers):
                 done = fitted(s, result)
@@ -191,7 +203,9 @@ def analyse_stream(blocks, *, config: SegmenterConfig | None = None, method: str
                 trial.add(s.foot, fit)
                 spool.append((s, fit.free_fit if fit is not None else None))
                 report()
-            priors = trial.priors(prior_weight)
+            priors = trial.priors(prior_budget_pct)
+            if on_priors is not None:
+                on_priors(priors)
             total = 2 * count['fitted']
             second = job(second_pass=True)
             for (s, _), result in _in_order(iter(spool), second, pool, workers):

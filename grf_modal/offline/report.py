@@ -15,6 +15,7 @@ from grf_modal.offline import interrupt
 from grf_modal.offline.analysis import analyse_stream
 from grf_modal.offline.analysis import StanceFit
 from grf_modal.fit.fitting import fit_stance
+from grf_modal.fit.fitting import PRIOR_BUDGET_PCT
 from grf_modal.model.gravity import GRAVITY
 from grf_modal.model.identification import VALUE_NAMES
 from grf_modal.offline.interrupt import DeferredInterrupt
@@ -124,6 +125,7 @@ def mode_selection(table: Table) -> dict:
 def write_report(path, out_dir, *, workers: int = 0, stance: int = -1,
                  method: str = 'joint', options: dict | None = None,
                  config: SegmenterConfig | None = None, prior: str = 'trial',
+                 prior_budget_pct: float = PRIOR_BUDGET_PCT,
                  modes: str = 'auto') -> list[Path]:
     """Analyse the recording at path and write stances.csv, stances.json, summary.json and
     fig27.png, overlay.png, parameters.png into out_dir; returns the paths. Rows are written
@@ -135,7 +137,8 @@ def write_report(path, out_dir, *, workers: int = 0, stance: int = -1,
     out.mkdir(parents=True, exist_ok=True)
     bar = progress_for(stream, passes=2 if prior == 'trial' else 1)
     results = analyse_stream(stream, config=config, method=method, workers=workers,
-                             progress=bar, prior=prior, modes=modes)
+                             progress=bar, prior=prior, modes=modes,
+                             prior_budget_pct=prior_budget_pct)
     paths = [out / 'stances.csv', out / 'stances.json', out / 'summary.json']
     table, fitted = Table(), Spool()
     tail: dict = {}

@@ -15,24 +15,33 @@ from grf_modal.segment.segmenter import Stance
 from grf_modal.fit.uncertainty import SE_NAMES
 
 STATUS_PARTIAL = 'partial'      # a stance cut by the recording's start or end: not fitted
-ROW_COLUMNS = ('index', 'foot', 'touchdown_s', 'liftoff_s', *PARAM_NAMES, *SE_NAMES,
-               'nrmse_pct', 'ambiguous', 'prior', 'modes_used', 'bic_margin', 'fit_ms',
-               'status', 'flags', 'offset_N', 'flight_noise_N', *FEATURE_NAMES, *ID_NAMES)
+ROW_COLUMNS = ('index', 'foot', 'touchdown_s', 'liftoff_s', 't0_s', 't1_s', *PARAM_NAMES,
+               *SE_NAMES,
+               'nrmse_pct', 'ambiguous', 'prior', 'prior_reason', 'modes_used', 'bic_margin',
+               'fit_ms', 'status', 'flags', 'offset_N', 'flight_noise_N', *FEATURE_NAMES,
+               *ID_NAMES)
 
 
 def fit_row(s: Stance, f: FitResult | None, *, identify: bool = True) -> dict:
-    """index, foot, edges (s), the 12 parameters and their standard errors, nrmse_pct,
-    ambiguous, prior, modes_used, bic_margin, fit_ms, status, flags (names), offset_N,
-    flight_noise_N, then, for a fit with parameters, the features and (identify) the
-    identified LPM."""
+    """index, foot, edges (s), the fitted window's first and last samples t0_s, t1_s (s; t0_s
+    is the model's time origin), the 12 parameters and their
+    standard errors, nrmse_pct, ambiguous, prior, prior_reason, modes_used, bic_margin,
+    fit_ms, status, flags (names), offset_N, flight_noise_N, then, for a fit with
+    parameters, the features and (identify) the identified LPM.
+
+    The fitted force at a stamp t (s) is Eq. (126) at t - t0_s plus offset_N: t0_s is the
+    window's first sample (the last one at or before touchdown), offset_N the flight baseline
+    the segmenter removed; nrmse_pct is over the samples from t0_s to t1_s."""
     row = {'index': s.index, 'foot': s.foot, 'touchdown_s': s.touchdown_s,
-           'liftoff_s': s.liftoff_s}
+           'liftoff_s': s.liftoff_s, 't0_s': float(s.t[0]) if s.t.size else float('nan'),
+           't1_s': float(s.t[-1]) if s.t.size else float('nan')}
     values = f.params.as_array() if f is not None and f.params else [np.nan] * 12
     row.update(zip(PARAM_NAMES, map(float, values)))
     row.update(f.se if f is not None and f.se else dict.fromkeys(SE_NAMES, np.nan))
     row['nrmse_pct'] = f.nrmse_pct if f is not None else float('nan')
     row['ambiguous'] = bool(f is not None and f.ambiguous)
     row['prior'] = bool(f is not None and f.prior)
+    row['prior_reason'] = f.prior_reason if f is not None else 'none'
     row['modes_used'] = f.modes_used if f is not None else 0
     row['bic_margin'] = f.bic_margin if f is not None else float('nan')
     row['fit_ms'] = 1e3 * f.wall_time_s if f is not None else 0.0

@@ -5,6 +5,7 @@ from __future__ import annotations
 import itertools
 import os
 from pathlib import Path
+import re
 import signal
 import subprocess
 import sys
@@ -84,6 +85,20 @@ class Graph:
                 break
             time.sleep(0.05)
         raise AssertionError(f'{name} did not log {text!r} in {timeout} s:\n{self.log(name)}')
+
+    def wait_for_matched(self, name: str, topic: str, n: int, timeout: float = 20.0) -> None:
+        """Until node name has logged that its publisher of topic matched at least n
+        subscriptions (GrfNode.matched_publisher logs every change of the count)."""
+        pattern = re.compile(rf'{re.escape(topic)}: (\d+) subscriber\(s\) matched')
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if any(int(c) >= n for c in pattern.findall(self.log(name))):
+                return
+            if self.procs[name].poll() is not None:
+                break
+            time.sleep(0.05)
+        raise AssertionError(f'{name} did not log {topic}: >= {n} subscriber(s) matched in '
+                             f'{timeout} s:\n{self.log(name)}')
 
     def close(self):
         for name in list(self.procs):
