@@ -121,6 +121,27 @@ def test_a_bad_csv_row_is_one_warning_line_and_strict_refuses_the_file(tmp_path)
     assert strict.returncode == 2 and f'{src.name}:204: bad row' in strict.stderr
 
 
+def test_a_block_of_rows_logged_twice_is_one_warning_and_every_stance_is_fitted(tmp_path):
+    """A logger wrote rows 1200-1207 of the 3 s recording again: `fit` drops them (the live
+    segmenter's rule), says so on one line per reason and fits every stance; --strict
+    refuses the file at the first such line."""
+    from grf_modal.ros.procs import ROOT
+    lines = (ROOT / 'test' / 'data' / 'treadmill_3s.csv').read_text().splitlines()
+    src = tmp_path / 'twice.csv'
+    src.write_text('\n'.join(lines[:1209] + lines[1201:1209] + lines[1209:]) + '\n')
+    clean, out = run('fit', ROOT / 'test' / 'data' / 'treadmill_3s.csv', '--json'), \
+        run('fit', src, '--json')
+    assert out.returncode == 0
+    assert out.stderr.strip().splitlines() == [
+        f'warning: {src}: dropped 1 sample with duplicate stamps (line 1217)',
+        f'warning: {src}: dropped 7 samples with stamps that ran backwards (lines 1210-1216)']
+    stances = [(s['index'], s['touchdown_s'], s['G1']) for s in json.loads(out.stdout)['stances']]
+    assert stances == [(s['index'], s['touchdown_s'], s['G1'])
+                       for s in json.loads(clean.stdout)['stances']]
+    strict = run('fit', src, '--strict')
+    assert strict.returncode == 2 and f'{src.name}:1210: time_s does not increase' in strict.stderr
+
+
 def test_report_writes_tables_summary_and_figures_parallel_equals_serial(tmp_path):
     from grf_modal.ros.procs import ROOT
     src = ROOT / 'test' / 'data' / 'treadmill_3s.csv'

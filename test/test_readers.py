@@ -46,11 +46,66 @@ def test_csv_bad_row_is_skipped_and_the_stances_around_it_are_kept(tmp_path, tre
                                [(s.touchdown_s, s.liftoff_s) for s in clean], atol=1e-3)
 
 
-def test_csv_time_must_increase(tmp_path):
+def rewritten_block(treadmill, start=3146, back=8):
+    """The bundled trial with `back` rows written again after row `start` (a logger that
+    rewrote a block: stamps fall back from 3.146 to 3.138 s), and those rows' line numbers."""
+    i = np.r_[0:start, start - back:treadmill.t.size]
+    return treadmill.t[i], treadmill.fz[i], (start + 2, start + 1 + back)
+
+
+def write_rows(path, t, f):
+    path.write_text('time_s,fz_N\n' + ''.join(f'{a:.3f},{b:.2f}\n' for a, b in zip(t, f)))
+
+
+def test_csv_rows_whose_time_runs_back_are_dropped_as_the_live_segmenter_drops_them(
+        tmp_path, treadmill):
+    """Rows whose stamps repeat or fall back are dropped, counted by reason and named in one
+    warning line each; the stances are those of the live segmenter fed the faulty stream
+    sample by sample."""
+    from grf_modal.segment.segmenter import StanceSegmenter
+    from grf_modal.segment.segmenter import segment
+    from grf_modal.stamps import to_ns
+    t, f, (first, last) = rewritten_block(treadmill)
+    p = tmp_path / 'twice.csv'
+    write_rows(p, t, f)
+    rec = read_recording(p)
+    assert rec.warnings == (f'{p}: dropped 1 sample with duplicate stamps (line {last})',
+                            f'{p}: dropped 7 samples with stamps that ran backwards '
+                            f'(lines {first}-{last - 1})')
+    assert rec.t.size == treadmill.t.size and (np.diff(rec.t) > 0).all()
+    live = StanceSegmenter()
+    online = [s for ti, fi in zip(np.round(t, 3), np.round(f, 2))
+              if (s := live.push_ns(to_ns(ti), fi)) is not None] + live.flush()
+    offline = segment(rec.t, rec.fz)
+    assert (live.counters['rejected_duplicate_stamp'], live.counters['rejected_out_of_order']) \
+        == (1, 7)
+    assert [(s.index, s.touchdown_s, s.liftoff_s) for s in offline] == \
+        [(s.index, s.touchdown_s, s.liftoff_s) for s in online]
+
+
+def test_csv_rows_whose_time_runs_backwards_are_named_by_their_lines(tmp_path):
+    p = tmp_path / 'back.csv'
+    p.write_text('time_s,fz_N\n0.0,1\n0.002,1\n0.001,1\n0.0015,1\n0.003,1\n')
+    rec = read_recording(p)
+    assert rec.t.tolist() == [0.0, 0.002, 0.003]
+    assert rec.warnings == (f'{p}: dropped 2 samples with stamps that ran backwards '
+                            '(lines 4-5)',)
+
+
+def test_strict_refuses_a_csv_whose_time_runs_back(tmp_path):
     p = tmp_path / 'back.csv'
     p.write_text('time_s,fz_N\n0.0,1\n0.002,1\n0.001,1\n')
-    with pytest.raises(DataError, match='time_s does not increase'):
-        read_recording(p)
+    with pytest.raises(DataError, match=f'{p}:4: time_s does not increase'):
+        read_recording(p, strict=True)
+
+
+def test_mot_rows_whose_time_runs_back_are_dropped_too(tmp_path):
+    p = tmp_path / 'back.mot'
+    p.write_text(mot_text(['time', 'ground_force_vy'],
+                          [(0.0, 1), (0.001, 2), (0.001, 3), (0.002, 4)]))
+    rec = read_recording(p)
+    assert rec.t.tolist() == [0.0, 0.001, 0.002] and rec.fz.tolist() == [1, 2, 4]
+    assert 'dropped 1 sample with duplicate stamps (line 10)' in rec.warnings[0]
 
 
 def mot_text(columns, rows):

@@ -104,31 +104,73 @@ class RowReader:
 
 
 def recording_rows(stream, rows: RowReader, label: str):
-    """increasing(rows, label) for a RecordingStream's reader: its progress kept in
-    stream.done/total (bytes), the rows' warnings added to it at the end, and DataError when
-    the file has no data row."""
+    """forward(rows, label) for a RecordingStream's reader: its progress kept in stream.done/total
+    (bytes), the rows' warnings and the dropped stamps' added to it at the end, and DataError
+    when the file has no data row."""
     stream.total = os.fstat(rows.fh.fileno()).st_size
     n = 0
-    for data in increasing(rows, label):
+    dropped = DroppedStamps(rows.name, label)
+    for data in forward(rows, label, dropped):
         stream.done = rows.bytes_read
         n += data.shape[0]
         yield data
-    stream.warnings.extend(rows.warnings())
+    stream.warnings.extend(rows.warnings() + dropped.warnings())
     if not n:
         raise DataError(f'{rows.name}: no data rows')
 
 
-def increasing(rows: RowReader, label: str):
-    """rows' blocks, refused with DataError where the first column (time) does not increase;
-    the line number is exact where no row before it was skipped."""
+class DroppedStamps:
+    """Rows dropped because their time did not increase, by reason ('duplicate': equal to the
+    last kept one, 'backwards': before it), with their line ranges (the first 5 kept)."""
+
+    REASONS = {'duplicate': 'duplicate stamps', 'backwards': 'stamps that ran backwards'}
+
+    def __init__(self, name: str, label: str):
+        self.name, self.label = name, label
+        self.count = dict.fromkeys(self.REASONS, 0)
+        self.ranges: dict[str, list[list[int]]] = {r: [] for r in self.REASONS}
+
+    def add(self, reason: str, lines) -> None:
+        self.count[reason] += len(lines)
+        runs = self.ranges[reason]
+        for line in lines:
+            if runs and runs[-1][1] == line - 1:
+                runs[-1][1] = line
+            elif len(runs) < 5:
+                runs.append([line, line])
+
+    def warnings(self) -> tuple[str, ...]:
+        out = []
+        for reason, what in self.REASONS.items():
+            n = self.count[reason]
+            if n:
+                where = ', '.join(f'{a}-{b}' if b > a else f'{a}' for a, b in self.ranges[reason])
+                out.append(f'{self.name}: dropped {n} sample{"s" if n > 1 else ""} with '
+                           f'{what} (line{"s" if n > 1 else ""} {where})')
+        return tuple(out)
+
+
+def forward(rows: RowReader, label: str, dropped: DroppedStamps):
+    """rows' blocks without the rows whose first column (time) is not after the last kept one
+    (duplicate or backwards stamps, as the live segmenter drops them), each counted in dropped;
+    rows.strict refuses the file with DataError at the first instead. Line numbers are exact
+    where no row before them was skipped."""
     last, n = -np.inf, 0
     for data in rows:
-        prev = np.concatenate([[last], data[:, 0]])
-        bad = np.flatnonzero(np.diff(prev) <= 0)
-        if bad.size:
-            i = int(bad[0])
-            raise DataError(f'{rows.name}:{rows.first_line + n + i}: {label} does not increase '
-                            f'({prev[i]} then {prev[i + 1]})')
+        t = data[:, 0]
+        before = np.maximum.accumulate(np.concatenate([[last], t]))[:-1]
+        keep = t > before
+        if not keep.all():
+            bad = np.flatnonzero(~keep)
+            if rows.strict:
+                i = int(bad[0])
+                raise DataError(f'{rows.name}:{rows.first_line + n + i}: {label} does not '
+                                f'increase ({before[i]} then {t[i]})')
+            lines = rows.first_line + n + bad
+            equal = t[bad] == before[bad]
+            dropped.add('duplicate', lines[equal].tolist())
+            dropped.add('backwards', lines[~equal].tolist())
         n += data.shape[0]
-        last = data[-1, 0]
-        yield data
+        last = max(last, float(t[-1])) if t.size else last
+        if keep.any():
+            yield data if keep.all() else data[keep]
