@@ -7,7 +7,7 @@ player:
     loop: false  # start again at the end (stamps keep increasing by the recording length)
     start_delay_s: 0.0  # seconds to wait before the first sample (s); >= 0
     start_offset_s: 0.0  # added to the data time for header.stamp (s); >= 0
-    wait_for_subscribers: 0  # wait until this many subscriptions have matched (0 = no wait); >= 0
+    wait_for_subscribers: 1  # wait until this many subscriptions have matched (0 = no wait); >= 0
     wait_timeout_s: 15.0  # give up waiting for subscribers after this long (s); > 0
     frame_id: 'force_plate'  # header.frame_id of every sample
     qos_depth: 1000  # history depth of the reliable publisher; >= 1

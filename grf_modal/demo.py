@@ -53,13 +53,12 @@ def main(argv=None) -> int:
                   f'Foxglove WebSocket), then Import layout: '
                   f'{ROOT / "config" / "foxglove_layout.json"}', flush=True)
         wait_graph(g.env, subs)
-        for node, text in (
-                ('segmenter', f'stance/window: {subs["/stance/window"]} subscriber(s) matched'),
-                ('decomposer', f'stance/modes: {subs["/stance/modes"]} subscriber(s) matched')):
+        for node, topic in (('segmenter', 'stance/window'), ('decomposer', 'stance/modes')):
             try:
-                g.wait_for_log(node, text, timeout=15)
+                g.wait_for_matched(node, topic, subs['/' + topic], timeout=15)
             except AssertionError:
-                print(f'warning: {node} did not log "{text}"; the first stances may be missed')
+                print(f'warning: {node} did not log that {topic} matched its '
+                      f'{subs["/" + topic]} subscribers; the first stances may be missed')
         player = [f'wait_for_subscribers:={subs["/force_plate/wrench"]}', f'rate:={args.rate}']
         if args.file:
             player.append(f'file:={Path(args.file).resolve()}')   # nodes run in the log dir

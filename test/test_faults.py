@@ -259,7 +259,7 @@ def test_nan_and_gaps_through_the_nodes_are_counted_and_nothing_valid_is_lost(tm
         g.start('decomposer')
         g.start('listener', script=ROOT / 'test' / 'data' / 'diagnostics_listener.py')
         wait_graph(g.env, {'/force_plate/wrench': 1, '/stance/window': 1, '/diagnostics': 1})
-        g.wait_for_log('segmenter', 'stance/window: 1 subscriber(s) matched', timeout=20)
+        g.wait_for_matched('segmenter', 'stance/window', 1, timeout=20)
         g.start('player', f'file:={faulty_csv(tmp_path / "faulty.csv")}', 'rate:=2.0',
                 'wait_for_subscribers:=1')
         assert g.wait('player', timeout=60) == 0, g.log('player')

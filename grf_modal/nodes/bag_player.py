@@ -39,7 +39,7 @@ class BagPlayerConfig:
     topics: tuple = param(('',), "topics to replay; [''] = all")
     start_offset_s: float = param(0.0, 'skip this much of the bag from its start', 's', min=0)
     clock: bool = param(False, 'publish /clock from the bag time (for use_sim_time nodes)')
-    wait_for_subscribers: int = param(0, 'wait until every replayed topic has this many '
+    wait_for_subscribers: int = param(1, 'wait until every replayed topic has this many '
                                       'subscriptions', min=0)
     wait_timeout_s: float = param(15.0, 'give up waiting for subscribers after this long',
                                   's', gt=0)

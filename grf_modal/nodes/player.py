@@ -45,7 +45,7 @@ class PlayerConfig:
                        'recording length)')
     start_delay_s: float = param(0.0, 'seconds to wait before the first sample', 's', min=0)
     start_offset_s: float = param(0.0, 'added to the data time for header.stamp', 's', min=0)
-    wait_for_subscribers: int = param(0, 'wait until this many subscriptions have matched '
+    wait_for_subscribers: int = param(1, 'wait until this many subscriptions have matched '
                                       '(0 = no wait)', min=0)
     wait_timeout_s: float = param(15.0, 'give up waiting for subscribers after this long',
                                   's', gt=0)

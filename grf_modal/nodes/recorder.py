@@ -3,12 +3,21 @@
 Subscriptions are raw (the CDR bytes go to the file untouched), each topic's type is taken from
 the graph when it appears, chunks are closed and the file flushed every flush_period_s (a SIGKILL
 loses at most that), and SIGINT/SIGTERM close the bag cleanly (summary + metadata.yaml).
+
+Per-stance topics (stance/window, stance/modes, lpm/comparison) are subscribed twice: volatile
+(any publisher, a user's script too) and transient_local (so a publisher that appears later --
+a restarted decomposer -- has what it published before the match delivered from its history);
+a message arriving through both is written once (its bytes are remembered for the last
+SEEN_MAX messages of the topic).
 """
 from __future__ import annotations
 
+from collections import OrderedDict
 from dataclasses import dataclass
 from datetime import datetime
 import sys
+
+from rclpy.qos import DurabilityPolicy
 
 from grf_modal.errors import BagError
 from grf_modal.errors import ConfigError
@@ -19,6 +28,7 @@ from grf_modal.nodes.common import message_class
 from grf_modal.nodes.common import offered_qos
 from grf_modal.nodes.common import queued
 from grf_modal.nodes.common import run
+from grf_modal.nodes.common import stance_qos
 from grf_modal.params import check
 from grf_modal.params import param
 
@@ -31,6 +41,8 @@ KNOWN_TYPES = {'force_plate/wrench': 'geometry_msgs/msg/WrenchStamped',
                'lpm/comparison': 'std_msgs/msg/Float64MultiArray',
                '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray'}
 DEFAULT_TOPICS = list(KNOWN_TYPES)[:-1]
+PER_STANCE = ('stance/window', 'stance/modes', 'lpm/comparison')
+SEEN_MAX = 4096
 
 
 @dataclass(frozen=True)
@@ -66,6 +78,7 @@ class Recorder(GrfNode):
             raise ConfigError(f'output: {exc}') from None
         self.wanted = {self.resolve_topic_name(t): t for t in cfg.topics}
         self.subs = {}
+        self.seen: dict[str, OrderedDict] = {}     # per-stance topic -> bytes written lately
         self.timer = self.create_timer(cfg.discovery_period_s, self._discover)
         self.flusher = self.create_timer(cfg.flush_period_s, self.bag.flush)
         self.get_logger().info(f'recording {sorted(self.wanted)} to {out}')
@@ -87,15 +100,37 @@ class Recorder(GrfNode):
             self.diagnostics.reject('unknown_type', f'{name}: {exc}')
             self.subs[name] = None
             return
-        self.subs[name] = self.create_subscription(
-            cls, name, lambda data, topic=name: self._on_message(topic, data),
-            offered_qos(self, name, self.config.qos_depth), raw=True)
+        if name.endswith(PER_STANCE):
+            volatile = stance_qos(self.config.qos_depth)
+            volatile.durability = DurabilityPolicy.VOLATILE
+            profiles = [volatile, stance_qos()]
+            self.seen[name] = OrderedDict()
+        else:
+            profiles = [offered_qos(self, name, self.config.qos_depth)]
+        self.subs[name] = [self._subscription(cls, name, qos) for qos in profiles]
         self.get_logger().info(f'recording {name} ({msgtype})')
 
-    def _on_message(self, topic, data: bytes):
+    def _subscription(self, cls, name, qos):
+        holder = []
+        sub = self.create_subscription(
+            cls, name, lambda data: self._on_message(name, holder[0], data), qos, raw=True)
+        holder.append(sub)
+        return sub
+
+    def _on_message(self, topic, sub, data: bytes):
+        self._write(topic, data)
+        for more in queued(sub):
+            self._write(topic, more)
+
+    def _write(self, topic, data: bytes):
+        seen = self.seen.get(topic)
+        if seen is not None:
+            if data in seen:                # the same message through the other subscription
+                return
+            seen[data] = None
+            if len(seen) > SEEN_MAX:
+                seen.popitem(last=False)
         self.bag.write(topic, data, self.get_clock().now().nanoseconds)
-        for more in queued(self.subs[topic]):
-            self.bag.write(topic, more, self.get_clock().now().nanoseconds)
 
     def diagnostic_values(self):
         return {f'messages[{k}]': v for k, v in self.bag.counts().items()}
