@@ -20,3 +20,34 @@ def test_core_modules_import_no_rclpy():
     offenders = [str(p.relative_to(ROOT)) for p in core
                  if 'import rclpy' in p.read_text() or 'from rclpy' in p.read_text()]
     assert offenders == []
+
+
+# Each folder (or top-level module) of grf_modal and its layer: a module imports only from
+# lower layers (or its own folder), so the arrows of the import graph all point down.
+LAYERS = {
+    0: ('errors', 'median', 'stamps', 'ledger'),
+    1: ('params', 'model'),
+    2: ('fit', 'segment', 'reference'),
+    3: ('io', 'lpm'),
+    4: ('offline', 'synthetic', 'ros'),
+    5: ('nodes', 'cli', 'api', 'demo'),
+}
+
+
+def test_every_import_points_to_a_lower_layer():
+    import ast
+    rank = {name: k for k, names in LAYERS.items() for name in names}
+    package = ROOT / 'grf_modal'
+    upward = []
+    for path in package.rglob('*.py'):
+        rel = path.relative_to(package)
+        if rel.parts == ('__init__.py',):
+            continue
+        source = rel.parts[0] if len(rel.parts) > 1 else rel.stem
+        assert source in rank, f'{rel}: add its folder or module to LAYERS'
+        for node in ast.walk(ast.parse(path.read_text())):
+            if isinstance(node, ast.ImportFrom) and (node.module or '').startswith('grf_modal.'):
+                target = node.module.split('.')[1]
+                if target != source and rank[target] >= rank[source]:
+                    upward.append(f'{rel}: {node.module}')
+    assert upward == []

@@ -1,0 +1,74 @@
+"""The Python API for notebooks and scripts: read a recording, analyse it into a table, fit one
+stance, identify the body behind its modes. Exported lazily from ``grf_modal``."""
+from __future__ import annotations
+
+from grf_modal.fit.fitting import PRIOR_BUDGET_PCT
+
+
+def read(path, **options):
+    """Read a force-plate recording of any supported format.
+
+    Parameters
+    ----------
+    path : str or Path
+        A .csv, .mot/.sto, .c3d file or a bag (.mcap file or rosbag2 folder).
+    **options
+        Reader options: ``column`` (.csv/.mot: one plate's vertical force), ``plate``,
+        ``units``, ``vertical_sign`` (.c3d), ``topic`` (bags), ``strict``.
+
+    Returns
+    -------
+    grf_modal.io.recording.Recording
+        Stamps ``t`` (s, strictly increasing), vertical force ``fz`` (N, z up) and the
+        reader's ``warnings`` (one line each: what it skipped, and where).
+    """
+    from grf_modal.io.recording import read_recording
+    return read_recording(path, **options)
+
+
+def analyse(path, *, prior: str = 'trial', method: str = 'joint', modes: str = 'auto',
+            prior_budget_pct: float = PRIOR_BUDGET_PCT, workers: int = 1, config=None,
+            **options):
+    """Segment a recording and fit the modal model to every stance.
+
+    Parameters
+    ----------
+    path : str, Path or Recording
+        A recording file (see ``read``) or a Recording already read.
+    prior : {'trial', 'running', 'none'}
+        The repeatable fit (a prior toward each foot's consensus over the trial), the live
+        decomposer's running consensus, or the free fit.
+    method : {'joint', 'stagewise'}
+        All modes at once, or the thesis' stagewise method.
+    modes : {'auto', '3'}
+        With or without the overdamped mode by BIC, or always three.
+    prior_budget_pct : float
+        The most NRMSE (points) the prior may cost a stance against its free fit.
+    workers : int
+        Processes for the fits (0: one per core); the results do not depend on it.
+    config : grf_modal.segment.segmenter.SegmenterConfig, optional
+        The segmenter's levels (N); its defaults otherwise.
+    **options
+        Reader options (see ``read``).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per stance, the columns of ``grf-modal fit --json`` (grf_modal.offline.rows:
+        index, foot, touchdown_s, liftoff_s, t0_s, t1_s, the 12 parameters and their
+        standard errors, nrmse_pct, ..., the features and the identified body); NaN where a
+        stance has no value (a partial stance is not fitted).
+    """
+    import pandas as pd
+
+    from grf_modal.io.recording import Block
+    from grf_modal.io.recording import open_recording
+    from grf_modal.io.recording import Recording
+    from grf_modal.offline.analysis import analyse_stream
+    from grf_modal.offline.rows import ROW_COLUMNS
+    blocks = [Block(path.t, path.fz)] if isinstance(path, Recording) else \
+        open_recording(path, **options)
+    rows = [r.row() for r in analyse_stream(blocks, config=config, method=method,
+                                            workers=workers, prior=prior, modes=modes,
+                                            prior_budget_pct=prior_budget_pct)]
+    return pd.DataFrame(rows, columns=list(ROW_COLUMNS))
