@@ -11,4 +11,5 @@ decomposer:
     prior_window: 20  # stances of a foot in its running consensus; >= 1
     prior_min_stances: 5  # a foot is fitted free until it has this many stances (<= prior_window); >= 1
     prior_budget_pct: 0.1  # the most NRMSE (points) the prior may cost a stance against its free fit; > 0
+    profile: ''  # a runner profile (grf-modal fit --save-profile): each foot fitted with its saved consensus from the first stance, instead of the running one ('' = none)
     modes: 'auto'  # 'auto': with or without the overdamped mode, by BIC; '3': always three; one of auto, 3

@@ -35,6 +35,8 @@ def run_node(tmp_path, node, *args):
     ('recorder', ['-p', 'flush_period_s:=0.0'], 'flush_period_s must be in (0, 1]'),
     ('bag_player', ['-p', 'bag:=/no/such/bag'], 'cannot open bag'),
     ('segmenter', ['-p', 'touchdown:=abc'], 'touchdown must be a float'),
+    ('decomposer', ['-p', f'profile:={ROOT / "README.md"}'], 'not a readable JSON file'),
+    ('decomposer', ['-p', 'profile:=/no/such.json'], 'profile /no/such.json: not a readable'),
 ])
 def test_invalid_parameter_at_start_exits_2_naming_it(tmp_path, node, args, message):
     out = run_node(tmp_path, node, *args)

@@ -50,11 +50,11 @@ def modes_of(msgs):
 
 def run_pipeline(tmp_path, source: list[str], source_node: str, bag: Path, last_fit: str, *,
                  record=('force_plate/wrench', 'stance/window', 'stance/modes',
-                         'model/wrench')):
+                         'model/wrench'), decomposer=()):
     g = Graph(tmp_path)
     try:
         g.start('recorder', f'output:={bag}', f'topics:={list(record)}'.replace("'", '"'))
-        g.start('decomposer')
+        g.start('decomposer', *decomposer)
         g.start('segmenter')
         counts = {t: n for t, n in PIPE_TOPICS.items() if t[1:] in record}
         counts['/force_plate/wrench'] = 2 if 'force_plate/wrench' in record else 1
@@ -135,6 +135,27 @@ def test_a_modes_message_alone_evaluates_to_its_fit_on_the_recorded_wrench(live_
         assert nrmse_pct(f, model) == pytest.approx(field['nrmse_pct'], abs=0.01)
         checked += 1
     assert checked == 94
+
+
+def test_with_the_trials_profile_the_live_stream_equals_the_trial_prior_from_stance_1(
+        tmp_path, trial_2k):
+    """decomposer profile:=runner.json (grf-modal fit --save-profile of the same trial): every
+    live stance, the first ones included, has the parameters of `grf-modal fit --prior trial`
+    to 1e-6."""
+    from grf_modal.fit.profile import save_profile
+    rec = read_csv(trial_2k)
+    profile = tmp_path / 'runner.json'
+    offline = {r.stance.index: r for r in analyse(
+        rec, on_priors=lambda priors: save_profile(profile, priors, 'trial')) if r.fit}
+    bag = tmp_path / 'bag'
+    run_pipeline(tmp_path, ['wait_for_subscribers:=2', f'file:={trial_2k}', 'rate:=3.0'],
+                 'player', bag, 'stance 94:', record=('stance/window', 'stance/modes'),
+                 decomposer=(f'profile:={profile}',))
+    online = modes_of(read_bag(bag)['/stance/modes'])
+    assert sorted(online) == sorted(offline) and len(online) == 94
+    for index, r in offline.items():
+        np.testing.assert_allclose(online[index], r.fit.params.as_array(), rtol=1e-6,
+                                   atol=1e-6)
 
 
 def test_recorded_counts_equal_published_counts(live_bag):

@@ -128,3 +128,32 @@ def test_identify_cli_reports_every_stance_with_its_model_or_reason():
         if r['id_model']:
             assert r['id_nrmse_pct'] == pytest.approx(r['nrmse_pct'], abs=1e-6)
             assert r['id_mass_ratio'] > 0 and r['id_body_mass_kg'] > 0
+
+
+def test_identified_values_carry_standard_errors_that_cover_the_truth():
+    """Verheul's model and the Zener body, 6 stances each at 0.25, 0.5, 1 and 2 % white noise:
+    the truth lies within 2 standard errors (delta method through the identification map) for
+    90-98 % of the values, and a quarter of the noise gives errors about a quarter as large."""
+    from grf_modal.model.identification import VALUE_NAMES
+    from grf_modal.offline.rows import fit_row
+    from grf_modal.segment.segmenter import Stance
+    rng = np.random.default_rng(2021)
+    hits, total, rel = 0, 0, {}
+    for model in (verheul_75kg(), zener_75kg()):
+        truth = model.values()
+        t, f = simulated_stance(model)
+        for noise in (0.0025, 0.005, 0.01, 0.02):
+            for _ in range(6):
+                noisy = f + rng.normal(0, noise * f.max(), f.size)
+                row = fit_row(Stance(index=0, t=t, fz=noisy, offset_N=0.0, rate_hz=1000.0),
+                              fit_stance(t, noisy))
+                for name in VALUE_NAMES:
+                    value, se = row[f'id_{name}'], row[f'id_se_{name}']
+                    if np.isfinite(truth[name]) and np.isfinite(value) and np.isfinite(se):
+                        total += 1
+                        hits += abs(value - truth[name]) <= 2 * se
+                        rel.setdefault((model.kind, noise), []).append(se / abs(truth[name]))
+    assert total >= 240 and 0.90 <= hits / total <= 0.98, (hits, total)
+    for kind in ('kelvin_voigt', 'zener'):
+        ratio = np.median(rel[kind, 0.0025]) / np.median(rel[kind, 0.01])
+        assert ratio == pytest.approx(0.25, rel=0.4), kind

@@ -47,6 +47,7 @@ from grf_modal.model.modal_model import evaluate
 from grf_modal.model.modal_model import ModalParams
 from grf_modal.model.modal_model import nrmse_pct
 from grf_modal.fit.search_space import PROBE_NFEV
+from grf_modal.fit.uncertainty import covariance
 from grf_modal.fit.uncertainty import standard_errors
 
 METHODS = ('joint', 'stagewise')
@@ -177,6 +178,8 @@ class FitResult:
     active_start_s: float = 0.0
     stagewise: ModalParams | None = field(default=None, repr=False)
     se: dict = field(default_factory=dict, repr=False)   # se_<name>, grf_modal.fit.uncertainty
+    # covariance of the identifiable parameters (grf_modal.fit.uncertainty.identifiable order)
+    cov: NDArray[np.float64] | None = field(default=None, repr=False, compare=False)
     ambiguous: bool = False       # a materially different decomposition fits within 0.05 pts
     prior: bool = False           # fitted with a consensus prior
     prior_reason: str = 'none'    # PRIOR_REASONS: what the prior did
@@ -417,13 +420,14 @@ def fit_stance(t: NDArray[np.float64], f: NDArray[np.float64], *, method: str = 
     if not np.isfinite(model).all():
         return failed(STATUS_ERROR, 'the fitted model is not finite')
     rmse = float(np.sqrt(np.mean((f - model) ** 2)))
-    se = {} if free_only else standard_errors(params, t, f, modes=used, model=model)
+    cov = None if free_only else covariance(params, t, f, modes=used, model=model)
+    se = {} if free_only else standard_errors(cov, modes=used)
     return FitResult(status=STATUS_OK if ok else STATUS_NOT_CONVERGED, method=method,
                      params=params, nrmse_pct=nrmse_pct(f, model), rmse_N=rmse,
                      iterations=int(nfev), wall_time_s=time.perf_counter() - start,
                      message='' if ok else 'least squares reached its evaluation budget',
                      active_start_s=float(ts[i0]), stagewise=stage,
-                     se=se,
+                     se=se, cov=cov,
                      ambiguous=ambiguous,
                      prior=reason in ('consensus', 'other_family'), prior_reason=reason,
                      free=free_params or params, modes_used=used, bic_margin=float(margin),

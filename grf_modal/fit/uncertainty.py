@@ -40,18 +40,23 @@ def jacobian(params: ModalParams, t: NDArray[np.float64], modes: int = 3
     return jac
 
 
-def standard_errors(params: ModalParams, t: NDArray[np.float64], f: NDArray[np.float64],
-                    modes: int = 3, model: NDArray[np.float64] | None = None
-                    ) -> dict[str, float]:
-    """se_<name> (same units as the parameter) of every parameter; NaN for se_E2, for se_G3
-    and se_a3 of a two-mode fit, and for all when the Jacobian is rank deficient (two terms
-    that cannot be told apart). model: evaluate(params, t - t[0]), when the caller has it."""
+def identifiable(modes: int = 3) -> tuple[str, ...]:
+    """The names of the identifiable parameters, in the order of the covariance (E1 for E)."""
+    return _IDENTIFIABLE if modes == 3 else tuple(n for n in _IDENTIFIABLE
+                                                  if n not in ('G3', 'a3'))
+
+
+def covariance(params: ModalParams, t: NDArray[np.float64], f: NDArray[np.float64],
+               modes: int = 3, model: NDArray[np.float64] | None = None
+               ) -> NDArray[np.float64] | None:
+    """sigma^2 (J^T J)^-1 of the identifiable parameters (identifiable(modes) order), None when
+    there are too few samples or the Jacobian is rank deficient (two terms that cannot be
+    told apart). model: evaluate(params, t - t[0]), when the caller has it."""
     t = np.asarray(t, float) - float(t[0])
     jac = jacobian(params, t, modes)
     n, p = jac.shape
-    out = dict.fromkeys(SE_NAMES, float('nan'))
     if n <= p:
-        return out
+        return None
     resid = np.asarray(f, float) - (evaluate(params, t) if model is None else model)
     sigma2 = float(resid @ resid) / (n - p)
     scale = np.linalg.norm(jac, axis=0)
@@ -59,10 +64,16 @@ def standard_errors(params: ModalParams, t: NDArray[np.float64], f: NDArray[np.f
     js = jac / scale
     u, sv, vt = np.linalg.svd(js, full_matrices=False)
     if sv[-1] <= sv[0] * 1e-12:
+        return None
+    return (vt.T / sv ** 2) @ vt * sigma2 / np.outer(scale, scale)
+
+
+def standard_errors(cov: NDArray[np.float64] | None, modes: int = 3) -> dict[str, float]:
+    """se_<name> (same units as the parameter) of every parameter from covariance(); NaN for
+    se_E2, for se_G3 and se_a3 of a two-mode fit, and for all without a covariance."""
+    out = dict.fromkeys(SE_NAMES, float('nan'))
+    if cov is None:
         return out
-    cov = (vt.T / sv ** 2) @ vt * sigma2 / np.outer(scale, scale)
-    names = _IDENTIFIABLE if modes == 3 else tuple(n for n in _IDENTIFIABLE
-                                                   if n not in ('G3', 'a3'))
-    for name, var in zip(names, np.diag(cov)):
+    for name, var in zip(identifiable(modes), np.diag(cov)):
         out[f'se_{name}'] = float(np.sqrt(var))
     return out

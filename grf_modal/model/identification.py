@@ -197,12 +197,47 @@ def _with_touchdown_state(model: TwoMassLPM, poles, beta) -> TwoMassLPM:
     return replace(model, y0=tuple(float(v) for v in y0.real))
 
 
-ROW_NAMES = ('id_model', *(f'id_{n}' for n in VALUE_NAMES), 'id_reason')
+SE_NAMES = tuple(f'id_se_{n}' for n in VALUE_NAMES)
+ROW_NAMES = ('id_model', *(f'id_{n}' for n in VALUE_NAMES), *SE_NAMES, 'id_reason')
+# The parameters the identified values depend on (the poles and the static force E = E1 + E2),
+# their names in the fit's covariance (grf_modal.fit.uncertainty.identifiable)
+_DEPENDS_ON = ('a1', 'w1', 'a2', 'w2', 'a3', 'E1')
+STEP_REL = 1e-6          # forward-difference step of the delta method, relative
 
 
-def identified_row(params: ModalParams | None, modes_used: int) -> dict:
+def standard_errors(params: ModalParams, modes_used: int, cov, names) -> dict[str, float]:
+    """id_se_<value> of the identified values (same units), propagated from the fit's
+    covariance cov of the parameters names (delta method: forward differences of identify
+    in the poles and the static force); NaN without a covariance, or where a perturbed fit is
+    not identifiable."""
+    out = dict.fromkeys(SE_NAMES, float('nan'))
+    if cov is None:
+        return out
+    index = {n: i for i, n in enumerate(names)}
+    used = [n for n in _DEPENDS_ON if n in index]
+    base = np.array(list(identify(params, modes_used).values().values()))
+    jac = np.empty((base.size, len(used)))
+    for j, name in enumerate(used):
+        value = getattr(params, name)
+        step = STEP_REL * max(abs(value), 1.0)
+        try:
+            moved = identify(replace(params, **{name: value + step}), modes_used)
+        except NotIdentifiable:
+            return out
+        jac[:, j] = (np.array(list(moved.values().values())) - base) / step
+    sub = cov[np.ix_([index[n] for n in used], [index[n] for n in used])]
+    var = np.einsum('ij,jk,ik->i', jac, sub, jac)
+    for name, v, b in zip(SE_NAMES, var, base):
+        out[name] = float(np.sqrt(v)) if np.isfinite(b) else float('nan')
+    return out
+
+
+def identified_row(params: ModalParams | None, modes_used: int, cov=None,
+                   names: tuple[str, ...] = ()) -> dict:
     """Per-stance row values: id_model (kelvin_voigt, zener, or '' when not identifiable),
-    id_<value> for VALUE_NAMES (NaN when not identifiable) and id_reason (why not, else '')."""
+    id_<value> for VALUE_NAMES (NaN when not identifiable), their standard errors id_se_<value>
+    from the fit's covariance cov of the parameters names (NaN without one) and id_reason
+    (why not, else '')."""
     out = dict.fromkeys(ROW_NAMES[1:-1], float('nan'))
     if params is None:
         return {'id_model': '', **out, 'id_reason': 'no fit'}
@@ -211,4 +246,5 @@ def identified_row(params: ModalParams | None, modes_used: int) -> dict:
     except NotIdentifiable as exc:
         return {'id_model': '', **out, 'id_reason': str(exc)}
     out.update({f'id_{k}': float(v) for k, v in model.values().items()})
+    out.update(standard_errors(params, modes_used, cov, names))
     return {'id_model': model.kind, **out, 'id_reason': ''}

@@ -45,6 +45,8 @@ from grf_modal.stamps import to_ns
 
 EXIT_CONFIG = 2
 EXIT_ERROR = 1                  # a callback raised: the node stopped
+SPIN_WAIT_S = 0.1               # the spinner's longest wait: how soon it sees a stop
+JOIN_S = 5.0                    # how long a stop waits for a callback in progress
 
 
 def stream_qos(depth: int) -> QoSProfile:
@@ -451,12 +453,15 @@ def message_class(msgtype: str):
 
 def run(node_cls, args=None) -> int:
     """main() of every node: build it, spin it in a background thread, and wait in the main
-    thread (where Python signal handlers run) for SIGINT/SIGTERM or node.finished. close() then
-    runs while the context is still valid (final stances, diagnostics, the bag summary), and
-    only then is rclpy shut down. A ConfigError at start-up ends with exit code 2; an
-    exception in a callback (the executor stops) is logged with its traceback and ends the
-    node, still closed in order, with exit code 1 (it did not sit idle until stopped). SIGUSR1
-    writes every thread's stack to stderr (Graph.stop asks for it before it kills a node)."""
+    thread (where Python signal handlers run) for SIGINT/SIGTERM, node.finished or the end of
+    the spinner. The spinner takes one wait at a time (at most SPIN_WAIT_S each) and ends once
+    asked to, so it is joined before executor.shutdown() (which destroys what a running wait
+    uses). close() then runs while the context is still valid (final stances, diagnostics,
+    the bag summary), and only then is rclpy shut down. A ConfigError at start-up ends with
+    exit code 2; an exception in a callback (or in the executor itself) is logged with its
+    traceback and ends the node at once, still closed in order, with exit code 1 (it never
+    sits idle until stopped). SIGUSR1 writes every thread's stack to stderr (Graph.stop asks
+    for it before it kills a node)."""
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     faulthandler.register(signal.SIGUSR1, all_threads=True)   # every thread's stack, to stderr
     stop = threading.Event()
@@ -471,18 +476,17 @@ def run(node_cls, args=None) -> int:
         return EXIT_CONFIG
     executor = SingleThreadedExecutor()
     executor.add_node(node)
-    failed: list[BaseException] = []
+    failed: list[str] = []
 
     def spin():
         try:
-            executor.spin()
-        except Exception as exc:       # a callback raised: the node can no longer do its job
-            if not stop.is_set():
-                failed.append(exc)
-                node.get_logger().error(f'stopped by an error in a callback: '
-                                        f'{type(exc).__name__}: {exc}\n'
-                                        f'{"".join(traceback.format_tb(exc.__traceback__))}')
-                stop.set()
+            while not stop.is_set():
+                executor.spin_once(timeout_sec=SPIN_WAIT_S)
+        except BaseException as exc:     # a callback raised: the node can no longer do its job
+            failed.append(f'stopped by an error in a callback: {type(exc).__name__}: {exc}\n'
+                          f'{"".join(traceback.format_tb(exc.__traceback__))}')
+        finally:
+            stop.set()
 
     spinner = threading.Thread(target=spin, daemon=True)
     spinner.start()
@@ -490,9 +494,14 @@ def run(node_cls, args=None) -> int:
     try:
         while not stop.wait(0.1):
             pass
+        spinner.join(timeout=JOIN_S)
+        if spinner.is_alive():
+            failed.append(f'a callback did not return within {JOIN_S:g} s of the stop (its '
+                          'stack: SIGUSR1)')
     finally:
+        for reason in failed:
+            node.get_logger().error(reason)
         executor.shutdown(timeout_sec=2.0)
-        spinner.join(timeout=2.0)
         node.close()
         node.destroy_node()
         rclpy.try_shutdown()

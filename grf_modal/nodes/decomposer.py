@@ -21,7 +21,9 @@ from grf_modal.errors import CodecError
 from grf_modal.errors import ConfigError
 from grf_modal.fit.fitting import METHODS
 from grf_modal.fit.fitting import MODES
+from grf_modal.fit.fitting import fit_stance
 from grf_modal.fit.fitting import PRIOR_BUDGET_PCT
+from grf_modal.fit.profile import load_profile
 from grf_modal.fit.fitting import warm_up
 from grf_modal.io.codec import decode_window
 from grf_modal.io.codec import encode
@@ -62,6 +64,9 @@ class DecomposerConfig:
                                    '(<= prior_window)', min=1)
     prior_budget_pct: float = param(PRIOR_BUDGET_PCT, "the most NRMSE (points) the prior may "
                                     "cost a stance against its free fit", gt=0)
+    profile: str = param('', "a runner profile (grf-modal fit --save-profile): each foot "
+                         "fitted with its saved consensus from the first stance, instead of "
+                         "the running one ('' = none)")
     modes: str = param('auto', "'auto': with or without the overdamped mode, by BIC; '3': "
                        'always three', choices=MODES)
 
@@ -87,6 +92,7 @@ class Decomposer(GrfNode):
             raise ConfigError(f'ledger: {exc}') from None
         self.consensus = RunningConsensus(cfg.prior_window, cfg.prior_min_stances,
                                           cfg.prior_budget_pct)
+        self.profile = load_profile(cfg.profile, cfg.prior_budget_pct) if cfg.profile else None
         self.modes_pub = self.matched_publisher(Float64MultiArray, 'stance/modes', stance_qos())
         self.model_pub = self.matched_publisher(WrenchStamped, 'model/wrench', stream_qos(1000))
         self.windows = StanceSubscription(self, Float64MultiArray, 'stance/window',
@@ -115,9 +121,13 @@ class Decomposer(GrfNode):
         if key in self.ledger:
             self.diagnostics.count('skipped_already_published')
             return
-        fit = self.consensus.fit(w.t, w.fz, w.foot, use_prior=self.config.prior == 'running',
-                                 method=self.config.method, max_nfev=self.config.max_nfev,
-                                 modes=self.config.modes)
+        options = {'method': self.config.method, 'max_nfev': self.config.max_nfev,
+                   'modes': self.config.modes}
+        if self.profile is not None and self.config.prior == 'running':
+            fit = fit_stance(w.t, w.fz, prior=self.profile.get(w.foot), **options)
+        else:
+            fit = self.consensus.fit(w.t, w.fz, w.foot,
+                                     use_prior=self.config.prior == 'running', **options)
         self.ledger.add(key)             # first: a kill between the two loses, never repeats
         row = fit_row(w, fit, identify=False)          # the message has no id_* fields
         self.modes_pub.publish(array_msg(encode(modes_fields(row, w.flags, fit))))

@@ -41,8 +41,10 @@ from grf_modal.fit.uncertainty import SE_NAMES
 
 OVERLAY_MAX = 200      # stances drawn in overlay.png (evenly spaced when there are more)
 ID_VALUES = tuple(f'id_{n}' for n in VALUE_NAMES)      # the identified two-mass LPM
-NUMERIC = (*PARAM_NAMES, *SE_NAMES, 'nrmse_pct', *FEATURE_NAMES, *ID_VALUES, 'bic_margin',
-           'modes_used', 'foot', 'index')
+ID_SE = tuple(f'id_se_{n}' for n in VALUE_NAMES)         # and their standard errors
+UNDETERMINED_REL = 0.25   # an identified value whose median relative error exceeds this
+NUMERIC = (*PARAM_NAMES, *SE_NAMES, 'nrmse_pct', *FEATURE_NAMES, *ID_VALUES, *ID_SE,
+           'bic_margin', 'modes_used', 'foot', 'index')
 
 
 def robust_cv(values) -> float | None:
@@ -80,7 +82,9 @@ class Table:
 
 def summary(table: Table, where=None) -> dict:
     """mean, sd and robust CV (1.4826 MAD / |median|) over fitted stances (and where) of every
-    parameter, feature, the NRMSE and the identified LPM's values (over identifiable ones)."""
+    parameter, feature, the NRMSE and the identified LPM's values (over identifiable ones);
+    for these also the median relative standard error of one stance's value (median_rel_se)
+    and whether it exceeds UNDETERMINED_REL (undetermined: the modes do not tell it)."""
     keys = [*PARAM_NAMES, 'nrmse_pct', *FEATURE_NAMES, *ID_VALUES]
     fitted = table.ok if where is None else table.ok & where
     out = {}
@@ -90,6 +94,12 @@ def summary(table: Table, where=None) -> dict:
         out[k] = {'mean': float(v.mean()) if v.size else None,
                   'sd': float(v.std(ddof=1)) if v.size > 1 else None, 'robust_cv': robust_cv(v),
                   'n': int(v.size)}
+    for k, se in zip(ID_VALUES, ID_SE):
+        value, err = table[k][fitted], table[se][fitted]
+        keep = np.isfinite(value) & np.isfinite(err) & (value != 0)
+        rel = float(np.median(err[keep] / np.abs(value[keep]))) if keep.any() else None
+        out[k].update({'median_rel_se': rel,
+                       'undetermined': rel is not None and rel > UNDETERMINED_REL})
     return out
 
 

@@ -12,6 +12,7 @@ from grf_modal.model.modal_model import features
 from grf_modal.model.modal_model import PARAM_NAMES
 from grf_modal.segment.segmenter import flag_names
 from grf_modal.segment.segmenter import Stance
+from grf_modal.fit.uncertainty import identifiable
 from grf_modal.fit.uncertainty import SE_NAMES
 
 STATUS_PARTIAL = 'partial'      # a stance cut by the recording's start or end: not fitted
@@ -52,5 +53,5 @@ def fit_row(s: Stance, f: FitResult | None, *, identify: bool = True) -> dict:
     if f is not None and f.params:
         row.update(features(f.params, s.liftoff_s - s.touchdown_s))
     if f is not None and identify:
-        row.update(identified_row(f.params, f.modes_used))
+        row.update(identified_row(f.params, f.modes_used, f.cov, identifiable(f.modes_used)))
     return row
