@@ -2,7 +2,7 @@
 
 1. the highest sample rate the runner -> segmenter link sustains with zero loss, against a
    plain rclpy subscriber with a trivial callback (the baseline) in the same run;
-2. recorder loss at 2.5 kHz.
+2. recorder loss at 2.5 and 5 kHz (--recorder-rates), in the same run.
 
 (The latency from a liftoff to its stance/modes message is bench/latency.py.)
 
@@ -57,7 +57,7 @@ def loss(tmp, rate_hz, node):
 
 
 def recorder_loss(tmp, rate_hz=2500):
-    g = Graph(tmp / 'recorder')
+    g = Graph(tmp / f'recorder_{rate_hz}')
     g.tmp.mkdir(parents=True, exist_ok=True)
     bag = g.tmp / 'bag'
     try:
@@ -75,6 +75,7 @@ def recorder_loss(tmp, rate_hz=2500):
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--rates', default='1000,2500,4000,5000,6500')
+    ap.add_argument('--recorder-rates', default='2500,5000')
     args = ap.parse_args()
     rates = [int(r) for r in args.rates.split(',')]
     tmp = Path(tempfile.mkdtemp(prefix='grf_bench_'))
@@ -93,9 +94,10 @@ def main():
     ratio = best['segmenter'] / best['trivial'] if best['trivial'] else float('nan')
     print(f'   highest zero-loss rate: segmenter {best["segmenter"]} Hz, trivial subscriber '
           f'{best["trivial"]} Hz (ratio {ratio:.2f})')
-    sent, got = recorder_loss(tmp)
-    print(f'2. recorder at 2500 Hz: {int(got)} of {int(sent)} recorded, loss '
-          f'{100 * (1 - got / sent):.3f} %')
+    for r in (int(x) for x in args.recorder_rates.split(',') if x):
+        sent, got = recorder_loss(tmp, r)
+        print(f'2. recorder at {r} Hz: {int(got)} of {int(sent)} recorded, loss '
+              f'{100 * (1 - got / sent):.3f} %', flush=True)
     return 0
 
 

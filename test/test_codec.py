@@ -103,12 +103,12 @@ def test_decomposer_counts_malformed_windows_and_fits_the_next_valid_one(tmp_pat
         g.close()
 
 
-def test_the_readme_lists_every_stance_modes_field_in_order():
-    """The README's message table follows the schema: every MODES_FIELDS label, in order."""
+def test_the_message_docs_list_every_stance_modes_field_in_order():
+    """docs/messages.md's table follows the schema: every MODES_FIELDS label, in order."""
     import re
     from grf_modal.fit.uncertainty import SE_NAMES
     from grf_modal.ros.procs import ROOT
-    row = next(line for line in (ROOT / 'README.md').read_text().splitlines()
+    row = next(line for line in (ROOT / 'docs' / 'messages.md').read_text().splitlines()
                if line.startswith('| `stance/modes` |'))
     names = re.findall(r'`([A-Za-z_0-9/*]+)`', row.replace('`se_G1` … `se_a3`', '`se_*`'))
     names = names[1:]

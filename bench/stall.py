@@ -1,0 +1,63 @@
+"""How often a player stalls: each kind (the player, the looping player, the bag player)
+started many times, each with a fresh plain rclpy subscriber started first, in its own DDS
+domain; a start stalls when its subscriber counts fewer samples than the stream holds (the
+player and the bag player wait for the subscriber by default). Prints the stall rate of each
+kind and the counts of the stalled starts.
+
+    python bench/stall.py [--starts 100] [--kinds player,player_loop,bag_player]
+"""
+import argparse
+from pathlib import Path
+import subprocess
+import sys
+import tempfile
+
+from grf_modal.ros.procs import Graph
+from grf_modal.ros.procs import ROOT
+
+FILE = ROOT / 'test' / 'data' / 'treadmill_3s.csv'         # 3200 samples at 1 kHz
+BAG = ROOT / 'bags' / 'sample_treadmill_3s'                # 3200 wrench samples
+KINDS = {   # kind -> (node, its parameters, samples the subscriber must count)
+    'player': ('player', [f'file:={FILE}', 'rate:=4.0'], 3200),
+    'player_loop': ('player', [f'file:={FILE}', 'rate:=4.0', 'loop:=true'], 8000),
+    'bag_player': ('bag_player', [f'bag:={BAG}', 'rate:=4.0',
+                                  'topics:=["/force_plate/wrench"]'], 3200),
+}
+
+
+def one_start(tmp: Path, kind: str) -> int:
+    """The samples a fresh subscriber counted of one start of kind."""
+    node, params, expected = KINDS[kind]
+    g = Graph(tmp)
+    try:
+        sub = subprocess.Popen([sys.executable, str(ROOT / 'bench' / 'stall_sub.py'),
+                                str(expected), '3.0'], env=g.env, stdout=subprocess.PIPE,
+                               text=True)
+        assert sub.stdout.readline().strip() == 'subscribed'
+        g.start(node, *params)
+        out = sub.communicate(timeout=120)[0]
+        return int(out.split()[-1])
+    finally:
+        g.close()
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument('--starts', type=int, default=100)
+    ap.add_argument('--kinds', default=','.join(KINDS))
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        for kind in args.kinds.split(','):
+            expected = KINDS[kind][2]
+            stalled = []
+            for i in range(args.starts):
+                n = one_start(Path(tmp) / f'{kind}{i}', kind)
+                if n < expected:
+                    stalled.append(n)
+            print(f'{kind:12} {len(stalled)} of {args.starts} starts stalled '
+                  f'({100 * len(stalled) / args.starts:.1f} %); counts {stalled}', flush=True)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
