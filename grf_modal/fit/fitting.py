@@ -343,6 +343,29 @@ def _uniform(t):
     return t, 0.0
 
 
+def _unfittable(t, f) -> tuple[str, str] | None:
+    """(status, message) of samples no fit can take, None for fittable ones."""
+    if t.size != f.size:
+        return STATUS_ERROR, f't and f differ in length ({t.size} vs {f.size})'
+    if t.size < MIN_SAMPLES:
+        return STATUS_TOO_SHORT, f'{t.size} samples, need >= {MIN_SAMPLES}'
+    if not (np.isfinite(t).all() and np.isfinite(f).all()):
+        return STATUS_NOT_FINITE, 'NaN or inf in the stance samples'
+    if not (t[1:] > t[:-1]).all():
+        return STATUS_ERROR, 'times are not strictly increasing'
+    if not f.max() > 0:
+        return STATUS_NO_LOAD, f'peak force {f.max():.3g} N is not positive'
+    return None
+
+
+def _fit_samples(t, f):
+    """(t, f) the fit runs on: every k-th sample above FIT_RATE_HZ (t from 0 s)."""
+    stride = max(1, int(t.size / (t[-1] * FIT_RATE_HZ) + 1e-6)) if t[-1] > 0 else 1
+    if stride > 1 and t.size // stride >= MIN_SAMPLES:
+        return np.ascontiguousarray(t[::stride]), np.ascontiguousarray(f[::stride])
+    return t, f
+
+
 def fit_stance(t: NDArray[np.float64], f: NDArray[np.float64], *, method: str = 'joint',
                max_nfev: int = 500, prior: Prior | None = None,
                modes: str = 'auto', free_only: bool = False,
@@ -377,22 +400,11 @@ def fit_stance(t: NDArray[np.float64], f: NDArray[np.float64], *, method: str = 
         return FitResult(status=status, method=method, message=message,
                          wall_time_s=time.perf_counter() - start)
 
-    if t.size != f.size:
-        return failed(STATUS_ERROR, f't and f differ in length ({t.size} vs {f.size})')
-    if t.size < MIN_SAMPLES:
-        return failed(STATUS_TOO_SHORT, f'{t.size} samples, need >= {MIN_SAMPLES}')
-    if not (np.isfinite(t).all() and np.isfinite(f).all()):
-        return failed(STATUS_NOT_FINITE, 'NaN or inf in the stance samples')
-    if not (t[1:] > t[:-1]).all():
-        return failed(STATUS_ERROR, 'times are not strictly increasing')
-    if not f.max() > 0:
-        return failed(STATUS_NO_LOAD, f'peak force {f.max():.3g} N is not positive')
+    bad = _unfittable(t, f)
+    if bad:
+        return failed(*bad)
     t = t - t[0]
-    stride = max(1, int(t.size / (t[-1] * FIT_RATE_HZ) + 1e-6)) if t[-1] > 0 else 1
-    if stride > 1 and t.size // stride >= MIN_SAMPLES:
-        ts, fs = np.ascontiguousarray(t[::stride]), np.ascontiguousarray(f[::stride])
-    else:
-        ts, fs = t, f
+    ts, fs = _fit_samples(t, f)
     try:
         tf, dt = _uniform(ts)
         ambiguous, used, margin, free_params = False, 3, float('nan'), None

@@ -133,8 +133,8 @@ def analyse_stream(blocks, *, config: SegmenterConfig | None = None, method: str
     free fit; profile (foot -> Prior, grf_modal.fit.profile) one pass with those priors instead
     (prior is then not used). on_priors(foot -> Prior) is called with the trial's consensus
     once the first pass is done. modes: 'auto' (with or without the overdamped mode, by BIC)
-    or '3'. workers > 1
-    fits in that many processes (0: one per core), with results identical to one.
+    or '3'. workers > 1 fits in that many processes (0: one per core), with results identical
+    to one.
     progress(found, fitted, total) is called as fits end; total is the number of fits to make
     once known, else None.
     """
@@ -156,8 +156,9 @@ def analyse_stream(blocks, *, config: SegmenterConfig | None = None, method: str
             yield s
 
     def job(second_pass: bool = False, **options):
-        """item -> fit job: a stance, or in the second pass (stance, its FreeFit or None); the
-        row is wanted for the fits that are yielded (not for a first pass of free fits)."""
+        """item -> fit job: a stance, or in a second (or only) pass (stance, its FreeFit or
+        None) fitted with its foot's prior in priors; the row is wanted for the fits that are
+        yielded (not for a first pass of free fits)."""
         def make(item):
             s, free = item if second_pass else (item, None)
             if not s.complete:
@@ -182,16 +183,10 @@ def analyse_stream(blocks, *, config: SegmenterConfig | None = None, method: str
             yield StanceFit(s, fit)
         return
     with _pool(workers) as pool:
-        if profile is not None and method == 'joint':
-            priors = profile
-            stances = ((s, None) for s in found(stances))
-            for (s, _), result in _in_order(stances, job(second_pass=True), pool, workers):
-                done = fitted(s, result)
-                report()
-                yield done
-            return
-        if prior == 'none' or method != 'joint':
-            for s, result in _in_order(found(stances), job(), pool, workers):
+        if profile is not None or prior == 'none' or method != 'joint':     # one pass
+            priors = profile or {}
+            items = ((s, None) for s in found(stances))
+            for (s, _), result in _in_order(items, job(second_pass=True), pool, workers):
                 done = fitted(s, result)
                 report()
                 yield done
