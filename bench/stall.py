@@ -25,8 +25,9 @@ KINDS = {   # kind -> (node, its parameters, samples the subscriber must count)
 }
 
 
-def one_start(tmp: Path, kind: str) -> int:
-    """The samples a fresh subscriber counted of one start of kind."""
+def one_start(tmp: Path, kind: str) -> tuple[int, bool, str]:
+    """(samples a fresh subscriber counted of one start of kind, whether the subscriber hung
+    after it printed its count, the node's log)."""
     node, params, expected = KINDS[kind]
     g = Graph(tmp)
     try:
@@ -35,8 +36,15 @@ def one_start(tmp: Path, kind: str) -> int:
                                text=True)
         assert sub.stdout.readline().strip() == 'subscribed'
         g.start(node, *params)
-        out = sub.communicate(timeout=120)[0]
-        return int(out.split()[-1])
+        count = int(sub.stdout.readline().split()[-1])     # printed before rclpy shuts down
+        try:
+            sub.wait(timeout=10)
+            hung = False
+        except subprocess.TimeoutExpired:
+            sub.kill()
+            sub.wait()
+            hung = True
+        return count, hung, g.log(node)
     finally:
         g.close()
 
@@ -49,13 +57,17 @@ def main():
     with tempfile.TemporaryDirectory() as tmp:
         for kind in args.kinds.split(','):
             expected = KINDS[kind][2]
-            stalled = []
+            stalled, hung = [], 0
             for i in range(args.starts):
-                n = one_start(Path(tmp) / f'{kind}{i}', kind)
+                n, sub_hung, log = one_start(Path(tmp) / f'{kind}{i}', kind)
+                hung += sub_hung
                 if n < expected:
                     stalled.append(n)
+                    if len(stalled) == 1:
+                        print(f'{kind}: the first stalled start\'s log:\n{log}', flush=True)
             print(f'{kind:12} {len(stalled)} of {args.starts} starts stalled '
-                  f'({100 * len(stalled) / args.starts:.1f} %); counts {stalled}', flush=True)
+                  f'({100 * len(stalled) / args.starts:.1f} %); counts {stalled}; subscribers '
+                  f'that hung at exit: {hung}', flush=True)
     return 0
 
 

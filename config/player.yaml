@@ -2,7 +2,7 @@
 player:
   ros__parameters:
     file: ''  # recording to play (.csv, .mot, .sto, .c3d, bag); '' = the bundled treadmill data
-    plate: ''  # one plate of a multi-plate recording: a CSV/.mot column (fz_belt1), a C3D plate index (0, 1, ...) or a bag topic; '' = the file's vertical force (plates summed)
+    plate: ''  # one plate of a multi-plate recording: CSV, a vertical force column (fz_belt1); OpenSim, a vertical force column (r_ground_force_vy); C3D, a plate index (0, 1, ...); MCAP bag, a WrenchStamped topic; '' = the file's vertical force (plates summed)
     rate: 1.0  # playback speed factor (1 = real time at the file rate; 0 = as fast as possible); >= 0
     loop: false  # start again at the end (stamps keep increasing by the recording length)
     start_delay_s: 0.0  # seconds to wait before the first sample (s); >= 0

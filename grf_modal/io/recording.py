@@ -12,6 +12,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from grf_modal.errors import DataError
+from grf_modal.io.formats import format_of
 
 
 DEFAULT_NAME = 'dryft_treadmill/dryft_treadmill_run_1000Hz.csv'
@@ -117,16 +118,7 @@ def plate_options(path, plate: str) -> dict:
     column (fz_belt1, r_ground_force_vy), a C3D plate index (0-based) or a bag topic."""
     if not plate:
         return {}
-    suffix = Path(path).suffix.lower()
-    if suffix in ('.csv', '.mot', '.sto'):
-        return {'column': plate}
-    if suffix == '.c3d':
-        try:
-            return {'plate': int(plate)}
-        except ValueError:
-            raise DataError(f'{path}: a C3D plate is its index (0, 1, ...), got {plate!r}') \
-                from None
-    return {'topic': plate}
+    return format_of(path).plate(path, plate)
 
 
 def read_recording(path, **options) -> Recording:
@@ -135,18 +127,4 @@ def read_recording(path, **options) -> Recording:
 
 
 def _reader(path: Path):
-    suffix = path.suffix.lower()
-    if suffix == '.csv':
-        from grf_modal.io.csv_reader import csv_blocks
-        return csv_blocks
-    if suffix in ('.mot', '.sto'):
-        from grf_modal.io.opensim import mot_blocks
-        return mot_blocks
-    if suffix == '.c3d':
-        from grf_modal.io.c3d_reader import c3d_blocks
-        return c3d_blocks
-    if suffix == '.mcap' or path.is_dir():
-        from grf_modal.io.bag_reader import wrench_blocks
-        return wrench_blocks
-    raise DataError(f'{path}: unknown format {suffix!r}; expected .csv, .mot, .sto, .c3d, '
-                    '.mcap or a bag directory')
+    return format_of(path).blocks()

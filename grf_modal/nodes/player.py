@@ -18,6 +18,7 @@ import numpy as np
 
 from grf_modal.errors import ConfigError
 from grf_modal.errors import GrfModalError
+from grf_modal.io.formats import FORMATS
 from grf_modal.io.recording import default_recording_path
 from grf_modal.io.recording import open_recording
 from grf_modal.io.recording import plate_options
@@ -36,9 +37,9 @@ from grf_modal.params import param
 class PlayerConfig:
     file: str = param('', "recording to play (.csv, .mot, .sto, .c3d, bag); '' = the bundled "
                       'treadmill data')
-    plate: str = param('', 'one plate of a multi-plate recording: a CSV/.mot column '
-                       "(fz_belt1), a C3D plate index (0, 1, ...) or a bag topic; '' = the "
-                       "file's vertical force (plates summed)")
+    plate: str = param('', 'one plate of a multi-plate recording: '
+                       + '; '.join(f'{f.name}, {f.plate_help}' for f in FORMATS)
+                       + "; '' = the file's vertical force (plates summed)")
     rate: float = param(1.0, 'playback speed factor (1 = real time at the file rate; 0 = as '
                         'fast as possible)', min=0)
     loop: bool = param(False, 'start again at the end (stamps keep increasing by the '

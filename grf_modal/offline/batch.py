@@ -26,10 +26,10 @@ import time
 from grf_modal.offline.arrow import table
 from grf_modal.offline.analysis import analyse_stream
 from grf_modal.errors import GrfModalError
+from grf_modal.io.formats import SUFFIXES
 from grf_modal.io.recording import open_recording
 from grf_modal.offline.rows import ROW_COLUMNS
 
-SUFFIXES = ('.csv', '.mot', '.sto', '.c3d', '.mcap')
 ROW_GROUP = 2048                 # stances per Parquet row group
 INTS = ('index', 'foot', 'modes_used')
 BOOLS = ('ambiguous', 'prior')

@@ -1,0 +1,62 @@
+"""The recording formats, one table: each format's suffixes, its reader and how one plate of a
+multi-plate recording is picked. open_recording, `grf-modal batch` (which files of a folder it
+takes) and the player's `plate` parameter follow from it; a new format is one row here."""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from importlib import import_module
+from pathlib import Path
+
+from grf_modal.errors import DataError
+
+
+@dataclass(frozen=True)
+class Format:
+    name: str
+    suffixes: tuple[str, ...]
+    reader: str               # 'module:function' giving a RecordingStream's blocks
+    plate_option: str         # the reader option that picks one plate
+    plate_help: str
+
+    def blocks(self):
+        """The reader function (imported when first used)."""
+        module, function = self.reader.split(':')
+        return getattr(import_module(module), function)
+
+    def plate(self, path, plate: str) -> dict:
+        """The reader options that pick plate (a parameter's text) of a recording at path."""
+        if self.plate_option != 'plate':
+            return {self.plate_option: plate}
+        try:
+            return {'plate': int(plate)}
+        except ValueError:
+            raise DataError(f'{path}: a C3D plate is its index (0, 1, ...), got {plate!r}') \
+                from None
+
+
+FORMATS = (
+    Format('CSV', ('.csv',), 'grf_modal.io.csv_reader:csv_blocks', 'column',
+           'a vertical force column (fz_belt1)'),
+    Format('OpenSim', ('.mot', '.sto'), 'grf_modal.io.opensim:mot_blocks', 'column',
+           'a vertical force column (r_ground_force_vy)'),
+    Format('C3D', ('.c3d',), 'grf_modal.io.c3d_reader:c3d_blocks', 'plate',
+           'a plate index (0, 1, ...)'),
+    Format('MCAP bag', ('.mcap',), 'grf_modal.io.bag_reader:wrench_blocks', 'topic',
+           'a WrenchStamped topic'),
+)
+SUFFIXES = tuple(s for f in FORMATS for s in f.suffixes)
+BAG = FORMATS[-1]             # a directory is a rosbag2 bag
+
+
+def format_of(path) -> Format:
+    """The format of the recording at path, by its suffix (a directory: a bag); DataError for
+    an unknown one, naming the known."""
+    path = Path(path)
+    suffix = path.suffix.lower()
+    for f in FORMATS:
+        if suffix in f.suffixes:
+            return f
+    if path.is_dir():
+        return BAG
+    raise DataError(f'{path}: unknown format {suffix!r}; expected {", ".join(SUFFIXES)} or a '
+                    'bag directory')
