@@ -17,11 +17,12 @@ from grf_modal.ros.procs import ROOT
 
 FILE = ROOT / 'test' / 'data' / 'treadmill_3s.csv'         # 3200 samples at 1 kHz
 BAG = ROOT / 'bags' / 'sample_treadmill_3s'                # 3200 wrench samples
+WAIT = 'wait_for_subscribers:=1'      # the default now; given for earlier versions' runs
 KINDS = {   # kind -> (node, its parameters, samples the subscriber must count)
-    'player': ('player', [f'file:={FILE}', 'rate:=4.0'], 3200),
-    'player_loop': ('player', [f'file:={FILE}', 'rate:=4.0', 'loop:=true'], 8000),
+    'player': ('player', [f'file:={FILE}', 'rate:=4.0', WAIT], 3200),
+    'player_loop': ('player', [f'file:={FILE}', 'rate:=4.0', 'loop:=true', WAIT], 8000),
     'bag_player': ('bag_player', [f'bag:={BAG}', 'rate:=4.0',
-                                  'topics:=["/force_plate/wrench"]'], 3200),
+                                  'topics:=["/force_plate/wrench"]', WAIT], 3200),
 }
 
 
@@ -31,7 +32,7 @@ def one_start(tmp: Path, kind: str) -> tuple[int, bool, str]:
     node, params, expected = KINDS[kind]
     g = Graph(tmp)
     try:
-        sub = subprocess.Popen([sys.executable, str(ROOT / 'bench' / 'stall_sub.py'),
+        sub = subprocess.Popen([sys.executable, str(Path(__file__).parent / 'stall_sub.py'),
                                 str(expected), '3.0'], env=g.env, stdout=subprocess.PIPE,
                                text=True)
         assert sub.stdout.readline().strip() == 'subscribed'

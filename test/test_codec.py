@@ -62,7 +62,7 @@ PUBLISH_BAD_THEN_GOOD = '''
 import rclpy, time
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from grf_modal.io.codec import encode, window_fields
-from grf_modal.nodes.common import array_msg
+from grf_modal.nodes.messages import array_msg
 from grf_modal.reference import thesis_stance
 from grf_modal.offline.rows import fit_row
 from grf_modal.segment.segmenter import Stance

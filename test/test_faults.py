@@ -88,8 +88,8 @@ def test_parameters_show_their_unit_rule_and_range_as_ros_param_describe_does(tm
 
 BROKEN_NODE = """
 import sys
-from grf_modal.nodes.common import GrfNode
-from grf_modal.nodes.common import run
+from grf_modal.nodes.node import GrfNode
+from grf_modal.nodes.node import run
 
 
 class Broken(GrfNode):
@@ -144,8 +144,8 @@ def test_ctrl_c_while_waiting_for_subscribers_ends_at_once(tmp_path, node):
 HANGING_NODE = """
 import sys
 import time
-from grf_modal.nodes.common import GrfNode
-from grf_modal.nodes.common import run
+from grf_modal.nodes.node import GrfNode
+from grf_modal.nodes.node import run
 
 
 class Hanging(GrfNode):

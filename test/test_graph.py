@@ -218,7 +218,7 @@ def test_a_stance_message_arriving_through_both_subscriptions_is_passed_on_once(
     """StanceSubscription's rule, without DDS: a message's twin through the other subscription
     is dropped, in any order; a message repeated through one subscription is passed on."""
     from types import SimpleNamespace
-    from grf_modal.nodes.common import StanceSubscription
+    from grf_modal.nodes.qos import StanceSubscription
     dropped = []
     node = SimpleNamespace(create_subscription=lambda *a, **k: object(),
                            get_logger=lambda: SimpleNamespace(info=lambda *_: None),

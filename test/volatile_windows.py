@@ -20,8 +20,8 @@ from grf_modal.io.codec import encode
 from grf_modal.io.codec import MODES_FIELDS
 from grf_modal.io.codec import window_fields
 from grf_modal.io.recording import read_recording
-from grf_modal.nodes.common import array_dims
-from grf_modal.nodes.common import array_msg
+from grf_modal.nodes.messages import array_dims
+from grf_modal.nodes.messages import array_msg
 from grf_modal.segment.segmenter import segment
 
 

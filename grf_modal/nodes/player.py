@@ -22,13 +22,13 @@ from grf_modal.io.formats import FORMATS
 from grf_modal.io.recording import default_recording_path
 from grf_modal.io.recording import open_recording
 from grf_modal.io.recording import plate_options
-from grf_modal.nodes.common import declare_config
-from grf_modal.nodes.common import GrfNode
-from grf_modal.nodes.common import run
-from grf_modal.nodes.common import SamplePlayer
-from grf_modal.nodes.common import stream_qos
-from grf_modal.nodes.common import SubscriberGate
-from grf_modal.nodes.common import TICK_S
+from grf_modal.nodes.parameters import declare_config
+from grf_modal.nodes.node import GrfNode
+from grf_modal.nodes.node import run
+from grf_modal.nodes.players import SamplePlayer
+from grf_modal.nodes.qos import stream_qos
+from grf_modal.nodes.players import SubscriberGate
+from grf_modal.nodes.players import TICK_S
 from grf_modal.params import check
 from grf_modal.params import param
 

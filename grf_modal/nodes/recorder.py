@@ -22,13 +22,13 @@ from rclpy.qos import DurabilityPolicy
 from grf_modal.errors import BagError
 from grf_modal.errors import ConfigError
 from grf_modal.io.bag_writer import BagWriter
-from grf_modal.nodes.common import declare_config
-from grf_modal.nodes.common import GrfNode
-from grf_modal.nodes.common import message_class
-from grf_modal.nodes.common import offered_qos
-from grf_modal.nodes.common import queued
-from grf_modal.nodes.common import run
-from grf_modal.nodes.common import stance_qos
+from grf_modal.nodes.parameters import declare_config
+from grf_modal.nodes.node import GrfNode
+from grf_modal.nodes.messages import message_class
+from grf_modal.nodes.qos import offered_qos
+from grf_modal.nodes.qos import queued
+from grf_modal.nodes.node import run
+from grf_modal.nodes.qos import stance_qos
 from grf_modal.params import check
 from grf_modal.params import param
 

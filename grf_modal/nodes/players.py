@@ -1,0 +1,81 @@
+"""Publishing samples at their own timing: the subscriber gate and the sample player of the player
+and the simulator."""
+from __future__ import annotations
+
+import time
+
+
+from grf_modal.io.wrench_cdr import pack
+from grf_modal.stamps import to_ns
+from grf_modal.pacing import StreamPacer
+
+
+TICK_S = 0.002          # pacing timers' period (s): every sample due is published per tick
+
+
+class SubscriberGate:
+    """Opens once every publisher has matched n subscriptions, or timeout_s after it was
+    made (a warning): the first samples of a stream are not lost to discovery (0.1-3 s).
+    Polled from the node's timer, never blocking, so the node spins while it waits and a
+    Ctrl-C is taken at once; what it waits for, and when it opens, is logged."""
+
+    def __init__(self, node, publishers, n: int, timeout_s: float):
+        self.node, self.n, self.timeout_s = node, n, timeout_s
+        self.pubs = [p for p in publishers if p is not None]
+        self.deadline = time.monotonic() + timeout_s
+        self.is_open = n <= 0 or not self.pubs
+        if not self.is_open:
+            node.get_logger().info(f'waiting for {n} subscriber(s) on '
+                                   f'{", ".join(p.topic_name for p in self.pubs)} (up to '
+                                   f'{timeout_s:g} s)')
+
+    def ready(self) -> bool:
+        """True from the moment the subscribers have matched or the time is up."""
+        if not self.is_open:
+            got = min(p.get_subscription_count() for p in self.pubs)
+            if got >= self.n:
+                self.is_open = True
+                self.node.get_logger().info(f'{got} subscriber(s) matched: publishing')
+            elif time.monotonic() >= self.deadline:
+                self.is_open = True
+                self.node.diagnostics.count('subscriber_wait_timeouts')
+                self.node.get_logger().warning(f'only {got} of {self.n} subscribers after '
+                                               f'{self.timeout_s:g} s; publishing anyway')
+        return self.is_open
+
+
+class SamplePlayer:
+    """Force-plate samples published on pub as WrenchStamped CDR bytes at their own timing (a
+    StreamPacer polled by a TICK_S timer: every sample due per tick), read one ahead from
+    make() -- an iterable of (t s, fz N) -- so a recording of any length plays in bounded
+    memory; for the player and the simulator's runner mode."""
+
+    def __init__(self, node, pub, make, rate: float, frame_id: str,
+                 start_delay_s: float = 0.0):
+        self.node, self.pub, self.frame_id = node, pub, frame_id
+        self.pacer = StreamPacer(lambda: ((t, (t, f)) for t, f in make()), rate,
+                                 start_delay_s=start_delay_s)
+        self.started = time.monotonic()
+        self.published = 0
+
+    def publish_due(self, offset_s: float = 0.0) -> None:
+        """Publish the samples due now, stamped t + offset_s."""
+        for t, f in self.pacer.due():
+            self.pub.publish(pack(to_ns(t + offset_s), float(f), self.frame_id))
+            self.published += 1
+            self.node.diagnostics.count('samples_out')
+
+    @property
+    def done(self) -> bool:
+        return self.pacer.done
+
+    def finish(self, what: str) -> None:
+        """At the end: the achieved rate in /diagnostics, the subscribers' acknowledgements
+        awaited, the node finished with what and the time it took."""
+        if self.node.finished.done():
+            return
+        elapsed = time.monotonic() - self.started
+        self.node.diagnostics.counters['achieved_rate_hz'] = self.published / max(elapsed,
+                                                                                  1e-9)
+        self.node.wait_acked([self.pub], 5.0)
+        self.node.finish(f'{what}, {self.published} samples in {elapsed:.2f} s')

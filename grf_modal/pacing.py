@@ -1,0 +1,43 @@
+"""Release the items of a stream at their own times on the monotonic clock (no ROS): the pacing of
+the players and of the simulator's runner mode."""
+from __future__ import annotations
+
+import math
+import time
+
+
+class StreamPacer:
+    """Release the items of (time_s, item) pairs at their times (s from the first) scaled by
+    1/rate on the monotonic clock, reading one pair ahead: memory does not grow with the
+    stream. make() gives a fresh iterable (again on restart). rate 0 releases as fast as the
+    caller takes them, at most burst per call."""
+
+    def __init__(self, make, rate: float, burst: int = 5000, start_delay_s: float = 0.0):
+        self.make, self.rate, self.burst = make, rate, burst
+        self.restart(start_delay_s)
+
+    def restart(self, start_delay_s: float = 0.0) -> None:
+        self._items = iter(self.make())
+        self._head = next(self._items, None)
+        self._first = self._head[0] if self._head is not None else 0.0
+        self._t0 = time.monotonic() + start_delay_s
+        self.released = 0
+
+    def due(self):
+        """The items due now, in order (advances as they are taken)."""
+        now = time.monotonic() - self._t0
+        if now < 0:
+            return
+        limit = now * self.rate + self._first if self.rate > 0 else math.inf
+        n = 0
+        while self._head is not None and self._head[0] <= limit and (
+                self.rate > 0 or n < self.burst):
+            item = self._head[1]
+            self._head = next(self._items, None)
+            self.released += 1
+            n += 1
+            yield item
+
+    @property
+    def done(self) -> bool:
+        return self._head is None
