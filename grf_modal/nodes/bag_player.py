@@ -22,7 +22,6 @@ from grf_modal.nodes.messages import message_class
 from grf_modal.nodes.node import run
 from grf_modal.nodes.qos import stream_qos
 from grf_modal.pacing import StreamPacer
-from grf_modal.nodes.players import confirm_first
 from grf_modal.nodes.players import SubscriberGate
 from grf_modal.nodes.players import TICK_S
 from grf_modal.params import check
@@ -86,7 +85,6 @@ class BagPlayer(GrfNode):
         self.gate = SubscriberGate(self, self.pubs.values(), cfg.wait_for_subscribers,
                                    cfg.wait_timeout_s)
         self.pacer: StreamPacer | None = None          # from the moment the gate opens
-        self._confirmed: set[str] = set()     # topics whose first message was acknowledged
         self.timer = self.create_timer(TICK_S, self._tick)
 
     def _records(self):
@@ -120,9 +118,6 @@ class BagPlayer(GrfNode):
                 unacked[topic] = 1
             pub.publish(data)
             self.diagnostics.count(f'messages_out[{topic}]')
-            if topic not in self._confirmed:
-                self._confirmed.add(topic)
-                confirm_first(self, [pub], self.config.ack_timeout_s)
             if self.clock_pub is not None:
                 msg = Clock()
                 msg.clock.sec, msg.clock.nanosec = split_ns(stamp)

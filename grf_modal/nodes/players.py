@@ -44,15 +44,6 @@ class SubscriberGate:
         return self.is_open
 
 
-def confirm_first(node, publishers, timeout_s: float = 5.0) -> None:
-    """Wait until every subscriber acknowledged the first message. A publisher sees a
-    subscription match before the subscriber's side of the match is complete; a keep-last
-    history then overwrites what that subscriber has not acknowledged yet, and the head of a
-    fast stream is lost (bench/stall.py: 3 of 100 bag replays lost 2 samples). Once the first
-    message is acknowledged the subscriber is live, and reliability does the rest."""
-    node.wait_acked(publishers, timeout_s)
-
-
 class SamplePlayer:
     """Force-plate samples published on pub as WrenchStamped CDR bytes at their own timing (a
     StreamPacer polled by a TICK_S timer: every sample due per tick), read one ahead from
@@ -68,14 +59,11 @@ class SamplePlayer:
         self.published = 0
 
     def publish_due(self, offset_s: float = 0.0) -> None:
-        """Publish the samples due now, stamped t + offset_s; after the first one, wait until
-        every subscriber acknowledged it (see confirm_first)."""
+        """Publish the samples due now, stamped t + offset_s."""
         for t, f in self.pacer.due():
             self.pub.publish(pack(to_ns(t + offset_s), float(f), self.frame_id))
             self.published += 1
             self.node.diagnostics.count('samples_out')
-            if self.published == 1:
-                confirm_first(self.node, [self.pub])
 
     @property
     def done(self) -> bool:
