@@ -119,6 +119,14 @@ def _pool(workers: int):
         yield pool
 
 
+def _running_fits(stances, budget_pct: float, method: str, modes: str):
+    """(stance, its fit or None) with the live decomposer's running consensus."""
+    consensus = RunningConsensus(budget_pct=budget_pct)
+    for s in stances:
+        yield s, consensus.fit(s.t, s.fz, s.foot, method=method, modes=modes) \
+            if s.complete else None
+
+
 def analyse_stream(blocks, *, config: SegmenterConfig | None = None, method: str = 'joint',
                    workers: int = 1, progress=None, prior: str = 'trial',
                    prior_budget_pct: float = PRIOR_BUDGET_PCT, modes: str = 'auto',
@@ -134,10 +142,8 @@ def analyse_stream(blocks, *, config: SegmenterConfig | None = None, method: str
     (prior is then not used). on_priors(foot -> Prior) is called with the trial's consensus
     once the first pass is done. modes: 'auto' (with or without the overdamped mode, by BIC)
     or '3'. workers > 1 fits in that many processes (0: one per core), with results identical
-    to one.
-    progress(found, fitted, total) is called as fits end; total is the number of fits to make
-    once known, else None.
-    """
+    to one. progress(found, fitted, total) is called as fits end (total: the fits to make, once
+    known, else None)."""
     if prior not in PRIOR_MODES:
         raise ValueError(f"prior must be one of {', '.join(PRIOR_MODES)}, got {prior!r}")
     workers = workers or os.cpu_count() or 1
@@ -156,9 +162,7 @@ def analyse_stream(blocks, *, config: SegmenterConfig | None = None, method: str
             yield s
 
     def job(second_pass: bool = False, **options):
-        """item -> fit job: a stance, or in a second (or only) pass (stance, its FreeFit or
-        None) fitted with its foot's prior in priors; the row is wanted for the fits that are
-        yielded (not for a first pass of free fits)."""
+        """item -> fit job of a stance, or of (stance, FreeFit or None) with its foot's prior."""
         def make(item):
             s, free = item if second_pass else (item, None)
             if not s.complete:
@@ -171,13 +175,9 @@ def analyse_stream(blocks, *, config: SegmenterConfig | None = None, method: str
     def fitted(s, result) -> StanceFit:
         count['fitted'] += result is not None
         return StanceFit(s, *(result or (None, None)))
-
     priors: dict = {}
     if prior == 'running':
-        consensus = RunningConsensus(budget_pct=prior_budget_pct)
-        for s in found(stances):
-            fit = consensus.fit(s.t, s.fz, s.foot, method=method, modes=modes) \
-                if s.complete else None
+        for s, fit in _running_fits(found(stances), prior_budget_pct, method, modes):
             count['fitted'] += fit is not None
             report()
             yield StanceFit(s, fit)
