@@ -2,7 +2,7 @@
 stance, identify the body behind its modes. Exported lazily from ``grf_modal``."""
 from __future__ import annotations
 
-from grf_modal.fit.fitting import PRIOR_BUDGET_PCT
+from grf_modal.fit.status import PRIOR_BUDGET_PCT
 
 
 def read(path, **options):

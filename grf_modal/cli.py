@@ -28,6 +28,7 @@ import numpy as np
 
 from grf_modal.offline import interrupt
 from grf_modal.errors import GrfModalError
+from grf_modal.fit.status import PRIOR_BUDGET_PCT
 from grf_modal.offline.interrupt import DeferredInterrupt
 
 EXIT_BAD_INPUT = 2
@@ -97,9 +98,9 @@ def _prior_option(p) -> None:
                    help="repeatable fit: 'trial' refits each stance with a weak prior toward "
                    "its foot's consensus over the trial (default), 'running' as the live "
                    "decomposer does (the last 20 stances of the foot), 'none' the free fit")
-    p.add_argument('--prior-budget', type=_positive, default=0.10, metavar='POINTS',
+    p.add_argument('--prior-budget', type=_positive, default=PRIOR_BUDGET_PCT, metavar='POINTS',
                    help="the most NRMSE (points) the prior may cost a stance against its free "
-                   "fit (default 0.10)")
+                   f"fit (default {PRIOR_BUDGET_PCT:g})")
     p.add_argument('--profile', metavar='JSON', help="a runner profile (--save-profile): "
                    "every stance fitted with its foot's saved consensus, in one pass")
     p.add_argument('--save-profile', metavar='JSON', help="with --prior trial: write each "

@@ -8,8 +8,8 @@ from grf_modal.fit.consensus import RunningConsensus
 from grf_modal.fit.fitting import fit_stance
 from grf_modal.fit.consensus import trial_priors
 from grf_modal.fit.fitting import Prior
-from grf_modal.fit.fitting import PRIOR_BUDGET_PCT
-from grf_modal.fit.fitting import PRIOR_REASONS
+from grf_modal.fit.status import PRIOR_BUDGET_PCT
+from grf_modal.fit.status import PRIOR_REASONS
 from grf_modal.io.recording import Recording
 from grf_modal.model.modal_model import damped_mode_properties
 from grf_modal.model.modal_model import evaluate

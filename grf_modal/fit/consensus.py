@@ -20,7 +20,7 @@ import numpy as np
 from grf_modal.fit.fitting import fit_stance
 from grf_modal.fit.fitting import FitResult
 from grf_modal.fit.fitting import Prior
-from grf_modal.fit.fitting import PRIOR_BUDGET_PCT
+from grf_modal.fit.status import PRIOR_BUDGET_PCT
 from grf_modal.fit.fitting import THETA_NAMES
 
 PRIOR_MODES = ('trial', 'running', 'none')

@@ -36,6 +36,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from grf_modal.fit import search
+from grf_modal.fit.status import PRIOR_BUDGET_PCT
 from grf_modal.fit.status import STATUS_ERROR
 from grf_modal.fit.status import STATUS_NO_LOAD
 from grf_modal.fit.status import STATUS_NOT_CONVERGED
@@ -61,13 +62,7 @@ THETA_NAMES = ('a1', 'w1', 'a2', 'w2', 'a3')     # the joint fit's nonlinear par
 RSS_FLOOR_REL = 1e-12    # rounding error of an evaluation of Eq. (126), relative to the peak
 
 
-PRIOR_BUDGET_PCT = 0.10
 FAMILY_REL = 0.3      # a fit is of a consensus' family if its f_n2 lies within 30 % of it
-# What a fit with a prior did (the code on stance/modes is the index): none asked; the prior's
-# fit kept, in the consensus' family; the prior's fit kept, in another family (the consensus'
-# family costs the stance more than the budget); the free fit kept (the prior's fit, through
-# the choice of modes, cost more than the budget).
-PRIOR_REASONS = ('none', 'consensus', 'other_family', 'over_budget')
 
 
 @dataclass(frozen=True)

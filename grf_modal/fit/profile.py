@@ -17,6 +17,7 @@ import numpy as np
 from grf_modal.errors import ConfigError
 from grf_modal.fit.fitting import Prior
 from grf_modal.fit.fitting import THETA_NAMES
+from grf_modal.fit.status import PRIOR_BUDGET_PCT
 
 FORMAT, VERSION = 'grf_modal.profile', 1
 
@@ -44,7 +45,7 @@ def load_profile(path, budget_pct: float | None = None) -> dict[int, Prior]:
     if doc.get('version') != VERSION:
         raise ConfigError(f'profile {path}: version {doc.get("version")!r}, this grf_modal '
                           f'reads {VERSION}')
-    budget = budget_pct if budget_pct is not None else doc.get('budget_pct') or 0.10
+    budget = budget_pct if budget_pct is not None else doc.get('budget_pct') or PRIOR_BUDGET_PCT
     priors = {}
     for foot, theta in (doc.get('feet') or {}).items():
         try:

@@ -12,7 +12,7 @@ from __future__ import annotations
 import numpy as np
 
 from grf_modal.errors import CodecError
-from grf_modal.fit.fitting import PRIOR_REASONS
+from grf_modal.fit.status import PRIOR_REASONS
 from grf_modal.fit.status import STATUSES
 from grf_modal.model.modal_model import FEATURE_NAMES
 from grf_modal.model.modal_model import PARAM_NAMES

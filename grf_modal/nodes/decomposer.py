@@ -22,7 +22,7 @@ from grf_modal.errors import ConfigError
 from grf_modal.fit.fitting import METHODS
 from grf_modal.fit.fitting import MODES
 from grf_modal.fit.fitting import fit_stance
-from grf_modal.fit.fitting import PRIOR_BUDGET_PCT
+from grf_modal.fit.status import PRIOR_BUDGET_PCT
 from grf_modal.fit.profile import load_profile
 from grf_modal.fit.fitting import warm_up
 from grf_modal.io.codec import decode_window

@@ -21,7 +21,7 @@ from grf_modal.fit.consensus import RunningConsensus
 from grf_modal.fit.consensus import TrialConsensus
 from grf_modal.fit.fitting import fit_stance
 from grf_modal.fit.fitting import FitResult
-from grf_modal.fit.fitting import PRIOR_BUDGET_PCT
+from grf_modal.fit.status import PRIOR_BUDGET_PCT
 from grf_modal.fit.fitting import warm_up
 from grf_modal.io.recording import Block
 from grf_modal.io.recording import Recording

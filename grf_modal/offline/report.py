@@ -15,7 +15,7 @@ from grf_modal.offline import interrupt
 from grf_modal.offline.analysis import analyse_stream
 from grf_modal.offline.analysis import StanceFit
 from grf_modal.fit.fitting import fit_stance
-from grf_modal.fit.fitting import PRIOR_BUDGET_PCT
+from grf_modal.fit.status import PRIOR_BUDGET_PCT
 from grf_modal.model.gravity import GRAVITY
 from grf_modal.model.identification import VALUE_NAMES
 from grf_modal.offline.interrupt import DeferredInterrupt
