@@ -104,8 +104,7 @@ class Prior:
         theta = np.asarray(theta, dtype=float).reshape(-1, len(THETA_NAMES))
         fn2 = np.hypot(theta[:, 2], theta[:, 3])
         best = int(np.argmax(_within_counts(fn2, FAMILY_REL)))
-        family = np.abs(fn2 / fn2[best] - 1.0) <= FAMILY_REL
-        return cls(np.median(theta[family], axis=0), budget_pct)
+        return cls(np.median(theta[_in_family(fn2, fn2[best])], axis=0), budget_pct)
 
     def weights(self, rss_free: float, theta_free: NDArray[np.float64], n: int,
                 peak_N: float, rss_ref: float) -> NDArray[np.float64]:
@@ -115,12 +114,16 @@ class Prior:
         force peak_N (N); zero for the decay rates."""
         rmse = np.sqrt(rss_ref / n)
         allowed = n * (rmse + self.budget_pct * peak_N / 100.0) ** 2 - rss_free
-        width = np.zeros(5)
-        width[[1, 3]] = 0.15 * np.abs(self.mu[[1, 3]])
         w = np.zeros(5)
-        w[[1, 3]] = 1.0 / width[[1, 3]]
+        w[[1, 3]] = 1.0 / (0.15 * np.abs(self.mu[[1, 3]]))      # one over the widths
         d2 = float(np.sum((w * (theta_free - self.mu)) ** 2))
         return np.sqrt(max(allowed, 0.0) / max(d2, 1.0)) * w
+
+
+def _in_family(fn2, centre):
+    """Whether mode-2 natural frequencies fn2 (rad/s, array or scalar) lie within FAMILY_REL of
+    centre."""
+    return np.abs(fn2 / centre - 1.0) <= FAMILY_REL
 
 
 def _within_counts(x: NDArray[np.float64], rel: float) -> NDArray[np.int64]:
@@ -271,6 +274,8 @@ def _choose(tf, dt, ts, fs, free: FreeFit, prior: Prior | None, auto: bool, max_
     prior (the free fit kept without one), then with or without the overdamped mode (auto;
     with a prior, two modes only in the three-mode fit's family: dropping a mode must not
     change the decomposition)."""
+    if prior is None and not auto:
+        return free.free, free.ok, 3, float('nan'), 0
     three, ok3, two, rss2, ok2, nfev = _refit(tf, dt, fs, free, prior, auto, max_nfev, peak_N,
                                               rss_ref)
     params, ok = (three, ok3) if prior is not None else (free.free, free.ok)
@@ -278,33 +283,31 @@ def _choose(tf, dt, ts, fs, free: FreeFit, prior: Prior | None, auto: bool, max_
         return params, ok, 3, float('nan'), nfev
     rss3 = free.rss if prior is None else float(np.sum((fs - evaluate(params, ts)) ** 2))
     margin = bic(rss2, fs.size, 9, peak_N) - bic(rss3, fs.size, 11, peak_N)
-    if margin <= 0 and (prior is None or _same_family(two, params)):
+    if margin <= 0 and (prior is None or _in_family(np.hypot(two.a2, two.w2),
+                                                    np.hypot(params.a2, params.w2))):
         return two, ok2, 2, margin, nfev
     return params, ok, 3, margin, nfev
 
 
-def _same_family(p: ModalParams, q: ModalParams) -> bool:
-    """True when mode 2's natural frequencies (rad/s) of p and q lie within FAMILY_REL."""
-    return abs(np.hypot(p.a2, p.w2) / np.hypot(q.a2, q.w2) - 1.0) <= FAMILY_REL
-
-
-def _within_budget(t, f, ts, fs, free: FreeFit, prior: Prior | None, auto: bool, choose):
-    """choose(prior)'s (params, converged, modes used, BIC margin, evaluations) and the prior's
-    reason (PRIOR_REASONS): the fit with the prior while it costs at most prior.budget_pct
-    points of NRMSE (on all the samples t, f) against the free fit as fit_stance gives it
-    without a prior (the same choice of modes), else that free fit. choose(prior, rss_ref):
-    see _choose; ts, fs are the fit's samples."""
-    free_fit = choose(None, 0.0) if auto else (free.free, free.ok, 3, float('nan'), 0)
+def _within_budget(t, f, ts, fs, prior: Prior | None, choose):
+    """choose(prior)'s (params, converged, modes used, BIC margin, evaluations), the prior's
+    reason (grf_modal.fit.status.PRIOR_REASONS) and the model of those params on t (None
+    without a prior): the fit with the prior while it costs at most prior.budget_pct points of
+    NRMSE (on all the samples t, f) against the free fit as fit_stance gives it without a
+    prior (the same choice of modes), else that free fit. choose(prior, rss_ref): see _choose;
+    ts, fs are the fit's samples."""
+    free_fit = choose(None, 0.0)
     if prior is None:
-        return *free_fit, 'none'
+        return *free_fit, 'none', None
     fitted = choose(prior, float(np.sum((fs - evaluate(free_fit[0], ts)) ** 2)))
     p = fitted[0]
-    kept = 'consensus' if abs(np.hypot(p.a2, p.w2) / np.hypot(prior.mu[2], prior.mu[3]) - 1.0) \
-        <= FAMILY_REL else 'other_family'
+    kept = 'consensus' if _in_family(np.hypot(p.a2, p.w2), np.hypot(prior.mu[2], prior.mu[3])) \
+        else 'other_family'
     nfev = fitted[4] + free_fit[4]
-    if nrmse_pct(f, evaluate(p, t)) - nrmse_pct(f, evaluate(free_fit[0], t)) <= prior.budget_pct:
-        return *fitted[:4], nfev, kept
-    return *free_fit[:4], nfev, 'over_budget'
+    model, free_model = evaluate(p, t), evaluate(free_fit[0], t)
+    if nrmse_pct(f, model) - nrmse_pct(f, free_model) <= prior.budget_pct:
+        return *fitted[:4], nfev, kept, model
+    return *free_fit[:4], nfev, 'over_budget', free_model
 
 
 def bic(rss: float, n: int, k: int, peak_N: float = 0.0) -> float:
@@ -403,7 +406,7 @@ def fit_stance(t: NDArray[np.float64], f: NDArray[np.float64], *, method: str = 
     try:
         tf, dt = _uniform(ts)
         ambiguous, used, margin, free_params = False, 3, float('nan'), None
-        reason = 'none'
+        reason, model = 'none', None           # model: evaluate(params, t), where already made
         if method == 'stagewise':
             i0 = active_region_start(ts, fs)
             stage, nfev, ok = search.stagewise(tf, dt, fs, i0, max_nfev)
@@ -415,15 +418,16 @@ def fit_stance(t: NDArray[np.float64], f: NDArray[np.float64], *, method: str = 
                 free.ambiguous
             params, ok, nfev = free.free, free.ok, free.stage_nfev + free.nfev
             if not free_only and (prior is not None or modes == 'auto'):
-                fitted = _within_budget(t, f, ts, fs, free, prior, modes == 'auto',
+                fitted = _within_budget(t, f, ts, fs, prior,
                                         lambda p, ref: _choose(tf, dt, ts, fs, free, p,
                                                                modes == 'auto', max_nfev,
                                                                float(f.max()), ref))
-                params, ok, used, margin, n, reason = fitted
+                params, ok, used, margin, n, reason, model = fitted
                 nfev += n
     except (np.linalg.LinAlgError, ValueError, FloatingPointError) as exc:
         return failed(STATUS_ERROR, f'{type(exc).__name__}: {exc}')
-    model = evaluate(params, t)
+    if model is None:
+        model = evaluate(params, t)
     if not np.isfinite(model).all():
         return failed(STATUS_ERROR, 'the fitted model is not finite')
     rmse = float(np.sqrt(np.mean((f - model) ** 2)))

@@ -109,7 +109,7 @@ def recording_rows(stream, rows: RowReader, label: str):
     when the file has no data row."""
     stream.total = os.fstat(rows.fh.fileno()).st_size
     n = 0
-    dropped = DroppedStamps(rows.name, label)
+    dropped = DroppedStamps(rows.name)
     for data in forward(rows, label, dropped):
         stream.done = rows.bytes_read
         n += data.shape[0]
@@ -125,8 +125,8 @@ class DroppedStamps:
 
     REASONS = {'duplicate': 'duplicate stamps', 'backwards': 'stamps that ran backwards'}
 
-    def __init__(self, name: str, label: str):
-        self.name, self.label = name, label
+    def __init__(self, name: str):
+        self.name = name
         self.count = dict.fromkeys(self.REASONS, 0)
         self.ranges: dict[str, list[list[int]]] = {r: [] for r in self.REASONS}
 

@@ -205,8 +205,9 @@ _DEPENDS_ON = ('a1', 'w1', 'a2', 'w2', 'a3', 'E1')
 STEP_REL = 1e-6          # forward-difference step of the delta method, relative
 
 
-def standard_errors(params: ModalParams, modes_used: int, cov, names) -> dict[str, float]:
-    """id_se_<value> of the identified values (same units), propagated from the fit's
+def standard_errors(params: ModalParams, modes_used: int, model: TwoMassLPM, cov,
+                    names) -> dict[str, float]:
+    """id_se_<value> of the values of model, identified from params, propagated from the fit's
     covariance cov of the parameters names (delta method: forward differences of identify
     in the poles and the static force); NaN without a covariance, or where a perturbed fit is
     not identifiable."""
@@ -215,7 +216,7 @@ def standard_errors(params: ModalParams, modes_used: int, cov, names) -> dict[st
         return out
     index = {n: i for i, n in enumerate(names)}
     used = [n for n in _DEPENDS_ON if n in index]
-    base = np.array(list(identify(params, modes_used).values().values()))
+    base = np.array(list(model.values().values()))
     jac = np.empty((base.size, len(used)))
     for j, name in enumerate(used):
         value = getattr(params, name)
@@ -246,5 +247,5 @@ def identified_row(params: ModalParams | None, modes_used: int, cov=None,
     except NotIdentifiable as exc:
         return {'id_model': '', **out, 'id_reason': str(exc)}
     out.update({f'id_{k}': float(v) for k, v in model.values().items()})
-    out.update(standard_errors(params, modes_used, cov, names))
+    out.update(standard_errors(params, modes_used, model, cov, names))
     return {'id_model': model.kind, **out, 'id_reason': ''}
