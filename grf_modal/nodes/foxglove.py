@@ -16,19 +16,15 @@ import time
 
 from std_msgs.msg import Float64MultiArray
 
-from grf_modal.errors import CodecError
 from grf_modal.errors import ConfigError
 from grf_modal.errors import GrfModalError
 from grf_modal.model.identification import identified_row
 from grf_modal.io.bag_writer import ros2msg_schema
-from grf_modal.io.codec import decode_modes
-from grf_modal.io.codec import MODES_FIELDS
-from grf_modal.io.codec import unknown_labels
 from grf_modal.io.codec import status_name
 from grf_modal.io.results import finite
 from grf_modal.model.modal_model import ModalParams
 from grf_modal.model.modal_model import PARAM_NAMES
-from grf_modal.nodes.messages import array_dims
+from grf_modal.nodes.messages import modes_of
 from grf_modal.nodes.parameters import declare_config
 from grf_modal.nodes.node import GrfNode
 from grf_modal.nodes.messages import message_class
@@ -150,15 +146,9 @@ class Foxglove(GrfNode):
     def _values(self, data: bytes, now: int):
         from rclpy.serialization import deserialize_message
         msg = deserialize_message(data, Float64MultiArray)
-        try:
-            dims = array_dims(msg)
-            m = decode_modes(dims, msg.data)
-        except CodecError as exc:
-            self.diagnostics.reject('malformed_modes', str(exc))
-            return
-        if unknown_labels(dims, MODES_FIELDS):
-            self.diagnostics.count('modes_with_unknown_fields')
-        self.values.log(stance_values(m), log_time=now)
+        m = modes_of(self, msg)
+        if m is not None:
+            self.values.log(stance_values(m), log_time=now)
 
     def close(self):
         self.server.stop()

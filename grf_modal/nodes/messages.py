@@ -7,6 +7,11 @@ import importlib
 from std_msgs.msg import Float64MultiArray
 from std_msgs.msg import MultiArrayDimension
 
+from grf_modal.errors import CodecError
+from grf_modal.io.codec import decode_modes
+from grf_modal.io.codec import MODES_FIELDS
+from grf_modal.io.codec import unknown_labels
+
 
 def array_msg(dims_data) -> Float64MultiArray:
     dims, data = dims_data
@@ -19,6 +24,21 @@ def array_msg(dims_data) -> Float64MultiArray:
 
 def array_dims(msg):
     return [(d.label, d.size, d.stride) for d in msg.layout.dim]
+
+
+def modes_of(node, msg) -> dict | None:
+    """The fields of a stance/modes message (grf_modal.io.codec.decode_modes), or None for a
+    malformed one, which node's diagnostics reject; a layout with fields this version does
+    not know is counted (modes_with_unknown_fields)."""
+    dims = array_dims(msg)
+    try:
+        fields = decode_modes(dims, msg.data)
+    except CodecError as exc:
+        node.diagnostics.reject('malformed_modes', str(exc))
+        return None
+    if unknown_labels(dims, MODES_FIELDS):
+        node.diagnostics.count('modes_with_unknown_fields')
+    return fields
 
 
 def message_class(msgtype: str):

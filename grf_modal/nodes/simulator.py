@@ -25,9 +25,6 @@ from grf_modal.model.identification import NotIdentifiable
 from grf_modal.io.codec import COMPARISON_FIELDS
 from grf_modal.io.codec import decode_window
 from grf_modal.io.codec import encode
-from grf_modal.io.codec import decode_modes
-from grf_modal.io.codec import MODES_FIELDS
-from grf_modal.io.codec import unknown_labels
 from grf_modal.io.wrench_cdr import pack
 from grf_modal.lpm import fittable
 from grf_modal.lpm import get_model
@@ -38,6 +35,7 @@ from grf_modal.model.modal_model import ModalParams
 from grf_modal.model.modal_model import nrmse_pct
 from grf_modal.model.modal_model import PARAM_NAMES
 from grf_modal.nodes.messages import array_dims
+from grf_modal.nodes.messages import modes_of
 from grf_modal.nodes.messages import array_msg
 from grf_modal.nodes.parameters import declare_config
 from grf_modal.nodes.node import GrfNode
@@ -182,14 +180,9 @@ class Simulator(GrfNode):
         self._publish(w, lpm)
 
     def _on_modes(self, msg):
-        try:
-            dims = array_dims(msg)
-            m = decode_modes(dims, msg.data)
-        except CodecError as exc:
-            self.diagnostics.reject('malformed_modes', str(exc))
+        m = modes_of(self, msg)
+        if m is None:
             return
-        if unknown_labels(dims, MODES_FIELDS):
-            self.diagnostics.count('modes_with_unknown_fields')
         self._trim()
         index = int(m['index'])
         self.modal[index] = m['nrmse_pct']
