@@ -60,6 +60,7 @@ def test_wrong_array_length_is_refused():
 
 PUBLISH_BAD_THEN_GOOD = '''
 import rclpy, time
+from rclpy.duration import Duration
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from grf_modal.io.codec import encode, window_fields
 from grf_modal.nodes.messages import array_msg
@@ -80,7 +81,7 @@ t, f, _ = thesis_stance('derrick_2000')
 dims, data = encode(window_fields(Stance(index=7, t=t, fz=f, offset_N=0.0, rate_hz=1000.0)))
 p.publish(array_msg((dims, data[:-10])))                    # fz_N runs past the data
 p.publish(array_msg((dims, data)))                          # valid: must still be fitted
-time.sleep(0.5)
+assert p.wait_for_all_acked(Duration(seconds=15)), 'the decomposer did not acknowledge'
 '''
 
 

@@ -361,7 +361,7 @@ def test_a_looping_player_keeps_its_stamps_increasing_by_one_sample_across_laps(
         g.start('player', f'file:={ROOT / "test" / "data" / "treadmill_3s.csv"}', 'loop:=true',
                 'rate:=2.0', 'wait_for_subscribers:=1')
         g.wait_for_log('player', 'subscriber(s) matched: publishing', timeout=30)
-        time.sleep(4.0)           # a loop never ends: ~8 s of data at 2x, two laps and more
+        g.wait_for_log('player', 'lap 4:', timeout=60)      # three laps (9600 samples) sent
         assert g.stop('player') == 0, g.log('player')
         assert g.stop('recorder', sig=signal.SIGTERM) == 0, g.log('recorder')
     finally:

@@ -118,6 +118,8 @@ class Player(GrfNode):
                 self._lap += 1
                 self._lap_s += last - first + period      # stamps go on increasing
                 self.samples.pacer.restart()
+                self.get_logger().info(f'lap {self._lap + 1}: stamps from '
+                                       f'{first + self._lap_s:.6f} s')
             elif cfg.exit_at_end:
                 self.samples.finish('finished')
 
