@@ -34,7 +34,7 @@ from grf_modal.io.recording import read_recording
 from grf_modal.model.modal_model import evaluate
 from grf_modal.model.modal_model import ModalParams
 from grf_modal.model.modal_model import nrmse_pct
-from grf_modal.segment.segmenter import segment
+from grf_modal.segment import segment
 from grf_modal.synthetic import long_run
 
 TWO_PI = 2 * np.pi

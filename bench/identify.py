@@ -21,7 +21,7 @@ from grf_modal.lpm import fittable
 from grf_modal.lpm.fitting import fit_lpm
 from grf_modal.lpm.fitting import model_grf
 from grf_modal.model.modal_model import nrmse_pct
-from grf_modal.segment.segmenter import segment
+from grf_modal.segment import segment
 
 
 def main():

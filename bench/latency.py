@@ -22,7 +22,7 @@ from grf_modal.io.csv_reader import read_csv
 from grf_modal.io.csv_reader import write_csv
 from grf_modal.ros.procs import Graph
 from grf_modal.ros.procs import wait_graph
-from grf_modal.segment.segmenter import SegmenterConfig
+from grf_modal.segment import SegmenterConfig
 from grf_modal.synthetic import resample
 
 DATA = Path(__file__).resolve().parents[1] / 'data' / 'dryft_treadmill' / \

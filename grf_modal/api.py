@@ -46,7 +46,7 @@ def analyse(path, *, prior: str = 'trial', method: str = 'joint', modes: str = '
         The most NRMSE (points) the prior may cost a stance against its free fit.
     workers : int
         Processes for the fits (0: one per core); the results do not depend on it.
-    config : grf_modal.segment.segmenter.SegmenterConfig, optional
+    config : grf_modal.segment.SegmenterConfig, optional
         The segmenter's levels (N); its defaults otherwise.
     **options
         Reader options (see ``read``).

@@ -72,7 +72,7 @@ def add_segmenter_options(p) -> None:
 
 def segmenter_config(args):
     """SegmenterConfig from the command line (its defaults where an option is not given)."""
-    from grf_modal.segment.segmenter import SegmenterConfig
+    from grf_modal.segment import SegmenterConfig
     changes = {k: getattr(args, k) for k in ('touchdown', 'liftoff', 'edge')
                if getattr(args, k, None) is not None}
     if getattr(args, 'body_weight', None) is not None:
@@ -253,8 +253,8 @@ FIT_COLUMNS = [('index', 'index', '{:>5}'), ('foot', 'foot', '{:>4}'),
 def cmd_segment(args) -> int:
     from grf_modal.offline.analysis import stances_of
     from grf_modal.offline.progress import progress_for
-    from grf_modal.segment.segmenter import flag_names
-    from grf_modal.segment.segmenter import StanceSegmenter
+    from grf_modal.segment import flag_names
+    from grf_modal.segment import StanceSegmenter
     stream = open_input(args)
     seg = StanceSegmenter(segmenter_config(args))
     bar = progress_for(stream)

@@ -18,7 +18,7 @@ from grf_modal.ros.procs import Graph
 from grf_modal.ros.procs import wait_graph
 from grf_modal.reference import thesis_stance
 from grf_modal.offline.rows import fit_row
-from grf_modal.segment.segmenter import Stance
+from grf_modal.segment import Stance
 
 
 def test_window_round_trip_is_exact():
@@ -66,7 +66,7 @@ from grf_modal.io.codec import encode, window_fields
 from grf_modal.nodes.messages import array_msg
 from grf_modal.reference import thesis_stance
 from grf_modal.offline.rows import fit_row
-from grf_modal.segment.segmenter import Stance
+from grf_modal.segment import Stance
 rclpy.init()
 n = rclpy.create_node('bad_pub')
 p = n.create_publisher(Float64MultiArray, 'stance/window', 10)

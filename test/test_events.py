@@ -9,7 +9,7 @@ from events import score_edges
 from grf_modal.fit.fitting import fit_stance
 from grf_modal.reference import THESIS_STANCES
 from grf_modal.reference import thesis_stance
-from grf_modal.segment.segmenter import segment
+from grf_modal.segment import segment
 from grf_modal.synthetic import stress_cases
 
 

@@ -8,7 +8,7 @@ from grf_modal.fit.fitting import fit_stance
 from grf_modal.model.modal_model import evaluate
 from grf_modal.reference import THESIS_STANCES
 from grf_modal.reference import thesis_stance
-from grf_modal.segment.segmenter import segment
+from grf_modal.segment import segment
 
 
 @pytest.mark.parametrize('name', THESIS_STANCES)

@@ -302,7 +302,7 @@ def test_two_plates_run_two_namespaced_pipelines_in_one_domain(tmp_path, treadmi
     per plate (-p plate:=fz_belt<k>) and one segmenter and decomposer per plate, each set in
     its namespace. Each plate's stances are its foot's, labelled so, and none appears in the
     other plate's topics."""
-    from grf_modal.segment.segmenter import segment
+    from grf_modal.segment import segment
     from grf_modal.synthetic import flight_baseline
     t, fz = treadmill.t[:4000], treadmill.fz[:4000]
     stances = [s for s in segment(t, fz) if s.complete]

@@ -136,7 +136,7 @@ def test_identified_values_carry_standard_errors_that_cover_the_truth():
     90-98 % of the values, and a quarter of the noise gives errors about a quarter as large."""
     from grf_modal.model.identification import VALUE_NAMES
     from grf_modal.offline.rows import fit_row
-    from grf_modal.segment.segmenter import Stance
+    from grf_modal.segment import Stance
     rng = np.random.default_rng(2021)
     hits, total, rel = 0, 0, {}
     for model in (verheul_75kg(), zener_75kg()):

@@ -9,7 +9,7 @@ import pytest
 from grf_modal.fit import fitting
 from grf_modal.fit import search
 from grf_modal.fit import search_kernels
-from grf_modal.segment.segmenter import segment
+from grf_modal.segment import segment
 
 ENTRY_POINTS = ('stagewise', 'free_fit', 'refit')
 

@@ -32,7 +32,7 @@ def test_csv_bad_row_is_skipped_and_the_stances_around_it_are_kept(tmp_path, tre
     """One corrupt line in the middle of a stance of the bundled trial: skipped, reported in
     one line with its line number, and the same stances are found (the lost sample is a
     repaired one-sample gap)."""
-    from grf_modal.segment.segmenter import segment
+    from grf_modal.segment import segment
     lines = open(treadmill.source).read().splitlines()
     lines[1001] = 'oops,not-a-number'                     # file line 1002, t = 1.000 s
     p = tmp_path / 'one_bad_row.csv'
@@ -62,8 +62,8 @@ def test_csv_rows_whose_time_runs_back_are_dropped_as_the_live_segmenter_drops_t
     """Rows whose stamps repeat or fall back are dropped, counted by reason and named in one
     warning line each; the stances are those of the live segmenter fed the faulty stream
     sample by sample."""
-    from grf_modal.segment.segmenter import StanceSegmenter
-    from grf_modal.segment.segmenter import segment
+    from grf_modal.segment import StanceSegmenter
+    from grf_modal.segment import segment
     from grf_modal.stamps import to_ns
     t, f, (first, last) = rewritten_block(treadmill)
     p = tmp_path / 'twice.csv'

@@ -4,16 +4,16 @@ import pytest
 
 from grf_modal.errors import ConfigError
 from grf_modal.fit.fitting import fit_stance
-from grf_modal.segment.segmenter import DRIFT
-from grf_modal.segment.segmenter import GAP_REPAIRED
-from grf_modal.segment.segmenter import OUT_OF_RANGE
-from grf_modal.segment.segmenter import PARTIAL_END
-from grf_modal.segment.segmenter import PARTIAL_START
-from grf_modal.segment.segmenter import RINGING
-from grf_modal.segment.segmenter import SATURATED
-from grf_modal.segment.segmenter import segment
-from grf_modal.segment.segmenter import SegmenterConfig
-from grf_modal.segment.segmenter import StanceSegmenter
+from grf_modal.segment.stance import DRIFT
+from grf_modal.segment.stance import GAP_REPAIRED
+from grf_modal.segment.stance import OUT_OF_RANGE
+from grf_modal.segment.stance import PARTIAL_END
+from grf_modal.segment.stance import PARTIAL_START
+from grf_modal.segment.stance import RINGING
+from grf_modal.segment.stance import SATURATED
+from grf_modal.segment import segment
+from grf_modal.segment import SegmenterConfig
+from grf_modal.segment import StanceSegmenter
 
 RATE = 1000.0
 
@@ -438,8 +438,8 @@ def test_whole_arrays_give_what_the_online_node_gets_sample_by_sample(
 def test_the_noise_window_is_the_last_noise_window_deviations_up_to_the_re_estimate():
     """The ring of flight deviations gives the window ending where a re-estimate fell due,
     up to 16 values after it, across its wrap-around."""
-    from grf_modal.segment.segmenter import _Recent
-    ring, values = _Recent(256, slack=16), np.random.default_rng(2).normal(size=1000)
+    from grf_modal.segment.noise import Recent
+    ring, values = Recent(256, slack=16), np.random.default_rng(2).normal(size=1000)
     for n, v in enumerate(values, start=1):
         ring.append(float(v))
         for upto in range(max(0, n - 16), n + 1):

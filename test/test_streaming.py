@@ -17,7 +17,7 @@ from grf_modal.io.recording import Block
 from grf_modal.io.results import finite
 from grf_modal.io.recording import open_recording
 from grf_modal.io.recording import read_recording
-from grf_modal.segment.segmenter import segment
+from grf_modal.segment import segment
 from grf_modal.synthetic import long_run
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -1,5 +1,5 @@
 """Linters the ROS way (ros2/demos test_flake8): the code passes flake8 at 99 columns, and the
-science core imports no rclpy."""
+science core imports no rclpy; modules and functions stay short."""
 import subprocess
 import sys
 
@@ -51,3 +51,18 @@ def test_every_import_points_to_a_lower_layer():
                 if target != source and rank[target] >= rank[source]:
                     upward.append(f'{rel}: {node.module}')
     assert upward == []
+
+
+def test_no_module_over_600_lines_and_no_function_over_80():
+    import ast
+    long = []
+    for path in (ROOT / 'grf_modal').rglob('*.py'):
+        source = path.read_text()
+        rel = path.relative_to(ROOT)
+        if source.count('\n') > 600:
+            long.append(f'{rel}: {source.count(chr(10))} lines')
+        long += [f'{rel}:{node.lineno} {node.name}: {node.end_lineno - node.lineno + 1} lines'
+                 for node in ast.walk(ast.parse(source))
+                 if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef))
+                 and node.end_lineno - node.lineno >= 80]
+    assert long == []

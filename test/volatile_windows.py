@@ -22,7 +22,7 @@ from grf_modal.io.codec import window_fields
 from grf_modal.io.recording import read_recording
 from grf_modal.nodes.messages import array_dims
 from grf_modal.nodes.messages import array_msg
-from grf_modal.segment.segmenter import segment
+from grf_modal.segment import segment
 
 
 def main():

@@ -16,7 +16,7 @@ from grf_modal.fit.status import PRIOR_REASONS
 from grf_modal.fit.status import STATUSES
 from grf_modal.model.modal_model import FEATURE_NAMES
 from grf_modal.model.modal_model import PARAM_NAMES
-from grf_modal.segment.segmenter import Stance
+from grf_modal.segment import Stance
 from grf_modal.fit.uncertainty import SE_NAMES
 
 WINDOW_HEAD = ('stream', 'index', 'touchdown_s', 'liftoff_s', 'rate_hz', 'offset_N', 'flags',

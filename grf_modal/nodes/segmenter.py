@@ -26,9 +26,9 @@ from grf_modal.nodes.node import run
 from grf_modal.nodes.qos import stance_qos
 from grf_modal.nodes.qos import stream_qos
 from grf_modal.params import param
-from grf_modal.segment.segmenter import flag_names
-from grf_modal.segment.segmenter import SegmenterConfig
-from grf_modal.segment.segmenter import StanceSegmenter
+from grf_modal.segment import flag_names
+from grf_modal.segment import SegmenterConfig
+from grf_modal.segment import StanceSegmenter
 
 
 @dataclass(frozen=True)

@@ -27,9 +27,9 @@ from grf_modal.io.recording import Block
 from grf_modal.io.recording import Recording
 from grf_modal.offline.rows import fit_row
 from grf_modal.offline.spool import Spool
-from grf_modal.segment.segmenter import SegmenterConfig
-from grf_modal.segment.segmenter import Stance
-from grf_modal.segment.segmenter import StanceSegmenter
+from grf_modal.segment import SegmenterConfig
+from grf_modal.segment import Stance
+from grf_modal.segment import StanceSegmenter
 
 
 @dataclass(frozen=True)

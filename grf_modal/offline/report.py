@@ -33,9 +33,9 @@ from grf_modal.model.modal_model import PARAM_NAMES
 from grf_modal.offline.progress import progress_for
 from grf_modal.offline.rows import ROW_COLUMNS
 from grf_modal.offline.spool import Spool
-from grf_modal.segment.segmenter import MAD_TO_SD
-from grf_modal.segment.segmenter import segment
-from grf_modal.segment.segmenter import SegmenterConfig
+from grf_modal.segment.noise import MAD_TO_SD
+from grf_modal.segment import segment
+from grf_modal.segment import SegmenterConfig
 from grf_modal.fit.uncertainty import SE_NAMES
 
 

@@ -10,8 +10,8 @@ from grf_modal.model.identification import ROW_NAMES as ID_NAMES
 from grf_modal.model.modal_model import FEATURE_NAMES
 from grf_modal.model.modal_model import features
 from grf_modal.model.modal_model import PARAM_NAMES
-from grf_modal.segment.segmenter import flag_names
-from grf_modal.segment.segmenter import Stance
+from grf_modal.segment import flag_names
+from grf_modal.segment import Stance
 from grf_modal.fit.uncertainty import identifiable
 from grf_modal.fit.uncertainty import SE_NAMES
 
