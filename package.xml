@@ -8,6 +8,8 @@
   <license>MIT</license>
 
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>ament_index_python</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
@@ -16,14 +18,20 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-numba</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
-  <!-- grf-modal batch: Parquet output and Dask clusters (from PyPI on a pip install) -->
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>python3-pandas</exec_depend>
-  <exec_depend>python3-pyarrow</exec_depend>
-  <exec_depend>python3-dask</exec_depend>
-  <!-- the foxglove node: foxglove-sdk (PyPI) -->
-  <exec_depend>foxglove_sdk</exec_depend>
+  <!-- rosdep installs these two with pip (rosdistro's rosdep/python.yaml); mcap-ros2-support
+       brings mcap, which the recorder writes with -->
+  <exec_depend>python3-rosbags-pip</exec_depend>
+  <exec_depend>mcap-ros2-support</exec_depend>
+  <!-- Not in rosdep's database, so not declared here: on a ROS install, pip-install them
+       (README, "On a ROS install"): c3d (C3D files), pyarrow and dask[distributed]
+       (grf-modal batch's Parquet and clusters), foxglove-sdk (the foxglove node). Only the
+       code that needs them imports them. -->
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-flake8</test_depend>
 
   <export>
     <build_type>ament_python</build_type>
