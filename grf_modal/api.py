@@ -65,7 +65,7 @@ def analyse(path, *, prior: str = 'trial', method: str = 'joint', modes: str = '
     from grf_modal.io.recording import open_recording
     from grf_modal.io.recording import Recording
     from grf_modal.offline.analysis import analyse_stream
-    from grf_modal.offline.rows import ROW_COLUMNS
+    from grf_modal.io.schema import ROW_COLUMNS
     blocks = [Block(path.t, path.fz)] if isinstance(path, Recording) else \
         open_recording(path, **options)
     rows = [r.row() for r in analyse_stream(blocks, config=config, method=method,

@@ -6,7 +6,7 @@ import sys
 import numpy as np
 
 import grf_modal
-from grf_modal.offline.rows import ROW_COLUMNS
+from grf_modal.io.schema import ROW_COLUMNS
 from grf_modal.ros.procs import ROOT
 
 DATA = ROOT / 'test' / 'data' / 'treadmill_3s.csv'

@@ -11,7 +11,7 @@ from grf_modal.io.codec import decode
 from grf_modal.io.codec import decode_window
 from grf_modal.io.codec import encode
 from grf_modal.io.codec import modes_fields
-from grf_modal.io.codec import MODES_FIELDS
+from grf_modal.io.schema import MODES_FIELDS
 from grf_modal.io.codec import status_name
 from grf_modal.io.codec import window_fields
 from grf_modal.ros.procs import Graph
@@ -36,7 +36,7 @@ def test_modes_round_trip_and_status():
     t, f, _ = thesis_stance('derrick_2000')
     fit = fit_stance(t, f)
     stance = Stance(index=0, t=t, fz=f, offset_N=0.0, rate_hz=1000.0)
-    dims, data = encode(modes_fields(fit_row(stance, fit), 0, fit))
+    dims, data = encode(modes_fields(fit_row(stance, fit)))
     m = decode(dims, data, MODES_FIELDS)
     assert m['G1'] == fit.params.G1 and status_name(m['status']) == 'ok'
     assert m['fn1_hz'] == pytest.approx(fit_row(stance, fit)['fn1_hz'])
@@ -104,17 +104,24 @@ def test_decomposer_counts_malformed_windows_and_fits_the_next_valid_one(tmp_pat
         g.close()
 
 
-def test_the_message_docs_list_every_stance_modes_field_in_order():
-    """docs/messages.md's table follows the schema: every MODES_FIELDS label, in order."""
-    import re
-    from grf_modal.fit.uncertainty import SE_NAMES
-    from grf_modal.ros.procs import ROOT
-    row = next(line for line in (ROOT / 'docs' / 'messages.md').read_text().splitlines()
-               if line.startswith('| `stance/modes` |'))
-    names = re.findall(r'`([A-Za-z_0-9/*]+)`', row.replace('`se_G1` … `se_a3`', '`se_*`'))
-    names = names[1:]
-    expanded = [x for n in names for x in (SE_NAMES if n == 'se_*' else (n,))]
-    assert tuple(expanded) == MODES_FIELDS
+def test_the_message_docs_are_the_schema():
+    """docs/messages.md's tables are those grf_modal.io.schema generates."""
+    from grf_modal.io.schema import DOC
+    from grf_modal.io.schema import render_doc
+    text = DOC.read_text()
+    assert text.count('<!-- schema:') == 3
+    assert text == render_doc(text), 'run: python -m grf_modal.io.schema'
+
+
+def test_a_row_has_every_schema_column_in_order_and_the_message_every_modes_field():
+    from grf_modal.io.schema import ROW_COLUMNS
+    t, f, _ = thesis_stance('derrick_2000')
+    stance = Stance(index=3, t=t, fz=f, offset_N=0.0, rate_hz=1000.0, flags=8 | 16)
+    row = fit_row(stance, fit_stance(t, f))
+    assert tuple(row) == ROW_COLUMNS
+    fields = modes_fields(row)
+    assert tuple(fields) == MODES_FIELDS and fields['flags'] == 24.0
+    assert fields['status'] == 0.0 and fields['prior_reason'] == 0.0
 
 
 def test_a_bag_recorded_with_an_earlier_modes_layout_is_still_read():

@@ -118,7 +118,7 @@ def test_the_shipped_layout_shows_only_what_the_node_serves():
     paths = [p['value'] for cfg in layout['configById'].values() for p in cfg.get('paths', [])]
     assert {'/force_plate/wrench.wrench.force.z', '/model/wrench.wrench.force.z',
             '/lpm/wrench.wrench.force.z'} <= set(paths)
-    from grf_modal.io.codec import MODES_FIELDS
+    from grf_modal.io.schema import MODES_FIELDS
     names = set(stance_values({k: 1.0 for k in MODES_FIELDS} | {'status': 0.0}))
     for path in paths:
         topic, _, field = path.partition('.')

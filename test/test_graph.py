@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from grf_modal.offline.analysis import analyse
-from grf_modal.io.codec import MODES_FIELDS
+from grf_modal.io.schema import MODES_FIELDS
 from grf_modal.io.csv_reader import read_csv
 from grf_modal.io.csv_reader import write_csv
 from grf_modal.model.modal_model import evaluate

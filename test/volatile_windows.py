@@ -14,10 +14,10 @@ from rclpy.qos import QoSProfile
 from rclpy.qos import ReliabilityPolicy
 from std_msgs.msg import Float64MultiArray
 
-from grf_modal.io.codec import COMPARISON_FIELDS
+from grf_modal.io.schema import COMPARISON_FIELDS
 from grf_modal.io.codec import decode
 from grf_modal.io.codec import encode
-from grf_modal.io.codec import MODES_FIELDS
+from grf_modal.io.schema import MODES_FIELDS
 from grf_modal.io.codec import window_fields
 from grf_modal.io.recording import read_recording
 from grf_modal.nodes.messages import array_dims

@@ -4,30 +4,21 @@ A layout is a list of (label, size) pairs; the message's layout.dim[i] has label
 size = number of values, stride = offset of the field in data (so a reader needs no table).
 Decoding goes by label: a field a layout lacks (a message of an earlier version) reads NaN
 unless it is required, a field it adds is ignored (``unknown_labels`` names them), so bags
-recorded before an upgrade stay readable. Stamps are float seconds; see the README for every
-layout.
+recorded before an upgrade stay readable. Stamps are float seconds; the layouts' fields are
+declared in grf_modal.io.schema (docs/messages.md lists them).
 """
 from __future__ import annotations
 
 import numpy as np
 
 from grf_modal.errors import CodecError
-from grf_modal.fit.status import PRIOR_REASONS
 from grf_modal.fit.status import STATUSES
-from grf_modal.model.modal_model import FEATURE_NAMES
-from grf_modal.model.modal_model import PARAM_NAMES
+from grf_modal.io.schema import MODES
+from grf_modal.io.schema import MODES_FIELDS
+from grf_modal.io.schema import MODES_REQUIRED
+from grf_modal.io.schema import WINDOW_ARRAYS
+from grf_modal.io.schema import WINDOW_HEAD
 from grf_modal.segment import Stance
-from grf_modal.fit.uncertainty import SE_NAMES
-
-WINDOW_HEAD = ('stream', 'index', 'touchdown_s', 'liftoff_s', 'rate_hz', 'offset_N', 'flags',
-               'foot', 'flight_noise_N')
-WINDOW_ARRAYS = ('t_s', 'fz_N')
-MODES_FIELDS = ('index', 'touchdown_s', 'liftoff_s', *PARAM_NAMES, 'nrmse_pct', 'rmse_N',
-                'fit_ms', 'status', 'iterations', 'flags', 'foot', *FEATURE_NAMES, *SE_NAMES,
-                'ambiguous', 'prior', 'modes_used', 'bic_margin', 't0_s', 't1_s', 'offset_N',
-                'prior_reason')
-MODES_REQUIRED = ('index', 'touchdown_s', 'liftoff_s', *PARAM_NAMES, 'nrmse_pct', 'status')
-COMPARISON_FIELDS = ('index', 'touchdown_s', 'lpm_nrmse_pct', 'modal_nrmse_pct')
 
 
 def encode(fields: dict) -> tuple[list[tuple[str, int, int]], list[float]]:
@@ -75,13 +66,12 @@ def decode(dims, data, expected: tuple[str, ...], required: tuple[str, ...] | No
 
 
 def window_fields(stance, stream: int | None = None) -> dict:
-    """stance/window fields; stream identifies the segmenter run (an integer < 2**53; default
-    the stance's own)."""
-    return {'stream': stance.stream if stream is None else stream, 'index': stance.index,
-            'touchdown_s': stance.touchdown_s, 'liftoff_s': stance.liftoff_s,
-            'rate_hz': stance.rate_hz, 'offset_N': stance.offset_N, 'flags': stance.flags,
-            'foot': stance.foot, 'flight_noise_N': stance.flight_noise_N, 't_s': stance.t,
-            'fz_N': stance.fz}
+    """stance/window fields (grf_modal.io.schema.WINDOW) of a Stance; stream identifies the
+    segmenter run (an integer < 2**53; default the stance's own)."""
+    out = {name: getattr(stance, name) for name in WINDOW_HEAD}
+    if stream is not None:
+        out['stream'] = stream
+    return {**out, 't_s': stance.t, 'fz_N': stance.fz}
 
 
 def decode_window(dims, data) -> Stance:
@@ -113,17 +103,8 @@ def decode_modes(dims, data) -> dict:
     return decode(dims, data, MODES_FIELDS, MODES_REQUIRED)
 
 
-def modes_fields(row: dict, flags: int, fit) -> dict:
-    """stance/modes fields from a stance's row (grf_modal.offline.rows.fit_row: NaN parameters and
-    features when the fit failed), its flags and its FitResult (rmse, iterations)."""
-    out = {k: row[k] for k in ('index', 'touchdown_s', 'liftoff_s', *PARAM_NAMES, 'nrmse_pct')}
-    out.update({'rmse_N': fit.rmse_N, 'fit_ms': row['fit_ms'],
-                'status': status_code(row['status']), 'iterations': fit.iterations,
-                'flags': flags, 'foot': row['foot']})
-    out.update({name: row.get(name, float('nan')) for name in FEATURE_NAMES})
-    out.update({name: row[name] for name in SE_NAMES})
-    out.update({'ambiguous': float(row['ambiguous']), 'prior': float(row['prior']),
-                'modes_used': float(row['modes_used']), 'bic_margin': row['bic_margin'],
-                't0_s': row['t0_s'], 't1_s': row['t1_s'], 'offset_N': row['offset_N'],
-                'prior_reason': float(PRIOR_REASONS.index(row['prior_reason']))})
-    return out
+def modes_fields(row: dict) -> dict:
+    """stance/modes fields of a stance's row (grf_modal.offline.rows.fit_row): every
+    grf_modal.io.schema.MODES field, as its wire value (NaN features when the fit has no
+    parameters)."""
+    return {f.name: f.to_wire(row[f.name]) if f.name in row else float('nan') for f in MODES}

@@ -130,7 +130,7 @@ class Decomposer(GrfNode):
                                      use_prior=self.config.prior == 'running', **options)
         self.ledger.add(key)             # first: a kill between the two loses, never repeats
         row = fit_row(w, fit, identify=False)          # the message has no id_* fields
-        self.modes_pub.publish(array_msg(encode(modes_fields(row, w.flags, fit))))
+        self.modes_pub.publish(array_msg(encode(modes_fields(row))))
         self.diagnostics.count('stances_fitted' if fit.ok else 'fit_failures')
         self.diagnostics.count('fit_ms_total', 1e3 * fit.wall_time_s)
         if not fit.ok:

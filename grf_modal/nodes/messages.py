@@ -9,7 +9,7 @@ from std_msgs.msg import MultiArrayDimension
 
 from grf_modal.errors import CodecError
 from grf_modal.io.codec import decode_modes
-from grf_modal.io.codec import MODES_FIELDS
+from grf_modal.io.schema import MODES_FIELDS
 from grf_modal.io.codec import unknown_labels
 
 

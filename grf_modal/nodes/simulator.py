@@ -22,7 +22,7 @@ from grf_modal.errors import CodecError
 from grf_modal.errors import ConfigError
 from grf_modal.model.identification import identify
 from grf_modal.model.identification import NotIdentifiable
-from grf_modal.io.codec import COMPARISON_FIELDS
+from grf_modal.io.schema import COMPARISON_FIELDS
 from grf_modal.io.codec import decode_window
 from grf_modal.io.codec import encode
 from grf_modal.io.wrench_cdr import pack

@@ -28,12 +28,10 @@ from grf_modal.offline.analysis import analyse_stream
 from grf_modal.errors import GrfModalError
 from grf_modal.io.formats import SUFFIXES
 from grf_modal.io.recording import open_recording
-from grf_modal.offline.rows import ROW_COLUMNS
+from grf_modal.io.schema import parquet_kinds
+from grf_modal.io.schema import ROW_COLUMNS
 
 ROW_GROUP = 2048                 # stances per Parquet row group
-INTS = ('index', 'foot', 'modes_used')
-BOOLS = ('ambiguous', 'prior')
-STRINGS = ('status', 'flags', 'prior_reason', 'id_model', 'id_reason')
 COLUMNS = ('source', 'file_key', *ROW_COLUMNS, 'error')
 STATUS_FILE_ERROR = 'file_error'          # the row of a recording that could not be analysed
 DIED = 'worker_died'
@@ -80,10 +78,8 @@ def content_key(path: str) -> str:
 
 
 def _kinds() -> dict[str, str]:
-    """Column -> grf_modal.offline.arrow kind of the stance table."""
-    kind = {**dict.fromkeys(INTS, 'int64'), **dict.fromkeys(BOOLS, 'bool'),
-            **dict.fromkeys((*STRINGS, 'source', 'file_key', 'error'), 'string')}
-    return {c: kind.get(c, 'float64') for c in COLUMNS}
+    """Column -> grf_modal.offline.arrow kind of the stance table (grf_modal.io.schema's)."""
+    return {**dict.fromkeys(COLUMNS, 'string'), **parquet_kinds()}
 
 
 _KIND = {str: 'string', int: 'int64', float: 'float64'}    # of a summary's values

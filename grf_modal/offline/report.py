@@ -31,7 +31,7 @@ from grf_modal.model.modal_model import FEATURE_NAMES
 from grf_modal.model.modal_model import modes
 from grf_modal.model.modal_model import PARAM_NAMES
 from grf_modal.offline.progress import progress_for
-from grf_modal.offline.rows import ROW_COLUMNS
+from grf_modal.io.schema import ROW_COLUMNS
 from grf_modal.offline.spool import Spool
 from grf_modal.segment.noise import MAD_TO_SD
 from grf_modal.segment import segment

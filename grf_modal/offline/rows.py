@@ -1,13 +1,12 @@
-"""One stance and its fit as named values: the row of `grf-modal fit --json`, the CSV/Parquet
-tables, and (grf_modal.io.codec) the stance/modes message, all from one function."""
+"""One stance and its fit as named values (the fields of grf_modal.io.schema.STANCE): the row of
+`grf-modal fit --json`, the CSV/Parquet tables, and (grf_modal.io.codec) the stance/modes
+message, all from one function."""
 from __future__ import annotations
 
 import numpy as np
 
 from grf_modal.fit.fitting import FitResult
 from grf_modal.model.identification import identified_row
-from grf_modal.model.identification import ROW_NAMES as ID_NAMES
-from grf_modal.model.modal_model import FEATURE_NAMES
 from grf_modal.model.modal_model import features
 from grf_modal.model.modal_model import PARAM_NAMES
 from grf_modal.segment import flag_names
@@ -16,19 +15,11 @@ from grf_modal.fit.uncertainty import identifiable
 from grf_modal.fit.uncertainty import SE_NAMES
 
 STATUS_PARTIAL = 'partial'      # a stance cut by the recording's start or end: not fitted
-ROW_COLUMNS = ('index', 'foot', 'touchdown_s', 'liftoff_s', 't0_s', 't1_s', *PARAM_NAMES,
-               *SE_NAMES,
-               'nrmse_pct', 'ambiguous', 'prior', 'prior_reason', 'modes_used', 'bic_margin',
-               'fit_ms', 'status', 'flags', 'offset_N', 'flight_noise_N', *FEATURE_NAMES,
-               *ID_NAMES)
 
 
 def fit_row(s: Stance, f: FitResult | None, *, identify: bool = True) -> dict:
-    """index, foot, edges (s), the fitted window's first and last samples t0_s, t1_s (s; t0_s
-    is the model's time origin), the 12 parameters and their
-    standard errors, nrmse_pct, ambiguous, prior, prior_reason, modes_used, bic_margin,
-    fit_ms, status, flags (names), offset_N, flight_noise_N, then, for a fit with
-    parameters, the features and (identify) the identified LPM.
+    """The stance's row: every grf_modal.io.schema.STANCE field, in order (the features NaN
+    for a fit without parameters, the identified LPM only with identify).
 
     The fitted force at a stamp t (s) is Eq. (126) at t - t0_s plus offset_N: t0_s is the
     window's first sample (the last one at or before touchdown), offset_N the flight baseline
@@ -40,6 +31,8 @@ def fit_row(s: Stance, f: FitResult | None, *, identify: bool = True) -> dict:
     row.update(zip(PARAM_NAMES, map(float, values)))
     row.update(f.se if f is not None and f.se else dict.fromkeys(SE_NAMES, np.nan))
     row['nrmse_pct'] = f.nrmse_pct if f is not None else float('nan')
+    row['rmse_N'] = f.rmse_N if f is not None else float('nan')
+    row['iterations'] = f.iterations if f is not None else 0
     row['ambiguous'] = bool(f is not None and f.ambiguous)
     row['prior'] = bool(f is not None and f.prior)
     row['prior_reason'] = f.prior_reason if f is not None else 'none'
