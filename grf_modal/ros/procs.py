@@ -2,6 +2,7 @@
 demo and the multi-process tests; no rclpy here)."""
 from __future__ import annotations
 
+import fcntl
 import itertools
 import os
 from pathlib import Path
@@ -9,18 +10,50 @@ import re
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 
 _ids = itertools.count()
 ROOT = Path(__file__).resolve().parents[2]
+LEASES = Path(tempfile.gettempdir()) / 'grf_modal_ros_domains'
+_held: dict[int, object] = {}          # domain -> its lease file, held open (locked)
+
+
+def lease_domain() -> int:
+    """A ROS domain (1-100) no other graph on this machine holds: an exclusive lock on its
+    lease file, kept until release_domain() or the process's end (two test suites or a test
+    and a demo running at once never share a domain). Raises RuntimeError when all are held."""
+    LEASES.mkdir(exist_ok=True)
+    start = (os.getpid() * 7 + next(_ids)) % 100
+    for k in range(100):
+        domain = 1 + (start + k) % 100
+        if domain in _held:
+            continue
+        fh = (LEASES / f'{domain}.lock').open('a')
+        try:
+            fcntl.flock(fh, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            fh.close()
+            continue
+        _held[domain] = fh
+        return domain
+    raise RuntimeError(f'all ROS domains 1-100 are leased ({LEASES})')
+
+
+def release_domain(domain: int) -> None:
+    """Give a leased domain back (its processes stopped)."""
+    fh = _held.pop(domain, None)
+    if fh is not None:
+        fh.close()                     # closing the file drops its lock
 
 
 def ros_env(tmp_path, domain_id: int | None = None) -> dict:
-    """Environment of one test's graph: its own domain (1-100), localhost discovery, UDP only
-    (no /dev/shm segments left by killed processes), logs under tmp_path."""
+    """Environment of one test's graph: its own domain (given, else leased: see
+    lease_domain), localhost discovery, UDP only (no /dev/shm segments left by killed
+    processes), logs under tmp_path."""
     env = dict(os.environ)
     env.update({
-        'ROS_DOMAIN_ID': str(domain_id or 1 + (os.getpid() * 7 + next(_ids)) % 100),
+        'ROS_DOMAIN_ID': str(domain_id or lease_domain()),
         'ROS_AUTOMATIC_DISCOVERY_RANGE': 'LOCALHOST',
         'ROS_LOG_DIR': str(tmp_path / 'ros_log'),
         'ROS_HOME': str(tmp_path / 'ros_home'),
@@ -103,6 +136,7 @@ class Graph:
     def close(self):
         for name in list(self.procs):
             self.stop(name, timeout=5.0)
+        release_domain(int(self.env['ROS_DOMAIN_ID']))
 
 
 def wait_graph(env, counts: dict[str, int]) -> None:
