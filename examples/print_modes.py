@@ -23,14 +23,15 @@ COLUMNS = (('stance', 'index', '{:>6.0f}', 1), ('foot', 'foot', '{:>4.0f}', 1),
            ('active_N', 'active_peak_N', '{:>8.0f}', 1),
            ('fn1_hz', 'fn1_hz', '{:>6.2f}', 1), ('fn2_hz', 'fn2_hz', '{:>6.1f}', 1),
            ('zeta2', 'zeta2', '{:>5.2f}', 1), ('modes', 'modes_used', '{:>5.0f}', 1),
-           ('nrmse_pct', 'nrmse_pct', '{:>9.2f}', 1), ('fit_ms', 'fit_ms', '{:>6.1f}', 1))
+           ('nrmse_pct', 'nrmse_pct', '{:>9.2f}', 1), ('fit_ms', 'fit_ms', '{:>6.1f}', 1),
+           ('rev', 'revised', '{:>3.0f}', 1))
 HEADER = ' '.join(f'{h:>{len(fmt.format(0))}}' for h, _, fmt, _ in COLUMNS)
 
 
 class ModesPrinter(Node):
     def __init__(self, count, raw):
         super().__init__('modes_printer')
-        self.count, self.raw, self.seen = count, raw, 0
+        self.count, self.raw, self.seen, self.printed = count, raw, set(), 0
         self.create_subscription(Float64MultiArray, 'stance/modes', self.on_modes, 100)
 
     def on_modes(self, msg):
@@ -41,11 +42,12 @@ class ModesPrinter(Node):
             print(f"stance {int(fields['index'])} t={fields['touchdown_s']:.3f}s "
                   f"nrmse={fields['nrmse_pct']:.2f}% {values}", flush=True)
         else:
-            if self.seen == 0:
+            if self.printed == 0:
                 print(HEADER, flush=True)
             print(' '.join(fmt.format(fields.get(key, float('nan')) * scale)
                            for _, key, fmt, scale in COLUMNS), flush=True)
-        self.seen += 1
+        self.printed += 1
+        self.seen.add(int(fields['index']))        # a revised stance (rev 1) comes again
 
 
 def main():
@@ -56,7 +58,7 @@ def main():
     rclpy.init(args=ros_args)
     node = ModesPrinter(args.count, args.raw)
     try:
-        while rclpy.ok() and (args.count == 0 or node.seen < args.count):
+        while rclpy.ok() and (args.count == 0 or len(node.seen) < args.count):
             rclpy.spin_once(node, timeout_sec=0.5)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

@@ -106,19 +106,19 @@ def _all_fitted(g) -> bool:
     """Every full stance the segmenter published has been fitted and printed."""
     full = [x for x in g.log('segmenter').splitlines()
             if '[segmenter]: stance ' in x and 'partial' not in x]
-    return len(_rows(g)) - 1 >= len(full)
+    return len({x.split()[0] for x in _rows(g)[1:]}) >= len(full)
 
 
 SUMMARY = ('contact_ms', 'impact_N', 'active_N', 'fn1_hz', 'fn2_hz', 'zeta2', 'nrmse_pct')
 
 
 def _summary(g) -> None:
-    """Mean +- sd per foot of the printed columns."""
+    """Mean +- sd per foot of the printed columns (a revised stance: its last row)."""
     lines = _rows(g)
     if len(lines) < 2:
         return
     header = lines[0].split()
-    rows = [dict(zip(header, x.split())) for x in lines[1:]]
+    rows = list({x.split()[0]: dict(zip(header, x.split())) for x in lines[1:]}.values())
     print('per foot (mean +- sd): ' + '  '.join(SUMMARY))
     for foot in sorted({r['foot'] for r in rows}):
         mine = [r for r in rows if r['foot'] == foot]

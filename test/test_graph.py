@@ -38,7 +38,7 @@ def read_bag(bag_dir: Path) -> dict[str, list]:
 
 
 def modes_of(msgs):
-    """index -> 12 parameters of decoded stance/modes messages."""
+    """index -> 12 parameters of decoded stance/modes messages (a revised stance: its last)."""
     out = {}
     for m in msgs:
         labels = [d.label for d in m.layout.dim]
@@ -107,6 +107,9 @@ def test_every_stance_arrives_and_fits_equal_grf_modal_fit(live_bag, trial_2k):
     for index, r in offline.items():
         np.testing.assert_allclose(online[index], r.fit.params.as_array(), rtol=1e-9,
                                    atol=1e-9)
+    fields = [{d.label: m.data[d.stride] for d in m.layout.dim} for m in msgs['/stance/modes']]
+    revised = {int(x['index']) for x in fields if x['revised'] == 1.0}
+    assert revised == {i for i, r in offline.items() if r.fit.revised} and revised
     windows = {int(m.data[1]): m for m in msgs['/stance/window']}
     for index, r in offline.items():
         field = {d.label: windows[index].data[d.stride] for d in windows[index].layout.dim}
@@ -123,7 +126,7 @@ def test_a_modes_message_alone_evaluates_to_its_fit_on_the_recorded_wrench(live_
     stamps = np.array([m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec
                        for m in msgs['/force_plate/wrench']])
     fz = np.array([m.wrench.force.z for m in msgs['/force_plate/wrench']])
-    checked = 0
+    checked = set()
     for m in msgs['/stance/modes']:
         field = {d.label: m.data[d.stride] for d in m.layout.dim}
         if not np.isfinite(field['nrmse_pct']):
@@ -133,8 +136,8 @@ def test_a_modes_message_alone_evaluates_to_its_fit_on_the_recorded_wrench(live_
         t, f = stamps[first:last + 1], fz[first:last + 1] - field['offset_N']
         model = evaluate(ModalParams(*[field[p] for p in PARAM_NAMES]), t - field['t0_s'])
         assert nrmse_pct(f, model) == pytest.approx(field['nrmse_pct'], abs=0.01)
-        checked += 1
-    assert checked == 94
+        checked.add(int(field['index']))
+    assert len(checked) == 94
 
 
 def test_with_the_trials_profile_the_live_stream_equals_the_trial_prior_from_stance_1(
@@ -236,7 +239,8 @@ def test_a_stance_message_arriving_through_both_subscriptions_is_passed_on_once(
 def test_windows_from_a_volatile_publisher_are_fitted_and_compared_once(tmp_path):
     """A user's script publishing stance/window volatile (it cannot match the nodes'
     transient_local subscriptions): the decomposer and the simulator subscribe volatile too,
-    and every window is fitted once and compared once."""
+    every window is fitted once (some again, revised, toward a consensus) and compared once
+    (with its first fit)."""
     import json
     g = Graph(tmp_path)
     try:
@@ -250,6 +254,7 @@ def test_windows_from_a_volatile_publisher_are_fitted_and_compared_once(tmp_path
     out = json.loads(g.log('user').strip().splitlines()[-1])
     assert len(out['published']) >= 8
     assert sorted(out['stance/modes']) == out['published'], g.log('decomposer')
+    assert set(out['revised']) <= set(out['published'])        # fits again, toward a consensus
     assert sorted(out['lpm/comparison']) == out['published'], g.log('simulator')
     assert 'subscribing volatile too' in g.log('decomposer')
     assert 'subscribing volatile too' in g.log('simulator')
@@ -342,6 +347,7 @@ def test_two_plates_run_two_namespaced_pipelines_in_one_domain(tmp_path, treadmi
     for k in (1, 2):
         fields = [{d.label: m.data[d.stride] for d in m.layout.dim}
                   for m in msgs[f'/plate{k}/stance/modes']]
+        fields = [f for f in fields if f['revised'] == 0.0]      # each stance's first fit
         expected = sorted(s.touchdown_s for s in stances if s.foot == k)
         assert len(fields) == len(expected) >= 5
         np.testing.assert_allclose(sorted(f['touchdown_s'] for f in fields), expected,

@@ -175,5 +175,37 @@ def test_running_consensus_fits_a_foots_first_stances_free():
     assert consensus.prior(0) is None and consensus.prior(2) is None
 
 
+def test_the_live_consensus_revises_a_foots_early_stances_into_its_family(treadmill):
+    """The running consensus (the live decomposer's) fits a foot's first stances free and some
+    before its consensus settles in another family; once it has, it fits them again toward
+    it: each revision is an earlier stance of that foot, lands within 30 % of the consensus'
+    mode-2 frequency, and costs no more than the budget against the stance's free fit; most
+    of the stances fitted free are revised."""
+    from grf_modal.fit.fitting import FAMILY_REL
+    from grf_modal.segment import segment
+    stances = [s for s in segment(treadmill.t, treadmill.fz) if s.complete and s.foot == 1]
+    consensus, seen, revisions = RunningConsensus(), [], []
+    for s in stances[:24]:
+        fit, revised = consensus.fit(s.t, s.fz, 1, key=s)
+        assert not fit.revised and all(k in seen for k, _ in revised)
+        seen.append(s)
+        centre = np.hypot(*consensus.prior(1).mu[2:4]) if revised else None
+        for k, refit in revised:
+            free = fit_stance(k.t, k.fz, prior=None)
+            assert refit.revised and refit.nrmse_pct <= free.nrmse_pct + PRIOR_BUDGET_PCT
+            assert abs(np.hypot(refit.params.a2, refit.params.w2) / centre - 1) <= FAMILY_REL
+            revisions.append(k.index)
+    free_first = {s.index for s in stances[:consensus.min_stances]}
+    assert len(free_first & set(revisions)) >= 3           # 4 of the 5 fitted free, here
+
+
+def test_live_fits_keep_a_foots_family_as_the_trial_prior_does(treadmill, bundled):
+    """With its revisions, the live fit's share of a foot's f_n2 within 30 % of its median is
+    the offline trial prior's, to one stance in 47 (before revisions, foot 1 lost 4 in 47)."""
+    live = analyse(treadmill, prior='running')
+    for foot in (1, 2):
+        assert family_share(live, foot) >= family_share(bundled['trial'], foot) - 1 / 47
+
+
 def test_se_names_cover_every_parameter():
     assert len(SE_NAMES) == 12 and SE_NAMES[0] == 'se_G1'

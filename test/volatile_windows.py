@@ -31,11 +31,15 @@ def main():
     qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
                      durability=DurabilityPolicy.VOLATILE)
     got = {'stance/modes': [], 'lpm/comparison': []}
+    revised = []                           # stance/modes again, toward a later consensus
+
+    def on_message(m, topic, names):
+        fields = decode(array_dims(m), m.data, names)
+        (revised if fields.get('revised') == 1.0 else got[topic]).append(int(fields['index']))
+
     for topic, names in (('stance/modes', MODES_FIELDS), ('lpm/comparison', COMPARISON_FIELDS)):
-        node.create_subscription(
-            Float64MultiArray, topic,
-            lambda m, t=topic, n=names: got[t].append(int(decode(array_dims(m), m.data,
-                                                                 n)['index'])), qos)
+        node.create_subscription(Float64MultiArray, topic,
+                                 lambda m, t=topic, n=names: on_message(m, t, n), qos)
     pub = node.create_publisher(Float64MultiArray, 'stance/window', qos)
     rec = read_recording(sys.argv[1])
     stances = [s for s in segment(rec.t, rec.fz) if s.complete]
@@ -50,7 +54,8 @@ def main():
     end = time.monotonic() + 1.0           # duplicates, if any, would arrive by now
     while time.monotonic() < end:
         rclpy.spin_once(node, timeout_sec=0.05)
-    print(json.dumps({'published': [s.index for s in stances], **got}), flush=True)
+    print(json.dumps({'published': [s.index for s in stances], **got, 'revised': revised}),
+          flush=True)
     node.destroy_node()
     rclpy.try_shutdown()
 

@@ -9,21 +9,31 @@ picks the decomposition that agrees with them where the data cannot tell.
 * ``trial_priors`` (offline, two passes): the per-foot consensus of a whole trial's free fits.
 * ``RunningConsensus`` (online): the per-foot consensus of the last ``window`` free fits (every
   prior fit carries its free one: a consensus of prior fits would reinforce itself); a foot's
-  first ``min_stances`` stances are fitted free.
+  first ``min_stances`` stances are fitted free. Once a consensus exists, and whenever it moves
+  to another family, the foot's last ``window`` stances whose fits lie outside its family are
+  fitted again toward it, and those that then join it are *revised* (the live decomposer
+  publishes them again, the same index, ``revised`` 1): the first stances of a foot, and those
+  fitted before its consensus settled, end in the family the offline trial prior gives.
 """
 from __future__ import annotations
 
 from collections import deque
+from dataclasses import dataclass
+from dataclasses import replace
 
 import numpy as np
+from numpy.typing import NDArray
 
+from grf_modal.fit.fitting import _in_family
 from grf_modal.fit.fitting import fit_stance
 from grf_modal.fit.fitting import FitResult
+from grf_modal.fit.fitting import FreeFit
 from grf_modal.fit.fitting import Prior
 from grf_modal.fit.status import PRIOR_BUDGET_PCT
 from grf_modal.fit.fitting import THETA_NAMES
 
 PRIOR_MODES = ('trial', 'running', 'none')
+RETRY_REL = 0.1      # a stance kept out of the family is tried again once the centre moves this
 
 
 class TrialConsensus:
@@ -53,18 +63,38 @@ def trial_priors(feet: list[int], fits: list[FitResult | None], *,
     return trial.priors(budget_pct)
 
 
+@dataclass
+class _Kept:
+    """A stance of a foot's last `window`, kept to be fitted again toward a later consensus."""
+
+    key: object                  # the caller's (the decomposer's and analysis': the Stance)
+    t: NDArray[np.float64]
+    f: NDArray[np.float64]
+    free: FreeFit
+    options: dict
+    fit: FitResult               # as last published
+    tried: float | None          # mode-2 |lambda| (rad/s) of the consensus last fitted toward
+
+
+def _fn2(fit: FitResult) -> float:
+    return float(np.hypot(fit.params.a2, fit.params.w2))
+
+
 class RunningConsensus:
-    """Per-foot consensus of the last `window` fits (foot 0, unknown, has none)."""
+    """Per-foot consensus of the last `window` fits (foot 0, unknown, has none), and the
+    revisions it makes of those stances (see the module's docstring)."""
 
     def __init__(self, window: int = 20, min_stances: int = 5,
                  budget_pct: float = PRIOR_BUDGET_PCT):
         self.window, self.min_stances, self.budget_pct = window, min_stances, budget_pct
         self._fits: dict[int, deque] = {}
+        self._kept: dict[int, deque] = {}
 
     def reconfigure(self, window: int, min_stances: int, budget_pct: float) -> None:
         """New settings; the most recent fits are kept."""
         self.window, self.min_stances, self.budget_pct = window, min_stances, budget_pct
         self._fits = {f: deque(q, maxlen=window) for f, q in self._fits.items()}
+        self._kept = {f: deque(q, maxlen=window) for f, q in self._kept.items()}
 
     def prior(self, foot: int) -> Prior | None:
         """The prior for the next stance of foot, None while it has too few fits."""
@@ -77,10 +107,51 @@ class RunningConsensus:
         if foot and fit.ok:
             self._fits.setdefault(foot, deque(maxlen=self.window)).append(fit.free)
 
-    def fit(self, t, f, foot: int, *, use_prior: bool = True, **options) -> FitResult:
-        """fit_stance with this foot's prior (none when use_prior is False), then the fit
-        joins the consensus: the one path of the live decomposer and of
-        `analyse(prior='running')`."""
-        result = fit_stance(t, f, prior=self.prior(foot) if use_prior else None, **options)
+    @property
+    def revisable(self) -> list:
+        """The keys of the stances a later fit may still revise."""
+        return [k.key for q in self._kept.values() for k in q]
+
+    def fit(self, t, f, foot: int, *, key=None, use_prior: bool = True, **options
+            ) -> tuple[FitResult, list[tuple[object, FitResult]]]:
+        """fit_stance with this foot's prior (none when use_prior is False); the fit joins the
+        consensus, and the revisions it brings follow: the one path of the live decomposer
+        and of `analyse(prior='running')`. Returns the fit and the revisions, (key, revised
+        FitResult) of earlier stances of this foot (none without use_prior)."""
+        if options.get('method', 'joint') != 'joint':         # the prior is the joint fit's
+            result = fit_stance(t, f, **options)
+            self.add(foot, result)
+            return result, []
+        free = fit_stance(t, f, free_only=True, **options)
+        if not free.ok:
+            return free, []
+        prior = self.prior(foot) if use_prior else None
+        result = fit_stance(t, f, prior=prior, free=free.free_fit, **options)
+        result = replace(result, wall_time_s=free.wall_time_s + result.wall_time_s)
         self.add(foot, result)
-        return result
+        if not (use_prior and foot and result.ok):
+            return result, []
+        kept = self._kept.setdefault(foot, deque(maxlen=self.window))
+        kept.append(_Kept(key, t, f, free.free_fit, options, result,
+                          None if prior is None else float(np.hypot(*prior.mu[2:4]))))
+        revised = self._revise(kept, self.prior(foot))
+        if revised and revised[-1][0] is key:      # this stance's own: its first fit
+            kept[-1].fit = result = replace(revised.pop()[1], revised=False)
+        return result, revised
+
+    def _revise(self, kept: deque, prior: Prior | None) -> list[tuple[object, FitResult]]:
+        """Fit the kept stances outside the family of prior toward it (again only once its
+        centre has moved by RETRY_REL); (key, fit) of those it brings into the family."""
+        if prior is None:
+            return []
+        centre, out = float(np.hypot(*prior.mu[2:4])), []
+        for k in kept:
+            if _in_family(_fn2(k.fit), centre) or (
+                    k.tried is not None and abs(centre / k.tried - 1.0) <= RETRY_REL):
+                continue
+            k.tried = centre
+            refit = fit_stance(k.t, k.f, prior=prior, free=k.free, **k.options)
+            if refit.ok and _in_family(_fn2(refit), centre):
+                k.fit = replace(refit, revised=True)
+                out.append((k.key, k.fit))
+        return out

@@ -185,6 +185,7 @@ class FitResult:
     modes_used: int = 3           # 2: no overdamped mode (G3 = a3 = 0), chosen by BIC
     bic_margin: float = float('nan')   # BIC(2 modes) - BIC(3 modes); > 0 favours 3
     free_fit: FreeFit | None = field(default=None, repr=False)   # see fit_stance(free_only)
+    revised: bool = False         # a refit, toward a later consensus, of a stance fitted before
 
     @property
     def ok(self) -> bool:

@@ -92,6 +92,8 @@ STANCE = (
     Field('ambiguous', '', 'bool', 'a materially different decomposition fits about as well'),
     Field('prior', '', 'bool', "fitted with the foot's consensus prior"),
     Field('prior_reason', '', 'code', 'what the prior did', codes=PRIOR_REASONS),
+    Field('revised', '', 'bool', "a refit toward the foot's later consensus of a stance "
+          'published before (the same index: the last message of an index holds)'),
     Field('modes_used', '', 'int', '2 (no overdamped mode) or 3'),
     Field('bic_margin', '', 'float', 'BIC of two modes minus BIC of three'),
     Field('fit_ms', 'ms', 'float', 'wall time of the fit'),

@@ -114,7 +114,6 @@ class Decomposer(GrfNode):
             self.diagnostics.reject('malformed_window', str(exc))
             return
         key = (w.stream, w.index)
-        index = w.index
         if not w.complete:
             self.diagnostics.count('skipped_partial')
             return
@@ -123,21 +122,36 @@ class Decomposer(GrfNode):
             return
         options = {'method': self.config.method, 'max_nfev': self.config.max_nfev,
                    'modes': self.config.modes}
+        revised = []
         if self.profile is not None and self.config.prior == 'running':
             fit = fit_stance(w.t, w.fz, prior=self.profile.get(w.foot), **options)
         else:
-            fit = self.consensus.fit(w.t, w.fz, w.foot,
-                                     use_prior=self.config.prior == 'running', **options)
+            fit, revised = self.consensus.fit(w.t, w.fz, w.foot, key=w,
+                                              use_prior=self.config.prior == 'running',
+                                              **options)
         self.ledger.add(key)             # first: a kill between the two loses, never repeats
+        self._publish(w, fit)
+        for stance, refit in revised:
+            self._publish(stance, refit)
+
+    def _publish(self, w, fit):
+        """stance/modes of the window w and its fit (a revision: again, revised 1), and the
+        fitted curve on model/wrench (first fits only: its stamps must not run back)."""
         row = fit_row(w, fit, identify=False)          # the message has no id_* fields
         self.modes_pub.publish(array_msg(encode(modes_fields(row))))
+        if fit.revised:
+            self.diagnostics.count('stances_revised')
+            self.get_logger().info(f'stance {w.index} revised toward foot {w.foot}\'s '
+                                   f'consensus: f_n2 {row["fn2_hz"]:.1f} Hz, NRMSE '
+                                   f'{fit.nrmse_pct:.2f} %')
+            return
         self.diagnostics.count('stances_fitted' if fit.ok else 'fit_failures')
         self.diagnostics.count('fit_ms_total', 1e3 * fit.wall_time_s)
         if not fit.ok:
-            self.get_logger().warning(f'stance {index}: fit failed ({fit.status}: '
+            self.get_logger().warning(f'stance {w.index}: fit failed ({fit.status}: '
                                       f'{fit.message})')
             return
-        self.get_logger().info(f'stance {index}: NRMSE {fit.nrmse_pct:.2f} %, '
+        self.get_logger().info(f'stance {w.index}: NRMSE {fit.nrmse_pct:.2f} %, '
                                f'{1e3 * fit.wall_time_s:.1f} ms, {fit.status}')
         if self.config.publish_model:
             t = w.t

@@ -46,7 +46,7 @@ VALUE_NAMES = ('index', 'foot', 'touchdown_s', 'liftoff_s', 't0_s', 't1_s', 'off
                'nrmse_pct',
                'modes_used',
                'impact_peak_N', 'active_peak_N', 'loading_rate_N_per_s', 'fn1_hz', 'zeta1',
-               'fn2_hz', 'zeta2', 'bic_margin', 'fit_ms', *SE_NAMES)
+               'fn2_hz', 'zeta2', 'bic_margin', 'fit_ms', 'revised', *SE_NAMES)
 
 
 @dataclass(frozen=True)

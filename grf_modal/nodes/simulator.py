@@ -183,6 +183,9 @@ class Simulator(GrfNode):
         m = modes_of(self, msg)
         if m is None:
             return
+        if m['revised'] == 1.0:          # compared (identified) once, with the stance's first fit
+            self.diagnostics.count('revisions_not_compared')
+            return
         self._trim()
         index = int(m['index'])
         self.modal[index] = m['nrmse_pct']

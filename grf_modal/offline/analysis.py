@@ -120,11 +120,21 @@ def _pool(workers: int):
 
 
 def _running_fits(stances, budget_pct: float, method: str, modes: str):
-    """(stance, its fit or None) with the live decomposer's running consensus."""
+    """(stance, its fit or None) with the live decomposer's running consensus, each once it
+    is final (its revisions made: it has left its foot's window), in stance order."""
     consensus = RunningConsensus(budget_pct=budget_pct)
+    waiting: dict[int, list] = {}            # id(stance) -> [stance, fit], in stance order
     for s in stances:
-        yield s, consensus.fit(s.t, s.fz, s.foot, method=method, modes=modes) \
-            if s.complete else None
+        waiting[id(s)] = [s, None]
+        if s.complete:
+            fit, revised = consensus.fit(s.t, s.fz, s.foot, key=s, method=method, modes=modes)
+            waiting[id(s)][1] = fit
+            for stance, refit in revised:
+                waiting[id(stance)][1] = refit
+        open_ = {id(k) for k in consensus.revisable}
+        while waiting and next(iter(waiting)) not in open_:
+            yield tuple(waiting.pop(next(iter(waiting))))
+    yield from map(tuple, waiting.values())
 
 
 def analyse_stream(blocks, *, config: SegmenterConfig | None = None, method: str = 'joint',

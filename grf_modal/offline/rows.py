@@ -36,6 +36,7 @@ def fit_row(s: Stance, f: FitResult | None, *, identify: bool = True) -> dict:
     row['ambiguous'] = bool(f is not None and f.ambiguous)
     row['prior'] = bool(f is not None and f.prior)
     row['prior_reason'] = f.prior_reason if f is not None else 'none'
+    row['revised'] = bool(f is not None and f.revised)
     row['modes_used'] = f.modes_used if f is not None else 0
     row['bic_margin'] = f.bic_margin if f is not None else float('nan')
     row['fit_ms'] = 1e3 * f.wall_time_s if f is not None else 0.0
