@@ -55,7 +55,8 @@ def one_run(tmp: Path, csv: Path):
                     wrench_recv.append(message.log_time)
                 else:
                     f = {d.label: msg.data[d.stride] for d in msg.layout.dim}
-                    modes.append((f['liftoff_s'], f['fit_ms'], message.log_time))
+                    if f.get('revised', 0.0) != 1.0:     # a revision is not a stance's latency
+                        modes.append((f['liftoff_s'], f['fit_ms'], message.log_time))
     order = np.argsort(wrench_stamp)
     stamps, recv = np.asarray(wrench_stamp)[order], np.asarray(wrench_recv)[order]
     lat, fit = [], []

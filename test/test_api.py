@@ -42,3 +42,19 @@ def test_read_fit_and_identify_one_stance():
     assert abs(fit.nrmse_pct - row.nrmse_pct) < 1e-9
     body = grf_modal.identify(fit.params, fit.modes_used)
     assert body.kind == row.id_model
+
+
+def test_the_python_blocks_of_the_readme_and_docs_python_run_as_written(tmp_path):
+    """Every ```python block of README.md and docs/python.md, in order, in one interpreter,
+    from a directory that has the repository's data/ and test/ (as its root has)."""
+    import os
+    import re
+    for name in ('data', 'test'):
+        os.symlink(ROOT / name, tmp_path / name)
+    for doc in ('README.md', 'docs/python.md'):
+        code = '\n'.join(re.findall(r'```python\n(.*?)```', (ROOT / doc).read_text(), re.S))
+        assert code, doc
+        out = subprocess.run([sys.executable, '-c', code], cwd=tmp_path, capture_output=True,
+                             text=True, timeout=300, env={**os.environ, 'MPLBACKEND': 'Agg'})
+        assert out.returncode == 0, f'{doc}:\n{out.stderr}'
+    assert (tmp_path / 'fn2_over_time.png').stat().st_size > 10_000

@@ -275,7 +275,7 @@ def test_nan_and_gaps_through_the_nodes_are_counted_and_nothing_valid_is_lost(tm
         assert 'rejected_non_finite=2' in seg and 'rejected_out_of_range=1' in seg
         assert seg.count('rejected_non_finite x') == 1             # logged once, counted twice
         assert 'gap_repaired' in seg and 'nan_dropped' in seg
-        assert g.log('decomposer').count('NRMSE') == 9          # every full stance fitted
+        assert g.log('decomposer').count(': NRMSE') == 9        # every full stance fitted
     finally:
         g.close()
 
@@ -330,7 +330,7 @@ def test_decomposer_started_after_the_recording_fits_every_stance(tmp_path):
         g.start('decomposer')
         g.wait_for_log('decomposer', 'stance 94:', timeout=120)
         assert g.stop('decomposer') == 0
-        assert g.log('decomposer').count('NRMSE') == 94
+        assert g.log('decomposer').count(': NRMSE') == 94
     finally:
         g.close()
 

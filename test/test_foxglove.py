@@ -86,8 +86,13 @@ def test_a_foxglove_client_sees_the_live_graph(tmp_path):
                            '/stance/modes': 1})
         g.start('player', f'file:={SHORT}', 'wait_for_subscribers:=2')
         assert g.wait('player', timeout=60) == 0, g.log('player')
+        g.wait_for_log('decomposer', 'stance 9:', timeout=30)      # the last; its revisions
+        log = g.log('decomposer')                                   # are published with it
+        published = log.count(': NRMSE') + log.count(' revised toward ')
         deadline = time.monotonic() + 30
-        while len(client.messages['/stance/values']) < 9 and time.monotonic() < deadline:
+        while time.monotonic() < deadline and not (
+                len(client.messages['/stance/values']) == len(client.messages['/stance/modes'])
+                == published):
             time.sleep(0.2)
     finally:
         if client is not None:
@@ -99,10 +104,11 @@ def test_a_foxglove_client_sees_the_live_graph(tmp_path):
     modes = [store.deserialize_cdr(m, 'std_msgs/msg/Float64MultiArray')
              for m in client.messages['/stance/modes']]
     values = [json.loads(v) for v in client.messages['/stance/values']]
-    assert len(modes) == len(values) == 9
+    assert len(modes) == len(values) == published
+    assert sorted({v['index'] for v in values}) == list(range(1, 10))
     for m, v in zip(modes, values):
         field = {d.label: m.data[d.stride] for d in m.layout.dim}
-        assert v['index'] == int(field['index'])
+        assert v['index'] == int(field['index']) and v['revised'] == field['revised']
         assert v['fn2_hz'] == pytest.approx(field['fn2_hz'])
         assert v['nrmse_pct'] == pytest.approx(field['nrmse_pct']) and v['status'] == 'ok'
         assert v['contact_ms'] == pytest.approx(1e3 * (field['liftoff_s'] - field['touchdown_s']))

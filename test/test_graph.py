@@ -171,7 +171,8 @@ def test_recorded_counts_equal_published_counts(live_bag):
     assert by_topic == {k: len(v) for k, v in msgs.items()}
     # what the nodes said they published
     assert g.log('segmenter').count('] [segmenter]: stance ') == by_topic['/stance/window']
-    fitted = g.log('decomposer').count('NRMSE')
+    log = g.log('decomposer')
+    fitted = log.count(': NRMSE') + log.count(' revised toward ')
     assert fitted == by_topic['/stance/modes']
     windows = [m for m in msgs['/stance/window']]
     n_model = sum(d.size for m in windows for d in m.layout.dim if d.label == 't_s'
