@@ -32,6 +32,7 @@ from grf_modal.model.modal_model import modes
 from grf_modal.model.modal_model import PARAM_NAMES
 from grf_modal.offline.progress import progress_for
 from grf_modal.io.schema import ROW_COLUMNS
+from grf_modal.io.schema import STANCE
 from grf_modal.offline.spool import Spool
 from grf_modal.segment.noise import MAD_TO_SD
 from grf_modal.segment import segment
@@ -44,7 +45,7 @@ ID_VALUES = tuple(f'id_{n}' for n in VALUE_NAMES)      # the identified two-mass
 ID_SE = tuple(f'id_se_{n}' for n in VALUE_NAMES)         # and their standard errors
 UNDETERMINED_REL = 0.25   # an identified value whose median relative error exceeds this
 NUMERIC = (*PARAM_NAMES, *SE_NAMES, 'nrmse_pct', *FEATURE_NAMES, *ID_VALUES, *ID_SE,
-           'bic_margin', 'modes_used', 'foot', 'index')
+           'bic_margin', 'modes_used', 'foot', 'index', 'touchdown_s')
 
 
 def robust_cv(values) -> float | None:
@@ -138,7 +139,8 @@ def write_report(path, out_dir, *, workers: int = 0, stance: int = -1,
                  prior_budget_pct: float = PRIOR_BUDGET_PCT,
                  modes: str = 'auto') -> list[Path]:
     """Analyse the recording at path and write stances.csv, stances.json, summary.json and
-    fig27.png, overlay.png, parameters.png into out_dir; returns the paths. Rows are written
+    features.png, fig27.png, overlay.png, parameters.png into out_dir (see _figures); returns
+    the paths. Rows are written
     as the stances are fitted, the fitted stances wait in a spool (grf_modal.offline.spool: beyond
     the first 2048, on disk) for the figures: memory does not grow with the recording. On an error
     or Ctrl-C the tables hold the stances done so far."""
@@ -189,11 +191,72 @@ def _add(r, csv_rows, json_rows, table, fitted) -> None:
 
 
 def _figures(fitted: Spool, table: Table, out: Path, chosen: int) -> list[Path]:
+    """features.png (what people compare, per foot over the trial), fig27.png (one stance's
+    modes), overlay.png (the stances and their fits), parameters.png (the raw parameters)."""
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
     if not len(fitted):
         return []
+    paths = []
+    for name, draw in (('features', _features), ('fig27', _fig27), ('overlay', _overlay),
+                       ('parameters', _parameters)):
+        fig = draw(plt, fitted, table, chosen)
+        paths.append(out / f'{name}.png')
+        fig.savefig(paths[-1], dpi=110 if name in ('fig27', 'overlay') else 100)
+        plt.close(fig)
+    return paths
+
+
+# (field, its standard error field or None, scale to the axis' unit, the axis' unit)
+FEATURE_PANELS = (('contact_s', None, 1e3, 'ms'), ('impact_peak_N', None, 1.0, 'N'),
+                  ('active_peak_N', None, 1.0, 'N'),
+                  ('loading_rate_N_per_s', None, 1e-3, 'kN/s'),
+                  ('fn1_hz', None, 1.0, 'Hz'), ('zeta1', None, 1.0, ''),
+                  ('fn2_hz', None, 1.0, 'Hz'), ('zeta2', None, 1.0, ''),
+                  ('id_k_leg_per_kg', 'id_se_k_leg_per_kg', 1e-3, 'kN/m/kg'),
+                  ('id_k_ground_per_kg', 'id_se_k_ground_per_kg', 1e-3, 'kN/m/kg'),
+                  ('id_mass_ratio', 'id_se_mass_ratio', 1.0, ''),
+                  ('nrmse_pct', None, 1.0, '%'))
+
+
+def _per_foot(ax, x, foot, y, err):
+    """y (with its standard errors err, or None) against x, a colour per foot; the axis
+    spans the values (2nd to 98th percentile and a margin), not the widest error bar."""
+    for f, color in ((1, 'C0'), (2, 'C1'), (0, '0.5')):
+        on = foot == f
+        if on.any():
+            ax.errorbar(x[on], y[on], yerr=None if err is None else np.nan_to_num(err[on]),
+                        fmt='.', ms=3, lw=0.6, color=color,
+                        label=f'foot {f}' if f else 'foot unknown')
+    finite = y[np.isfinite(y)]
+    if err is not None and finite.size:
+        lo, hi = np.percentile(finite, [2, 98])
+        margin = 0.25 * (hi - lo) or 0.1 * abs(hi) or 1.0
+        ax.set_ylim(lo - margin, hi + margin)
+
+
+def _features(plt, fitted, table, chosen):
+    """Contact time, peaks, loading rate, f_n and zeta of the two underdamped modes, the
+    identified stiffnesses and mass ratio (with their standard errors) and the NRMSE, per
+    foot against touchdown time, in the units of the axis."""
+    has = np.isfinite(table['G1'])
+    t, foot = table['touchdown_s'][has], table['foot'][has]
+    fig, ax = plt.subplots(3, 4, figsize=(13, 8), sharex=True)
+    for a, (name, se, scale, unit) in zip(ax.ravel(), FEATURE_PANELS):
+        _per_foot(a, t, foot, scale * table[name][has],
+                  None if se is None else scale * table[se][has])
+        a.set_title(f'{name} ({unit})' if unit else name, fontsize=9)
+        a.grid(alpha=0.3)
+    ax[0, 0].legend(fontsize=7)
+    for a in ax[-1]:
+        a.set_xlabel('touchdown (s)')
+    fig.tight_layout()
+    return fig
+
+
+def _fig27(plt, fitted, table, chosen):
+    """The thesis' Fig. 27 panels for the median stance (or the chosen one)."""
     has = np.isfinite(table['G1'])             # the stances in `fitted`: with parameters
     nrmse, index = table['nrmse_pct'][has], table['index'][has]
     if chosen < 0:
@@ -230,9 +293,11 @@ def _figures(fitted: Spool, table: Table, out: Path, chosen: int) -> list[Path]:
         a.set_xlabel('time from touchdown (s)')
     fig.suptitle(f'stance {s.index} (touchdown {s.touchdown_s:.3f} s)')
     fig.tight_layout()
-    paths = [out / 'fig27.png', out / 'overlay.png', out / 'parameters.png']
-    fig.savefig(paths[0], dpi=110)
-    plt.close(fig)
+    return fig
+
+
+def _overlay(plt, fitted, table, chosen):
+    """The stances (all, or OVERLAY_MAX evenly spaced) and their modal fits."""
     fig, ax = plt.subplots(figsize=(8, 5))
     n = len(fitted)
     drawn = np.unique(np.linspace(0, n - 1, min(n, OVERLAY_MAX)).round().astype(int))
@@ -245,27 +310,23 @@ def _figures(fitted: Spool, table: Table, out: Path, chosen: int) -> list[Path]:
     ax.set_ylabel('vertical GRF (N)')
     shown = f'{n} stances' if drawn.size == n else f'{drawn.size} of {n} stances (evenly spaced)'
     ax.set_title(f'{shown} (grey) and their modal fits (red)')
-    fig.savefig(paths[1], dpi=110)
-    plt.close(fig)
-    fig, ax = plt.subplots(4, 3, figsize=(12, 9), sharex=True)
+    return fig
+
+
+def _parameters(plt, fitted, table, chosen):
+    """The 12 raw parameters of Eq. (126) with their standard errors, per foot, by stance."""
+    has = np.isfinite(table['G1'])
     idx, foot = table['index'][has], table['foot'][has]
-    values = np.column_stack([table[k][has] for k in PARAM_NAMES])
-    errors = np.column_stack([table[k][has] for k in SE_NAMES])
-    for k, a in enumerate(ax.ravel()):
-        for f, color in ((1, 'C0'), (2, 'C1'), (0, '0.5')):
-            on = foot == f
-            if on.any():
-                a.errorbar(idx[on], values[on, k], yerr=np.nan_to_num(errors[on, k]), fmt='.',
-                           ms=3, lw=0.6, color=color,
-                           label=f'foot {f}' if f else 'foot unknown')
-        a.set_title(PARAM_NAMES[k], fontsize=9)
+    units = {f.name: f.unit for f in STANCE}
+    fig, ax = plt.subplots(4, 3, figsize=(12, 9), sharex=True)
+    for a, name, se in zip(ax.ravel(), PARAM_NAMES, SE_NAMES):
+        _per_foot(a, idx, foot, table[name][has], table[se][has])
+        a.set_title(f'{name} ({units[name]})', fontsize=9)
     ax[0, 0].legend(fontsize=7)
     for a in ax[-1]:
         a.set_xlabel('stance index')
     fig.tight_layout()
-    fig.savefig(paths[2], dpi=100)
-    plt.close(fig)
-    return paths
+    return fig
 
 
 def lpm_compare(path, model: str, *, body_mass_kg: float = 0.0) -> list[dict]:
