@@ -2,6 +2,7 @@
 from __future__ import annotations
 
 import faulthandler
+import gc
 import signal
 import sys
 import threading
@@ -93,7 +94,9 @@ def run(node_cls, args=None) -> int:
     exit code 2; an exception in a callback (or in the executor itself) is logged with its
     traceback and ends the node at once, still closed in order, with exit code 1 (it never
     sits idle until stopped). SIGUSR1 writes every thread's stack to stderr (Graph.stop asks
-    for it before it kills a node)."""
+    for it before it kills a node). Once built (its fit kernels warmed up), the node's objects
+    are frozen out of the collector (gc.freeze): a full collection then scans only what the
+    stream allocates."""
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     faulthandler.register(signal.SIGUSR1, all_threads=True)   # every thread's stack, to stderr
     stop = threading.Event()
@@ -106,6 +109,10 @@ def run(node_cls, args=None) -> int:
         print(f'{node_cls.NAME}: invalid parameter: {exc}', file=sys.stderr)
         rclpy.try_shutdown()
         return EXIT_CONFIG
+    # Start-up's garbage collected, the rest frozen out of every later full collection (numba's
+    # JIT leaves ~120 000 objects: a full collection of them took ~40 ms, ~4 ms without numba).
+    gc.collect()
+    gc.freeze()
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     failed: list[str] = []

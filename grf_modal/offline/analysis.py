@@ -11,6 +11,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from dataclasses import field
 from multiprocessing import get_context
+import gc
 import os
 import signal
 from typing import Iterator
@@ -114,6 +115,8 @@ def _pool(workers: int):
         yield None
         return
     warm_up()
+    gc.collect()                # the rest frozen: no worker's full collection scans the parent's
+    gc.freeze()                 # objects (numba's JIT leaves ~120 000: ~40 ms a collection)
     with ProcessPoolExecutor(max_workers=workers, mp_context=get_context('fork'),
                              initializer=_ignore_sigint) as pool:
         yield pool

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 from collections import deque
 from contextlib import suppress
+import gc
 import glob
 import hashlib
 import json
@@ -149,7 +150,7 @@ def analyse_file(path: str, out: str, options: dict, attempt: int = 1) -> dict:
 def _warm(paths) -> None:
     """Load the fit kernels and do the lazy imports of the tasks before they fork, so that
     each forked process starts ready (each would otherwise load the kernels, import pyarrow,
-    ~0.1 s, and its recordings' reader)."""
+    ~0.1 s, and its recordings' reader), their objects kept out of the workers' collections."""
     import pyarrow as pa
     import pyarrow.parquet as pq
     from grf_modal.fit.fitting import warm_up
@@ -163,6 +164,8 @@ def _warm(paths) -> None:
             open_recording(p)           # imports the reader; reads nothing
         except GrfModalError:
             pass                        # reported by the task
+    gc.collect()                        # the rest frozen: no worker's full collection scans
+    gc.freeze()                         # (or copies) the parent's objects, numba's among them
 
 
 def _write_json(path: Path, obj) -> None:
