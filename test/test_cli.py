@@ -149,8 +149,8 @@ def test_report_writes_tables_summary_and_figures_parallel_equals_serial(tmp_pat
         out = run('report', src, '--out', tmp_path / f'w{workers}', '--workers', workers)
         assert out.returncode == 0, out.stderr
         assert out.stderr == ''                   # no progress bar when not on a terminal
-    for name in ('stances.csv', 'stances.json', 'summary.json', 'features.png', 'fig27.png', 'overlay.png',
-                 'parameters.png'):
+    for name in ('stances.csv', 'stances.json', 'summary.json', 'features.png', 'fig27.png',
+                 'overlay.png', 'parameters.png'):
         assert (tmp_path / 'w2' / name).stat().st_size > 0
     one = json.loads((tmp_path / 'w1' / 'stances.json').read_text())['stances']
     two = json.loads((tmp_path / 'w2' / 'stances.json').read_text())['stances']
