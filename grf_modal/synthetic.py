@@ -3,6 +3,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from grf_modal.segment import segment
+
 
 def runner_stream(model, step_frequency_hz: float, rate_hz: float, n_steps: int, *,
                   noise_N: float = 0.0, seed: int = 0, lead_s: float = 0.2):
@@ -212,3 +214,16 @@ def sprint_from_lpm(n_steps: int = 40, *, body_mass_kg: float = 75.0,
         shapes.append(f[1:])
     t_out, f_out = _sprint_stream(shapes, rate_hz, flight_s, vibration_N, noise_N, seed)
     return t_out, f_out, shapes
+
+
+def split_belt(t, fz, *, noise_N: float = 2.0, seed: int = 0):
+    """A split-belt treadmill made from a one-plate running recording: (t, belt 1, belt 2), belt
+    k carrying foot k's stances (from 10 ms before to 10 ms after each window) and elsewhere the
+    flight baseline with noise_N of white noise; partial stances are left off both."""
+    stances = [s for s in segment(t, fz) if s.complete]
+    base = flight_baseline(t, fz) + np.random.default_rng(seed).normal(0.0, noise_N, t.size)
+    belts = {1: base.copy(), 2: base.copy()}
+    for s in stances:
+        on = (t >= s.t[0] - 0.01) & (t <= s.t[-1] + 0.01)
+        belts[s.foot][on] = fz[on]
+    return t, belts[1], belts[2]

@@ -309,16 +309,11 @@ def test_two_plates_run_two_namespaced_pipelines_in_one_domain(tmp_path, treadmi
     its namespace. Each plate's stances are its foot's, labelled so, and none appears in the
     other plate's topics."""
     from grf_modal.segment import segment
-    from grf_modal.synthetic import flight_baseline
+    from grf_modal.synthetic import split_belt
     t, fz = treadmill.t[:4000], treadmill.fz[:4000]
     stances = [s for s in segment(t, fz) if s.complete]
-    base = flight_baseline(t, fz) + np.random.default_rng(0).normal(0.0, 2.0, t.size)
-    belts = {1: base.copy(), 2: base.copy()}
-    for s in stances:
-        on = (t >= s.t[0] - 0.01) & (t <= s.t[-1] + 0.01)
-        belts[s.foot][on] = fz[on]
     csv = tmp_path / 'split_belt.csv'
-    np.savetxt(csv, np.column_stack([t, belts[1], belts[2]]), delimiter=',', fmt='%.6f',
+    np.savetxt(csv, np.column_stack(split_belt(t, fz)), delimiter=',', fmt='%.6f',
                header='time_s,fz_belt1_N,fz_belt2_N', comments='')
     g = Graph(tmp_path)
     bag = tmp_path / 'bag'
