@@ -29,3 +29,4 @@ segmenter:
     rate_hz: 0.0  # nominal sample rate; 0 = estimated from the stamps (Hz); >= 0
     qos_depth: 1000  # history depth of the wrench subscription (>= 1000 for 2.5 kHz); >= 1
     publish_partial: true  # publish stances cut by the start or end of the stream (flagged)
+    publish_tentative: true  # publish each stance on stance/tentative when its force reaches the edge, before its liftoff is confirmed (the decomposer fits it meanwhile)

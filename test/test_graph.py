@@ -118,6 +118,17 @@ def test_every_stance_arrives_and_fits_equal_grf_modal_fit(live_bag, trial_2k):
     assert len(msgs['/stance/window']) == 96          # 94 + 2 partial, flagged
 
 
+def test_the_decomposer_fits_a_stance_while_its_liftoff_is_being_confirmed(live_bag):
+    """The segmenter's stance/tentative comes when the force reaches the edge; the decomposer
+    fits it then and publishes that fit once the window comes (the fits are those of
+    `grf-modal fit --prior running`: the test above)."""
+    _, g = live_bag
+    counters = g.log('decomposer').rsplit('counters: ', 1)[1].splitlines()[0]
+    count = {k: float(v) for k, v in (x.split('=') for x in counters.split(', '))}
+    assert count['fitted_before_confirmed'] + count.get('fitted_when_confirmed', 0) == 94
+    assert count['fitted_before_confirmed'] >= 47
+
+
 def test_a_modes_message_alone_evaluates_to_its_fit_on_the_recorded_wrench(live_bag):
     """Eq. (126) at stamp - t0_s, plus offset_N, from each stance/modes message alone, against
     the bag's own wrench samples from t0_s to t1_s: its nrmse_pct to 0.01 points."""

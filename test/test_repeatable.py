@@ -209,3 +209,19 @@ def test_live_fits_keep_a_foots_family_as_the_trial_prior_does(treadmill, bundle
 
 def test_se_names_cover_every_parameter():
     assert len(SE_NAMES) == 12 and SE_NAMES[0] == 'se_G1'
+
+
+def test_a_proposed_fit_committed_is_the_fit_and_a_stale_one_is_refused(treadmill):
+    from grf_modal.segment import segment
+    stances = [s for s in segment(treadmill.t, treadmill.fz) if s.complete][:12]
+    direct, staged = RunningConsensus(), RunningConsensus()
+    for s in stances:
+        fit, revised = direct.fit(s.t, s.fz, s.foot, key=s.index)
+        proposal = staged.propose(s.t, s.fz, s.foot)
+        got, got_revised = staged.commit(proposal, key=s.index)
+        assert got.params == fit.params and [k for k, _ in got_revised] == \
+            [k for k, _ in revised]
+    stale = staged.propose(stances[0].t, stances[0].fz, stances[0].foot)
+    staged.fit(stances[1].t, stances[1].fz, stances[1].foot)
+    with pytest.raises(ValueError, match='changed'):
+        staged.commit(stale)

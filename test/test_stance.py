@@ -444,3 +444,21 @@ def test_the_noise_window_is_the_last_noise_window_deviations_up_to_the_re_estim
         ring.append(float(v))
         for upto in range(max(0, n - 16), n + 1):
             np.testing.assert_array_equal(ring.values(upto), values[max(0, upto - 256):upto])
+
+
+def test_a_tentative_stance_is_what_is_emitted_when_its_liftoff_is_confirmed(treadmill):
+    """on_tentative sees each stance the moment its force reaches the edge: the last one
+    before an emission has its samples, edges, flags and foot; the stances emitted are those
+    of a segmenter without the hook."""
+    from grf_modal.synthetic import sprint_from_lpm
+    for t, f in ((treadmill.t, treadmill.fz), sprint_from_lpm()[:2]):
+        seen = {}
+        seg = StanceSegmenter(on_tentative=lambda s: seen.__setitem__(s.index, s))
+        out = seg.feed(t, f) + seg.flush()
+        assert [(s.index, s.touchdown_s, s.liftoff_s) for s in out] == \
+            [(s.index, s.touchdown_s, s.liftoff_s) for s in segment(t, f)]
+        for s in (s for s in out if s.complete):
+            early = seen[s.index]
+            assert np.array_equal(early.t, s.t) and np.array_equal(early.fz, s.fz)
+            assert (early.liftoff_s, early.flags, early.foot, early.rate_hz) == \
+                (s.liftoff_s, s.flags, s.foot, s.rate_hz)

@@ -76,6 +76,21 @@ class _Kept:
     tried: float | None          # mode-2 |lambda| (rad/s) of the consensus last fitted toward
 
 
+@dataclass(frozen=True)
+class Proposal:
+    """A fit RunningConsensus.propose made, waiting to be committed."""
+
+    t: NDArray[np.float64]
+    f: NDArray[np.float64]
+    foot: int
+    use_prior: bool
+    options: dict
+    commits: int                 # the consensus' commits when it was made
+    free: FreeFit | None         # the free fit it started from (None: no prior to revise with)
+    centre: float | None         # mode-2 |lambda| (rad/s) of the prior it used
+    result: FitResult
+
+
 def _fn2(fit: FitResult) -> float:
     return float(np.hypot(fit.params.a2, fit.params.w2))
 
@@ -89,6 +104,7 @@ class RunningConsensus:
         self.window, self.min_stances, self.budget_pct = window, min_stances, budget_pct
         self._fits: dict[int, deque] = {}
         self._kept: dict[int, deque] = {}
+        self._commits = 0
 
     def reconfigure(self, window: int, min_stances: int, budget_pct: float) -> None:
         """New settings; the most recent fits are kept."""
@@ -118,23 +134,44 @@ class RunningConsensus:
         consensus, and the revisions it brings follow: the one path of the live decomposer
         and of `analyse(prior='running')`. Returns the fit and the revisions, (key, revised
         FitResult) of earlier stances of this foot (none without use_prior)."""
+        return self.commit(self.propose(t, f, foot, use_prior=use_prior, **options), key)
+
+    def propose(self, t, f, foot: int, *, use_prior: bool = True, **options) -> Proposal:
+        """The fit fit() would make now, the consensus unchanged (a stance fitted before it is
+        confirmed); commit() it while it is current (nothing committed since)."""
         if options.get('method', 'joint') != 'joint':         # the prior is the joint fit's
-            result = fit_stance(t, f, **options)
-            self.add(foot, result)
-            return result, []
+            return Proposal(t, f, foot, use_prior, options, self._commits, None, None,
+                            fit_stance(t, f, **options))
         free = fit_stance(t, f, free_only=True, **options)
         if not free.ok:
-            return free, []
+            return Proposal(t, f, foot, use_prior, options, self._commits, None, None, free)
         prior = self.prior(foot) if use_prior else None
         result = fit_stance(t, f, prior=prior, free=free.free_fit, **options)
-        result = replace(result, wall_time_s=free.wall_time_s + result.wall_time_s)
-        self.add(foot, result)
-        if not (use_prior and foot and result.ok):
+        return Proposal(t, f, foot, use_prior, options, self._commits, free.free_fit,
+                        None if prior is None else float(np.hypot(*prior.mu[2:4])),
+                        replace(result, wall_time_s=free.wall_time_s + result.wall_time_s))
+
+    def current(self, proposal: Proposal) -> bool:
+        """Whether nothing was committed since proposal was made."""
+        return proposal.commits == self._commits
+
+    def commit(self, proposal: Proposal, key=None
+               ) -> tuple[FitResult, list[tuple[object, FitResult]]]:
+        """The proposal's fit joins the consensus; (the fit, the revisions it brings)."""
+        if not self.current(proposal):
+            raise ValueError('the consensus changed since this fit was proposed')
+        self._commits += 1
+        p, result = proposal, proposal.result
+        if p.free is None:
+            if p.options.get('method', 'joint') != 'joint':
+                self.add(p.foot, result)
             return result, []
-        kept = self._kept.setdefault(foot, deque(maxlen=self.window))
-        kept.append(_Kept(key, t, f, free.free_fit, options, result,
-                          None if prior is None else float(np.hypot(*prior.mu[2:4]))))
-        revised = self._revise(kept, self.prior(foot))
+        self.add(p.foot, result)
+        if not (p.use_prior and p.foot and result.ok):
+            return result, []
+        kept = self._kept.setdefault(p.foot, deque(maxlen=self.window))
+        kept.append(_Kept(key, p.t, p.f, p.free, p.options, result, p.centre))
+        revised = self._revise(kept, self.prior(p.foot))
         if revised and revised[-1][0] is key:      # this stance's own: its first fit
             kept[-1].fit = result = replace(revised.pop()[1], revised=False)
         return result, revised

@@ -14,14 +14,17 @@ from pathlib import Path
 import sys
 
 from geometry_msgs.msg import WrenchStamped
+import numpy as np
 from std_msgs.msg import Float64MultiArray
 
+from grf_modal.fit.consensus import Proposal
 from grf_modal.fit.consensus import RunningConsensus
 from grf_modal.errors import CodecError
 from grf_modal.errors import ConfigError
 from grf_modal.fit.fitting import METHODS
 from grf_modal.fit.fitting import MODES
 from grf_modal.fit.fitting import fit_stance
+from grf_modal.fit.fitting import FitResult
 from grf_modal.fit.status import PRIOR_BUDGET_PCT
 from grf_modal.fit.profile import load_profile
 from grf_modal.fit.fitting import warm_up
@@ -38,6 +41,7 @@ from grf_modal.nodes.parameters import declare_config
 from grf_modal.nodes.node import GrfNode
 from grf_modal.nodes.node import run
 from grf_modal.nodes.qos import stance_qos
+from grf_modal.nodes.qos import tentative_qos
 from grf_modal.nodes.qos import StanceSubscription
 from grf_modal.nodes.qos import stream_qos
 from grf_modal.params import check
@@ -95,6 +99,10 @@ class Decomposer(GrfNode):
         self.profile = load_profile(cfg.profile, cfg.prior_budget_pct) if cfg.profile else None
         self.modes_pub = self.matched_publisher(Float64MultiArray, 'stance/modes', stance_qos())
         self.model_pub = self.matched_publisher(WrenchStamped, 'model/wrench', stream_qos(1000))
+        self._early: dict = {}           # (stream, index) -> (tentative window, its fit)
+        # first: where both are ready, the executor takes the subscription made first
+        self.tentatives = self.create_subscription(Float64MultiArray, 'stance/tentative',
+                                                   self._on_tentative, tentative_qos())
         self.windows = StanceSubscription(self, Float64MultiArray, 'stance/window',
                                           self._on_window, cfg.queue_depth)
         self.get_logger().info(f'fit kernels ready in {warm_up():.2f} s')
@@ -108,31 +116,79 @@ class Decomposer(GrfNode):
 
     def _on_window(self, msg):
         self.diagnostics.count('windows_in')
-        try:
-            w = decode_window(array_dims(msg), msg.data)
-        except CodecError as exc:
-            self.diagnostics.reject('malformed_window', str(exc))
+        w = self._window(msg)
+        if w is None:
             return
         key = (w.stream, w.index)
-        if not w.complete:
-            self.diagnostics.count('skipped_partial')
-            return
-        if key in self.ledger:
-            self.diagnostics.count('skipped_already_published')
-            return
-        options = {'method': self.config.method, 'max_nfev': self.config.max_nfev,
-                   'modes': self.config.modes}
         revised = []
-        if self.profile is not None and self.config.prior == 'running':
-            fit = fit_stance(w.t, w.fz, prior=self.profile.get(w.foot), **options)
+        early = self._early_fit(w)
+        if isinstance(early, FitResult):                 # a profile's fit
+            fit = early
+        elif early is not None:
+            fit, revised = self.consensus.commit(early, key=w)
+        elif self.profile is not None and self.config.prior == 'running':
+            fit = fit_stance(w.t, w.fz, prior=self.profile.get(w.foot), **self._options())
         else:
             fit, revised = self.consensus.fit(w.t, w.fz, w.foot, key=w,
                                               use_prior=self.config.prior == 'running',
-                                              **options)
+                                              **self._options())
+        self.diagnostics.count('fitted_before_confirmed' if early else 'fitted_when_confirmed')
         self.ledger.add(key)             # first: a kill between the two loses, never repeats
         self._publish(w, fit)
         for stance, refit in revised:
             self._publish(stance, refit)
+
+    def _on_tentative(self, msg):
+        """A stance whose liftoff is not confirmed yet: fitted now, the fit kept until its
+        window comes (used if the window is the same and nothing was fitted since)."""
+        w = self._window(msg, tentative=True)
+        if w is None:
+            return
+        if self.profile is not None and self.config.prior == 'running':
+            early = fit_stance(w.t, w.fz, prior=self.profile.get(w.foot), **self._options())
+        else:
+            early = self.consensus.propose(w.t, w.fz, w.foot,
+                                           use_prior=self.config.prior == 'running',
+                                           **self._options())
+        self._early[(w.stream, w.index)] = (w, early)
+
+    def _early_fit(self, w):
+        """The fit made of w's tentative window, if it is what fitting w now would make (the
+        same samples and foot, the same settings, nothing fitted since), else None."""
+        tentative, early = self._early.pop((w.stream, w.index), (None, None))
+        self._early = {k: v for k, v in self._early.items() if k[1] > w.index}  # stale ones
+        if early is None or not self._same(tentative, w):
+            return None
+        if self.profile is not None and self.config.prior == 'running':
+            return early if isinstance(early, FitResult) else None
+        if not isinstance(early, Proposal) or not self.consensus.current(early):
+            return None
+        same = early.options == self._options() and \
+            early.use_prior == (self.config.prior == 'running')
+        return early if same else None
+
+    def _window(self, msg, tentative: bool = False):
+        """The decoded window of msg, or None (counted) when it is not to be fitted."""
+        try:
+            w = decode_window(array_dims(msg), msg.data)
+        except CodecError as exc:
+            self.diagnostics.reject('malformed_tentative' if tentative else 'malformed_window',
+                                    str(exc))
+            return None
+        skip = 'skipped_partial' if not w.complete else 'skipped_already_published' \
+            if (w.stream, w.index) in self.ledger else None
+        if skip and not tentative:
+            self.diagnostics.count(skip)
+        return None if skip else w
+
+    def _options(self) -> dict:
+        return {'method': self.config.method, 'max_nfev': self.config.max_nfev,
+                'modes': self.config.modes}
+
+    @staticmethod
+    def _same(a, b) -> bool:
+        """Whether two windows of one stance would be fitted alike (samples and foot)."""
+        return a.foot == b.foot and np.array_equal(a.t, b.t) and np.array_equal(a.fz, b.fz)
 
     def _publish(self, w, fit):
         """stance/modes of the window w and its fit (a revision: again, revised 1), and the

@@ -27,6 +27,13 @@ def stance_qos(depth: int = STANCE_DEPTH) -> QoSProfile:
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
+def tentative_qos() -> QoSProfile:
+    """stance/tentative: reliable, volatile, keep-last 10 (worth something only live)."""
+    return QoSProfile(depth=10, history=HistoryPolicy.KEEP_LAST,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.VOLATILE)
+
+
 class StanceSubscription:
     """A per-stance topic subscribed reliable and transient_local (the recent stances of a
     publisher started earlier), and volatile too from the moment a volatile publisher

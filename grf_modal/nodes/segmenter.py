@@ -24,6 +24,7 @@ from grf_modal.nodes.node import GrfNode
 from grf_modal.nodes.qos import queued
 from grf_modal.nodes.node import run
 from grf_modal.nodes.qos import stance_qos
+from grf_modal.nodes.qos import tentative_qos
 from grf_modal.nodes.qos import stream_qos
 from grf_modal.params import param
 from grf_modal.segment import flag_names
@@ -41,6 +42,9 @@ class SegmenterNodeConfig(SegmenterConfig):
                            '2.5 kHz)', min=1)
     publish_partial: bool = param(True, 'publish stances cut by the start or end of the '
                                   'stream (flagged)')
+    publish_tentative: bool = param(True, 'publish each stance on stance/tentative when its '
+                                    'force reaches the edge, before its liftoff is confirmed '
+                                    '(the decomposer fits it meanwhile)')
 
     def core(self) -> SegmenterConfig:
         names = {f.name for f in fields(SegmenterConfig)}
@@ -53,8 +57,11 @@ class Segmenter(GrfNode):
     def __init__(self):
         super().__init__('segmenter')
         self.config = declare_config(self, SegmenterNodeConfig)
-        self.seg = StanceSegmenter(self.config.core(), rate_hz=self.config.rate_hz)
+        self.seg = StanceSegmenter(self.config.core(), rate_hz=self.config.rate_hz,
+                                   on_tentative=self._tentative)
         self.pub = self.matched_publisher(Float64MultiArray, 'stance/window', stance_qos())
+        self.tentative_pub = self.create_publisher(Float64MultiArray, 'stance/tentative',
+                                                   tentative_qos())
         self.sub = self.create_subscription(WrenchStamped, 'force_plate/wrench', self._on_wrench,
                                             stream_qos(self.config.qos_depth), raw=True)
         self._n_msgs, self._n_keys = 0, 0
@@ -82,6 +89,10 @@ class Segmenter(GrfNode):
             self.diagnostics.watch(self.seg.counters)
         if stance is not None:
             self._publish(stance)
+
+    def _tentative(self, stance):
+        if self.config.publish_tentative:
+            self.tentative_pub.publish(array_msg(encode(window_fields(stance, self.stream))))
 
     def _publish(self, stance):
         if not stance.complete and not self.config.publish_partial:

@@ -41,3 +41,10 @@ class FootChain:
                     self._steps.append(step)
         self._foot = foot or 1
         return self._foot
+
+    def peek(self, touchdown_ns: int, partial: bool) -> int:
+        """The foot next() would give, the chain left as it is."""
+        saved = self._foot, self._last_td, deque(self._steps, maxlen=8)
+        foot = self.next(touchdown_ns, partial)
+        self._foot, self._last_td, self._steps = saved
+        return foot

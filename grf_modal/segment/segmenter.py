@@ -19,13 +19,13 @@ from either edge; within a flight, an exponential moving average (``baseline_tau
 first ``warmup_s`` of a stream measure noise and baseline; a stream that starts above the
 touchdown level starts in a contact (PARTIAL_START). Feet alternate (feet.py).
 
-Every duration is compared in integer nanoseconds (stamps are rounded once, to the nearest ns),
-so CSV seconds, bag nanoseconds and live header stamps give the same stances.
-
-Bad samples are never silently used: non-finite ones, those beyond +-``max_abs_N`` and stamps
-that do not increase are dropped and counted; a gap of up to ``max_gap_samples`` inside a
-contact is interpolated and flagged, a longer one aborts the contact; a contact shorter than
-``min_contact_s`` or longer than ``max_contact_s`` is rejected and counted, not emitted.
+Durations are compared in integer ns (stamps rounded once), so CSV seconds, bag nanoseconds and
+live header stamps give the same stances. Bad samples are never silently used: non-finite ones,
+those beyond +-``max_abs_N`` and stamps that do not increase are dropped and counted; a gap of
+up to ``max_gap_samples`` inside a contact is interpolated and flagged, a longer one aborts the
+contact; a contact shorter than ``min_contact_s`` or longer than ``max_contact_s`` is rejected
+and counted. ``on_tentative`` sees each stance when its force reaches the edge, before the
+liftoff is confirmed (what is emitted, if nothing changes meanwhile: a fit may start early).
 """
 from __future__ import annotations
 
@@ -35,6 +35,7 @@ from collections import deque
 from dataclasses import dataclass
 from dataclasses import field
 import math
+from typing import Callable
 
 import numpy as np
 
@@ -73,6 +74,7 @@ class StanceSegmenter:
 
     config: SegmenterConfig = field(default_factory=SegmenterConfig)
     rate_hz: float = 0.0              # nominal rate; 0 = estimated from the stream
+    on_tentative: Callable[[Stance], None] | None = field(default=None, compare=False)
 
     def __post_init__(self):
         self.counters: Counter = Counter()
@@ -479,6 +481,7 @@ class StanceSegmenter:
 
     def _judge(self, c, j):
         """Advance the contact's state with the moving average at sample j."""
+        ended = c.end >= 0
         above = moving_mean(c.f, j, c.half) - c.offset
         c.smooth.append(above)
         if above > c.td_level:
@@ -514,7 +517,16 @@ class StanceSegmenter:
                 self.counters['rejected_short_contact'] += 1
                 return None
             return self._emit(c, c.flags, end)
+        if c.end >= 0 and not ended and self.on_tentative is not None:
+            self._tentative(c)
         return None
+
+    def _tentative(self, c):
+        """on_tentative(the stance c is if its liftoff is confirmed); the state unchanged."""
+        if c.t[c.end] - c.t[0] >= self._ns['min_contact_s']:
+            period = to_ns(1.0 / self.rate_hz) if self.rate_hz > 0 else self._period_cache
+            foot = self.config.foot or self._feet.peek(int(c.t[0]), bool(c.flags & PARTIAL))
+            self.on_tentative(self._stance(c, c.flags, c.end, period, foot))
 
     def _baseline_stepped(self, c):
         """The force has stayed below liftoff for min_flight_s without reaching the old
@@ -543,7 +555,17 @@ class StanceSegmenter:
         self._flight.clear()
 
     def _emit(self, c, flags, end) -> Stance:
-        period = self._period()
+        stance = self._stance(c, flags, end, self._period(), None)
+        self._index += 1
+        self._last_offset = c.offset
+        self.counters['stances'] += 1
+        for bits, name in ((PARTIAL, 'partial'), (SATURATED, 'saturated'), (RINGING, 'ringing')):
+            if stance.flags & bits:
+                self.counters[f'{name}_stances'] += 1
+        return stance
+
+    def _stance(self, c, flags, end, period, foot) -> Stance:
+        """The Stance of contact c ending at sample end (foot None: the next in the chain)."""
         t_ns = np.array(c.t[:end + 1], dtype=np.int64)
         f = np.array(c.f[:end + 1])
         if flat_topped(f):
@@ -555,20 +577,11 @@ class StanceSegmenter:
         else:
             liftoff_ns = crossing(c.t[end - 1], c.t[end], c.smooth[end - 1], c.smooth[end],
                                   self._edge + c.edge_shift)
-        stance = Stance(index=self._index, t=t_ns / NS, fz=f - c.offset, offset_N=c.offset,
-                        rate_hz=NS / period if period > 0 else float('nan'), flags=flags,
-                        touchdown_s=c.touchdown_ns / NS, liftoff_s=liftoff_ns / NS,
-                        flight_noise_N=c.noise, foot=self._next_foot(c, flags))
-        self._index += 1
-        self._last_offset = c.offset
-        self.counters['stances'] += 1
-        if flags & PARTIAL:
-            self.counters['partial_stances'] += 1
-        if flags & SATURATED:
-            self.counters['saturated_stances'] += 1
-        if flags & RINGING:
-            self.counters['ringing_stances'] += 1
-        return stance
+        return Stance(index=self._index, t=t_ns / NS, fz=f - c.offset, offset_N=c.offset,
+                      rate_hz=NS / period if period > 0 else float('nan'), flags=flags,
+                      touchdown_s=c.touchdown_ns / NS, liftoff_s=liftoff_ns / NS,
+                      flight_noise_N=c.noise,
+                      foot=self._next_foot(c, flags) if foot is None else foot)
 
     def _next_foot(self, c, flags) -> int:
         """Feet by alternation (FootChain); a plate configured for one foot labels every
