@@ -74,13 +74,20 @@ def _standard_errors() -> list[Field]:
             for n in PARAM_NAMES]
 
 
+# Fields a stance's window and its row share, declared once.
+INDEX = Field('index', '', 'int', "the segmenter's stance number", required=True)
+FOOT = Field('foot', '', 'int', '0 unknown (a partial stance), 1 or 2 by alternation')
+TOUCHDOWN = Field('touchdown_s', 's', 'float',
+                  'touchdown: the interpolated crossing of the edge level', required=True)
+LIFTOFF = Field('liftoff_s', 's', 'float', 'liftoff: the interpolated crossing of the edge level',
+                required=True)
+NOISE = Field('flight_noise_N', 'N', 'float', 'robust SD of the flight before the stance')
+
 STANCE = (
-    Field('index', '', 'int', "the segmenter's stance number", required=True),
-    Field('foot', '', 'int', '0 unknown (a partial stance), 1 or 2 by alternation'),
-    Field('touchdown_s', 's', 'float', 'touchdown: the interpolated crossing of the edge level',
-          required=True),
-    Field('liftoff_s', 's', 'float', 'liftoff: the interpolated crossing of the edge level',
-          required=True),
+    INDEX,
+    FOOT,
+    TOUCHDOWN,
+    LIFTOFF,
     Field('t0_s', 's', 'float', "the window's first sample: the model's time origin"),
     Field('t1_s', 's', 'float', "the window's last sample"),
     *_params(),
@@ -102,7 +109,7 @@ STANCE = (
           'separated)'),
     Field('offset_N', 'N', 'float', 'the flight baseline the segmenter removed; the fitted '
           'force at t is Eq. 126 at t - t0_s plus offset_N'),
-    Field('flight_noise_N', 'N', 'float', 'robust SD of the flight before the stance'),
+    NOISE,
     Field('fn1_hz', 'Hz', 'float', 'natural frequency of mode 1'),
     Field('zeta1', '', 'float', 'damping ratio of mode 1'),
     Field('fn2_hz', 'Hz', 'float', 'natural frequency of mode 2'),
@@ -125,15 +132,15 @@ STANCE = (
 )
 WINDOW = (
     Field('stream', '', 'int', "the segmenter run's random id (an integer < 2**53)"),
-    Field('index', '', 'int', "the segmenter's stance number"),
-    Field('touchdown_s', 's', 'float', 'touchdown: the interpolated crossing of the edge level'),
-    Field('liftoff_s', 's', 'float', 'liftoff: the interpolated crossing of the edge level'),
+    INDEX,
+    TOUCHDOWN,
+    LIFTOFF,
     Field('rate_hz', 'Hz', 'float', 'sample rate'),
     Field('offset_N', 'N', 'float', 'the flight baseline removed from fz_N'),
     Field('flags', '', 'int', 'quality flags, bits: ' + ', '.join(
         f'{bit} {name}' for bit, name in FLAG_NAMES.items())),
-    Field('foot', '', 'int', '0 unknown (a partial stance), 1 or 2 by alternation'),
-    Field('flight_noise_N', 'N', 'float', 'robust SD of the flight before the stance'),
+    FOOT,
+    NOISE,
     Field('t_s', 's', 'float', "the window's n stamps (size n)"),
     Field('fz_N', 'N', 'float', 'its n vertical forces, baseline removed (size n)'),
 )
