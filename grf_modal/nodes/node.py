@@ -100,8 +100,11 @@ def run(node_cls, args=None) -> int:
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     faulthandler.register(signal.SIGUSR1, all_threads=True)   # every thread's stack, to stderr
     stop = threading.Event()
+    # A handler only notes the signal: Event.set() there could deadlock the main thread, which
+    # may hold the Event's lock inside stop.wait() when the signal comes (a segmenter hung so).
+    signalled: list[int] = []
     for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.set())
+        signal.signal(sig, lambda signum, _: signalled.append(signum))
     node = None
     try:
         node = node_cls()
@@ -131,8 +134,9 @@ def run(node_cls, args=None) -> int:
     spinner.start()
     node.finished.add_done_callback(lambda _: stop.set())
     try:
-        while not stop.wait(0.1):
+        while not signalled and not stop.wait(0.1):
             pass
+        stop.set()
         spinner.join(timeout=JOIN_S)
         if spinner.is_alive():
             failed.append(f'a callback did not return within {JOIN_S:g} s of the stop (its '
