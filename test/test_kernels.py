@@ -11,8 +11,6 @@ from grf_modal.fit import search
 from grf_modal.fit import search_kernels
 from grf_modal.segment import segment
 
-ENTRY_POINTS = ('stagewise', 'free_fit', 'refit')
-
 
 def aot_module():
     try:
@@ -30,8 +28,7 @@ def test_the_ahead_of_time_kernels_fit_real_stances_exactly_as_the_jit(treadmill
     stances = [s for s in segment(treadmill.t, treadmill.fz) if s.complete][:6]
 
     def fits(module):
-        for name in ENTRY_POINTS:
-            monkeypatch.setattr(search, name, getattr(module, name))
+        monkeypatch.setattr(search, '_kernels', module)
         free = [fitting.fit_stance(s.t, s.fz) for s in stances]
         prior = fitting.Prior.from_params([f.free for f in free])
         return [(f.params.as_array(), f.nrmse_pct, f.iterations)

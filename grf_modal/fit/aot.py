@@ -34,6 +34,7 @@ def refit(t, dt, f, stage, free_theta, free_params, others, mu, w, with_prior, t
                                 with_prior, two_modes, max_nfev, probe_nfev)
 
 
+# Results in the order of grf_modal.fit.search's Stagewise, FreeFitOut and Refit fields.
 SIGNATURES = {
     stagewise: f'Tuple(({V}, i8, {B}))({V}, f8, {V}, i8, i8)',
     free_fit: f'Tuple(({V}, {B}, i8, {V}, {V}, f8, {M}, {B}, {B}, i8))({V}, f8, {V}, i8, i8, i8)',

@@ -248,11 +248,10 @@ def active_region_start(t: NDArray[np.float64], f: NDArray[np.float64]) -> int:
 
 def _free(tf, dt, fs, i0, max_nfev) -> FreeFit:
     """The stagewise and the free joint fit (grf_modal.fit.search_kernels.free_fit)."""
-    stage, stage_ok, stage_nfev, theta, free, rss, others, ok, ambiguous, nfev = \
-        search.free_fit(tf, dt, fs, i0, max_nfev, PROBE_NFEV)
-    return FreeFit(i0, ModalParams(*stage), bool(stage_ok), int(stage_nfev), theta,
-                   ModalParams(*free), float(rss), others, bool(ok), bool(ambiguous),
-                   int(nfev))
+    out = search.free_fit(tf, dt, fs, i0, max_nfev, PROBE_NFEV)
+    return FreeFit(i0, ModalParams(*out.stage), bool(out.stage_ok), int(out.stage_nfev),
+                   out.theta, ModalParams(*out.params), float(out.rss), out.others, bool(out.ok),
+                   bool(out.ambiguous), int(out.nfev))
 
 
 def _refit(tf, dt, fs, free: FreeFit, prior: Prior | None, two_modes: bool, max_nfev,
@@ -261,12 +260,13 @@ def _refit(tf, dt, fs, free: FreeFit, prior: Prior | None, two_modes: bool, max_
     None, their residual sum of squares, converged, evaluations)."""
     mu, w = (prior.mu, prior.weights(free.rss, free.theta, fs.size, peak_N, rss_ref)) \
         if prior else (np.zeros(5), np.zeros(5))
-    three, ok3, two, rss2, ok2, nfev = search.refit(
+    out = search.refit(
         tf, dt, fs, free.stage.as_array(), free.theta, free.free.as_array(), free.others,
         np.ascontiguousarray(mu, dtype=float), w, prior is not None, two_modes, max_nfev,
         PROBE_NFEV)
-    return (ModalParams(*three), bool(ok3), ModalParams(*two) if two_modes else None,
-            float(rss2), bool(ok2), int(nfev))
+    return (ModalParams(*out.three), bool(out.ok3),
+            ModalParams(*out.two) if two_modes else None, float(out.rss2), bool(out.ok2),
+            int(out.nfev))
 
 
 def _choose(tf, dt, ts, fs, free: FreeFit, prior: Prior | None, auto: bool, max_nfev,
@@ -410,8 +410,9 @@ def fit_stance(t: NDArray[np.float64], f: NDArray[np.float64], *, method: str = 
         reason, model = 'none', None           # model: evaluate(params, t), where already made
         if method == 'stagewise':
             i0 = active_region_start(ts, fs)
-            stage, nfev, ok = search.stagewise(tf, dt, fs, i0, max_nfev)
-            params = stage = ModalParams(*stage)
+            out = search.stagewise(tf, dt, fs, i0, max_nfev)
+            nfev, ok = out.nfev, out.ok
+            params = stage = ModalParams(*out.params)
         else:
             if free is None:
                 free = _free(tf, dt, fs, active_region_start(ts, fs), max_nfev)

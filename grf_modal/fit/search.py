@@ -7,12 +7,17 @@ import, its LLVM start and the cached kernels take ~0.8 s of every process's sta
 used when it was built from the current source (its SHA-256 is stored beside it); otherwise,
 or when it does not load, numba compiles the search just in time (cached on disk after the
 first run). The two give the same results (tested). Arrays passed to the ahead-of-time build
-must be C-contiguous float64.
+must be C-contiguous float64. Each entry point's results come back named (Stagewise, FreeFitOut,
+Refit); their order is the kernels' and grf_modal.fit.aot's signatures'.
 """
 from __future__ import annotations
 
 import hashlib
 from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+from numpy.typing import NDArray
 
 SOURCES = ('varpro.py', 'search_kernels.py', 'search_space.py', 'terms.py', 'aot.py')
 HERE = Path(__file__).resolve().parent
@@ -40,7 +45,58 @@ def _load():
     return search_kernels, 'jit'
 
 
+class Stagewise(NamedTuple):
+    """What the stagewise kernel returns (params: the 12-vector of Eq. 126)."""
+
+    params: NDArray[np.float64]
+    nfev: int
+    ok: bool
+
+
+class FreeFitOut(NamedTuple):
+    """What the free fit kernel returns: the stagewise fit, then the free joint fit (theta:
+    a1 w1 a2 w2 a3; params: the 12-vector; rss in N^2; others: up to two materially different
+    runs, rows of theta, best first)."""
+
+    stage: NDArray[np.float64]
+    stage_ok: bool
+    stage_nfev: int
+    theta: NDArray[np.float64]
+    params: NDArray[np.float64]
+    rss: float
+    others: NDArray[np.float64]
+    ok: bool
+    ambiguous: bool
+    nfev: int
+
+
+class Refit(NamedTuple):
+    """What the refit kernel returns: the three-mode fit (with the prior, else the free one),
+    the two-mode fit (NaN without two_modes) with its residual sum of squares (N^2)."""
+
+    three: NDArray[np.float64]
+    ok3: bool
+    two: NDArray[np.float64]
+    rss2: float
+    ok2: bool
+    nfev: int
+
+
 _kernels, SOURCE = _load()
-stagewise = _kernels.stagewise
-free_fit = _kernels.free_fit
-refit = _kernels.refit
+
+
+def stagewise(t, dt, f, i0: int, max_nfev: int) -> Stagewise:
+    """The thesis' stagewise fit (grf_modal.fit.search_kernels.stagewise)."""
+    return Stagewise(*_kernels.stagewise(t, dt, f, i0, max_nfev))
+
+
+def free_fit(t, dt, f, i0: int, max_nfev: int, probe_nfev: int) -> FreeFitOut:
+    """The stagewise and the free joint fit (grf_modal.fit.search_kernels.free_fit)."""
+    return FreeFitOut(*_kernels.free_fit(t, dt, f, i0, max_nfev, probe_nfev))
+
+
+def refit(t, dt, f, stage, free_theta, free_params, others, mu, w, with_prior: bool,
+          two_modes: bool, max_nfev: int, probe_nfev: int) -> Refit:
+    """The stance again, with a prior and/or two modes (grf_modal.fit.search_kernels.refit)."""
+    return Refit(*_kernels.refit(t, dt, f, stage, free_theta, free_params, others, mu, w,
+                                 with_prior, two_modes, max_nfev, probe_nfev))

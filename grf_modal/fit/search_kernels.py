@@ -23,6 +23,17 @@ import numba
 import numpy as np
 
 from grf_modal.fit import varpro
+from grf_modal.fit.search_space import A1
+from grf_modal.fit.search_space import A2
+from grf_modal.fit.search_space import A3
+from grf_modal.fit.search_space import E2
+from grf_modal.fit.search_space import TH_A1
+from grf_modal.fit.search_space import TH_A2
+from grf_modal.fit.search_space import TH_A3
+from grf_modal.fit.search_space import TH_W1
+from grf_modal.fit.search_space import TH_W2
+from grf_modal.fit.search_space import W1
+from grf_modal.fit.search_space import W2
 from grf_modal.fit.search_space import A3_MAX
 from grf_modal.fit.search_space import A3_MIN
 from grf_modal.fit.search_space import A_MIN
@@ -115,11 +126,11 @@ def _osc(a, w, cs, cc):
 def _params(th, coef, e2):
     """The 12 parameters of a joint solution (theta, coef) with three modes, or two (theta of
     4: G3 = a3 = 0); E2 kept at e2 (E1 = E - e2)."""
-    g1, p1 = _osc(th[0], th[1], coef[0], coef[1])
-    g2, p2 = _osc(th[2], th[3], coef[2], coef[3])
-    g3, a3 = (coef[4], th[4]) if th.size == 5 else (0.0, 0.0)
-    return np.array([g1, th[0], th[1], p1, coef[coef.size - 1] - e2,
-                     g2, th[2], th[3], p2, e2, g3, a3])
+    g1, p1 = _osc(th[TH_A1], th[TH_W1], coef[0], coef[1])
+    g2, p2 = _osc(th[TH_A2], th[TH_W2], coef[2], coef[3])
+    g3, a3 = (coef[4], th[TH_A3]) if th.size == 5 else (0.0, 0.0)
+    return np.array([g1, th[TH_A1], th[TH_W1], p1, coef[coef.size - 1] - e2,
+                     g2, th[TH_A2], th[TH_W2], p2, e2, g3, a3])
 
 
 @_jit
@@ -175,8 +186,8 @@ def joint_bounds(w1, w2):
     they cancelled each other with amplitudes of ~19 peak forces, for 0.1 points of NRMSE."""
     split = math.sqrt(w1 * w2) if w2 > w1 else 1.3 * w1
     lo, hi = JOINT_LO.copy(), JOINT_HI.copy()
-    hi[1] = min(hi[1], split)
-    lo[3] = max(lo[3], split)
+    hi[TH_W1] = min(hi[TH_W1], split)
+    lo[TH_W2] = max(lo[TH_W2], split)
     return lo, hi
 
 
@@ -189,7 +200,7 @@ def _joint_starts(t, dt, f, stage, lo, hi):
     where the stagewise mode 1 is far off: three instead of one lowered the NRMSE of 7 of the
     94 bundled stances, by up to 0.38 points)."""
     contact = t[t.size - 1]
-    base = np.array([stage[1], stage[2], stage[6], stage[7], stage[11]])
+    base = np.array([stage[A1], stage[W1], stage[A2], stage[W2], stage[A3]])
     kinds = np.array([OSC, OSC, EXP, CONST])
     w2 = TWO_PI * np.arange(W2_MIN / TWO_PI, LOCAL2_F_MAX, 0.4 / contact)
     cand = np.zeros((4, max(LOCAL2_A.size * w2.size, 21), 2))
@@ -215,8 +226,8 @@ def _joint_starts(t, dt, f, stage, lo, hi):
 def _different(theta, other):
     """A materially different decomposition: mode 1's natural frequency 10 % or mode 2's 30 %
     away (theta = a1, w1, a2, w2, a3)."""
-    f1, f2 = math.hypot(theta[0], theta[1]), math.hypot(theta[2], theta[3])
-    o1, o2 = math.hypot(other[0], other[1]), math.hypot(other[2], other[3])
+    f1, f2 = math.hypot(theta[TH_A1], theta[TH_W1]), math.hypot(theta[TH_A2], theta[TH_W2])
+    o1, o2 = math.hypot(other[TH_A1], other[TH_W1]), math.hypot(other[TH_A2], other[TH_W2])
     return abs(o1 / f1 - 1) > 0.1 or abs(o2 / f2 - 1) > 0.3
 
 
@@ -227,7 +238,7 @@ def free_fit(t, dt, f, i0, max_nfev, probe_nfev):
     two materially different runs (rows of theta, best first), converged, ambiguous, the joint
     fit's evaluations)."""
     stage, stage_nfev, stage_ok = stagewise(t, dt, f, i0, max_nfev)
-    lo, hi = joint_bounds(stage[2], stage[7])
+    lo, hi = joint_bounds(stage[W1], stage[W2])
     none = np.zeros(5)
     best, _, _, _, nfev, thetas, costs = varpro.multistart(
         t, dt, f, 2, 1, _joint_starts(t, dt, f, stage, lo, hi), lo, hi, MARGIN, probe_nfev,
@@ -245,7 +256,7 @@ def free_fit(t, dt, f, i0, max_nfev, probe_nfev):
         gap = 100.0 * (math.sqrt(alt / t.size) - math.sqrt(rss / t.size)) / np.max(f)
         ambiguous = gap <= AMBIGUOUS_PTS
     others = thetas[keep[:2]].copy()
-    return (stage, stage_ok, stage_nfev, th, _params(th, coef, stage[9]), rss, others, ok,
+    return (stage, stage_ok, stage_nfev, th, _params(th, coef, stage[E2]), rss, others, ok,
             ambiguous, nfev)
 
 
@@ -264,7 +275,7 @@ def refit(t, dt, f, stage, free_theta, free_params, others, mu, w, with_prior, t
     zeros = np.zeros(5)
     pri_mu, pri_w = (mu, w) if with_prior else (zeros, zeros)
     if with_prior:
-        lo, hi = joint_bounds(mu[1], mu[3])
+        lo, hi = joint_bounds(mu[TH_W1], mu[TH_W2])
         starts = np.empty((2 + others.shape[0], 5))
         starts[0], starts[1], starts[2:] = free_theta, mu, others
         starts = np.minimum(np.maximum(starts, lo), hi)
@@ -272,18 +283,18 @@ def refit(t, dt, f, stage, free_theta, free_params, others, mu, w, with_prior, t
             t, dt, f, 2, 1, starts, lo, hi, MARGIN, probe_nfev, max_nfev, True, TOL, mu, w)
         th, coef, _, n, ok3 = _lm(t, dt, f, 2, 1, best, lo, hi, max_nfev, POLISH_MARGIN, mu, w)
         nfev += n
-        three = _params(th, coef, stage[9])
+        three = _params(th, coef, stage[E2])
     two, rss2, ok2 = np.full(12, np.nan), np.nan, True
     if two_modes:
-        w1, w2 = (mu[1], mu[3]) if with_prior else (stage[2], stage[7])
+        w1, w2 = (mu[TH_W1], mu[TH_W2]) if with_prior else (stage[W1], stage[W2])
         lo, hi = joint_bounds(w1, w2)
         lo, hi = lo[:4].copy(), hi[:4].copy()
         first = 1 if with_prior else 0
         starts = np.empty((2 + first, 4))
         if with_prior:
             starts[0] = mu[:4]
-        starts[first] = np.array([three[1], three[2], three[6], three[7]])
-        starts[first + 1] = np.array([stage[1], stage[2], stage[6], stage[7]])
+        starts[first] = np.array([three[A1], three[W1], three[A2], three[W2]])
+        starts[first + 1] = np.array([stage[A1], stage[W1], stage[A2], stage[W2]])
         starts = np.minimum(np.maximum(starts, lo), hi)
         m4, w4 = pri_mu[:4].copy(), pri_w[:4].copy()
         best, _, _, _, n, _, _ = varpro.multistart(
@@ -293,5 +304,5 @@ def refit(t, dt, f, stage, free_theta, free_params, others, mu, w, with_prior, t
         nfev += n + n2
         r = varpro.residual(t, dt, f, th, 2, 0)
         rss2 = np.sum(r * r)
-        two = _params(th, coef, stage[9])
+        two = _params(th, coef, stage[E2])
     return three, ok3, two, rss2, ok2, nfev

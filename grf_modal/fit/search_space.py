@@ -7,6 +7,11 @@ from __future__ import annotations
 import numpy as np
 
 TWO_PI = 2.0 * np.pi
+# Where each parameter of Eq. (126) sits in the kernels' 12-vector (PARAM_NAMES' order) and in
+# theta, their five nonlinear parameters (THETA_NAMES: a1 w1 a2 w2 a3); numba compiles them in
+# as constants.
+G1, A1, W1, P1, E1, G2, A2, W2, P2, E2, G3, A3 = range(12)
+TH_A1, TH_W1, TH_A2, TH_W2, TH_A3 = range(5)
 A_MIN = -400.0          # fastest decay of an underdamped mode
 # The overdamped mode must decay within a stance (time constant <= 0.1 s): slower, it is a linear
 # trend that cancels E with huge G3 (a3 <= -1 gave |G3| up to 10 kN and E1 up to 9.3 kN on the
