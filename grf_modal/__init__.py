@@ -12,8 +12,11 @@ __all__ = sorted(_API)
 
 
 def __getattr__(name: str):
-    """The API's functions and __version__, looked up when asked for (importlib.metadata costs
-    every process ~40 ms of start-up, and only a version query needs it)."""
+    """Look up the API's functions and __version__ when first asked for.
+
+    importlib.metadata costs every process ~40 ms of start-up, and only a version query
+    needs it.
+    """
     if name in _API:
         from importlib import import_module
         return getattr(import_module(_API[name]), name)
@@ -28,4 +31,5 @@ def __getattr__(name: str):
 
 
 def __dir__():
+    """List the module's names with the API's, which load lazily."""
     return sorted([*globals(), *_API, '__version__'])

@@ -1,5 +1,8 @@
-"""The Python API for notebooks and scripts: read a recording, analyse it into a table, fit one
-stance, identify the body behind its modes. Exported lazily from ``grf_modal``."""
+"""The Python API for notebooks and scripts.
+
+Read a recording, analyse it into a table, fit one stance, identify the body behind its
+modes; exported lazily from ``grf_modal``.
+"""
 from __future__ import annotations
 
 from grf_modal.fit.status import PRIOR_BUDGET_PCT
@@ -54,10 +57,11 @@ def analyse(path, *, prior: str = 'trial', method: str = 'joint', modes: str = '
     Returns
     -------
     pandas.DataFrame
-        One row per stance, the columns of ``grf-modal fit --json`` (grf_modal.offline.rows:
-        index, foot, touchdown_s, liftoff_s, t0_s, t1_s, the 12 parameters and their
-        standard errors, nrmse_pct, ..., the features and the identified body); NaN where a
-        stance has no value (a partial stance is not fitted).
+        One row per stance, the columns of ``grf-modal fit --json`` (declared in
+        grf_modal.io.schema, listed in docs/messages.md: index, foot, touchdown_s, liftoff_s,
+        t0_s, t1_s, the 12 parameters and their standard errors, nrmse_pct, ..., the
+        features and the identified body); NaN where a stance has no value (a partial stance
+        is not fitted).
     """
     import pandas as pd
 

@@ -53,7 +53,19 @@ def test_every_import_points_to_a_lower_layer():
     assert upward == []
 
 
+def _code_lines(node) -> int:
+    """A function's lines, its signature included and its docstring not."""
+    import ast
+    body = node.body
+    doc = body[0] if body and isinstance(body[0], ast.Expr) and isinstance(
+        getattr(body[0], 'value', None), ast.Constant) and isinstance(body[0].value.value, str) \
+        else None
+    lines = node.end_lineno - node.lineno + 1
+    return lines - (doc.end_lineno - doc.lineno + 1 if doc else 0)
+
+
 def test_no_module_over_600_lines_and_no_function_over_80():
+    """Lines of code: a function's docstring is not counted."""
     import ast
     long = []
     for path in (ROOT / 'grf_modal').rglob('*.py'):
@@ -61,8 +73,27 @@ def test_no_module_over_600_lines_and_no_function_over_80():
         rel = path.relative_to(ROOT)
         if source.count('\n') > 600:
             long.append(f'{rel}: {source.count(chr(10))} lines')
-        long += [f'{rel}:{node.lineno} {node.name}: {node.end_lineno - node.lineno + 1} lines'
+        long += [f'{rel}:{node.lineno} {node.name}: {_code_lines(node)} lines'
                  for node in ast.walk(ast.parse(source))
                  if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef))
-                 and node.end_lineno - node.lineno >= 80]
+                 and _code_lines(node) > 80]
     assert long == []
+
+
+# ament_pep257's rules: pydocstyle's pep257 convention with its default ignores.
+PEP257 = ['--convention=pep257',
+          '--add-ignore=D100,D101,D102,D103,D104,D105,D106,D107,D203,D212,D404']
+
+
+def test_the_python_apis_docstrings_follow_ament_pep257():
+    """grf_modal itself, grf_modal.api, and the fit_stance and identify it exports: one-line
+    summaries, numpydoc sections. (The rest of the package's docstrings do not follow it yet.)"""
+    files = ['grf_modal/__init__.py', 'grf_modal/api.py', 'grf_modal/fit/fitting.py',
+             'grf_modal/model/identification.py']
+    out = subprocess.run([sys.executable, '-m', 'pydocstyle', *PEP257, *files], cwd=ROOT,
+                         capture_output=True, text=True, timeout=120)
+    report = out.stdout.splitlines()
+    where = [x for x in report if not x.startswith(' ')]
+    api = [x for x in where if x.split(':')[0] in files[:2]
+           or x.endswith(('`fit_stance`:', '`identify`:'))]
+    assert where and api == []

@@ -373,19 +373,29 @@ def fit_stance(t: NDArray[np.float64], f: NDArray[np.float64], *, method: str = 
 
     Parameters
     ----------
-    t : times (s); the first sample is touchdown (t is shifted to start at 0).
-    f : vertical GRF (N), offset removed, one value per time.
-    method : 'joint' (default) or 'stagewise'.
-    max_nfev : evaluation budget of each least-squares run.
-    prior : a consensus of the trial's fits (the joint method's repeatable fit); None: free.
-    modes : 'auto' (joint method: with or without the overdamped mode, by BIC) or '3'.
-    free_only : stop after the free joint fit (no mode selection); its FreeFit is in
-        free_fit, for a later fit of the same stance with a prior.
-    free : that FreeFit, from a free_only fit of the same samples: not redone.
+    t : numpy.ndarray
+        Times (s); the first sample is touchdown (t is shifted to start at 0).
+    f : numpy.ndarray
+        Vertical GRF (N), offset removed, one value per time.
+    method : {'joint', 'stagewise'}
+        All modes at once (default), or the thesis' stagewise method.
+    max_nfev : int
+        Evaluation budget of each least-squares run.
+    prior : Prior, optional
+        A consensus of the trial's fits (the joint method's repeatable fit); None: free.
+    modes : {'auto', '3'}
+        With or without the overdamped mode, by BIC (joint method), or always three.
+    free_only : bool
+        Stop after the free joint fit (no mode selection); its FreeFit is in free_fit, for
+        a later fit of the same stance with a prior.
+    free : FreeFit, optional
+        That FreeFit, from a free_only fit of the same samples: not redone.
 
     Returns
     -------
-    FitResult; never raises for bad data: the status says why a fit failed.
+    FitResult
+        Parameters, NRMSE, standard errors and status; never raises for bad data: the status
+        says why a fit failed.
     """
     start = time.perf_counter()
     if method not in METHODS:

@@ -136,9 +136,25 @@ def _require(ok: bool, reason: str) -> None:
 
 
 def identify(params: ModalParams, modes_used: int = 0) -> TwoMassLPM:
-    """The two-mass LPM whose modes and GRF are those of params: Kelvin-Voigt for two modes,
-    Zener for three (modes_used 0: three unless G3 is 0). NotIdentifiable with the reason where
-    no positive masses, stiffnesses and damping reproduce them."""
+    """Identify the two-mass LPM whose modes and GRF are those of a fit.
+
+    Parameters
+    ----------
+    params : ModalParams
+        The 12 parameters of Eq. (126).
+    modes_used : int
+        2: a Kelvin-Voigt body; 3: a Zener body; 0: three unless G3 is 0.
+
+    Returns
+    -------
+    TwoMassLPM
+        Masses, stiffnesses and damping (per kg of body mass, from E1 + E2 = m g).
+
+    Raises
+    ------
+    NotIdentifiable
+        With the reason, where no positive masses, stiffnesses and damping reproduce them.
+    """
     three = modes_used == 3 or (modes_used == 0 and params.G3 != 0.0)
     poles, beta, static = _modal_terms(params, three)
     _require(np.all(np.isfinite(poles)) and np.isfinite(static), 'the fit is not finite')
