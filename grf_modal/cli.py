@@ -68,12 +68,15 @@ def add_segmenter_options(p) -> None:
                    'level above the flight baseline (N, or body weights; default 20 N)')
     p.add_argument('--body-weight', type=float,
                    help='body weight (N): --touchdown and --liftoff are then multiples of it')
+    p.add_argument('--foot', type=int, choices=(1, 2),
+                   help='every stance is this foot (a plate or belt under one foot, as the '
+                   "segmenter node's foot:=); default: feet by alternation")
 
 
 def segmenter_config(args):
     """SegmenterConfig from the command line (its defaults where an option is not given)."""
     from grf_modal.segment import SegmenterConfig
-    changes = {k: getattr(args, k) for k in ('touchdown', 'liftoff', 'edge')
+    changes = {k: getattr(args, k) for k in ('touchdown', 'liftoff', 'edge', 'foot')
                if getattr(args, k, None) is not None}
     if getattr(args, 'body_weight', None) is not None:
         if not args.body_weight > 0:

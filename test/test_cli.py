@@ -71,6 +71,17 @@ def test_segment_thresholds_in_body_weights_find_the_same_stances(treadmill):
     assert json.loads(out.stdout)['stances'] == default['stances']
 
 
+def test_a_belt_under_one_foot_labels_every_stance_with_it():
+    """--foot 2 on the example split-belt file's second belt: every whole stance is foot 2
+    (by alternation, a belt's stances two step periods apart would read 1, 2, 1, ...)."""
+    from grf_modal.ros.procs import ROOT
+    belt = ROOT / 'data' / 'examples' / 'split_belt.csv'
+    out = run('segment', belt, '--json', '--column', 'fz_belt2', '--foot', 2)
+    assert out.returncode == 0, out.stderr
+    feet = [s['foot'] for s in json.loads(out.stdout)['stances'] if s['complete']]
+    assert len(feet) >= 10 and set(feet) == {2}
+
+
 def test_modal_json_lists_eq87_eigenvalues():
     doc = json.loads(run('modal', 'azm5_soft', '--json').stdout)
     assert doc['eigenvalues'][0] == pytest.approx([-3.5, 10.95], abs=5e-3)
