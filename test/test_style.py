@@ -85,15 +85,21 @@ PEP257 = ['--convention=pep257',
           '--add-ignore=D100,D101,D102,D103,D104,D105,D106,D107,D203,D212,D404']
 
 
+# The modules whose docstrings follow ament_pep257 whole (the rest of the package does not yet).
+PEP257_MODULES = ['grf_modal/__init__.py', 'grf_modal/api.py', 'grf_modal/io/schema.py',
+                  *(f'grf_modal/segment/{m}.py' for m in ('__init__', 'bulk', 'config',
+                                                          'contact', 'edges', 'feet', 'noise',
+                                                          'stance'))]
+
+
 def test_the_python_apis_docstrings_follow_ament_pep257():
-    """grf_modal itself, grf_modal.api, and the fit_stance and identify it exports: one-line
-    summaries, numpydoc sections. (The rest of the package's docstrings do not follow it yet.)"""
-    files = ['grf_modal/__init__.py', 'grf_modal/api.py', 'grf_modal/fit/fitting.py',
-             'grf_modal/model/identification.py']
+    """PEP257_MODULES whole, and the fit_stance and identify grf_modal exports: one-line
+    summaries, numpydoc sections."""
+    files = [*PEP257_MODULES, 'grf_modal/fit/fitting.py', 'grf_modal/model/identification.py']
     out = subprocess.run([sys.executable, '-m', 'pydocstyle', *PEP257, *files], cwd=ROOT,
                          capture_output=True, text=True, timeout=120)
     report = out.stdout.splitlines()
     where = [x for x in report if not x.startswith(' ')]
-    api = [x for x in where if x.split(':')[0] in files[:2]
+    api = [x for x in where if x.split(':')[0] in PEP257_MODULES
            or x.endswith(('`fit_stance`:', '`identify`:'))]
     assert where and api == []

@@ -1,8 +1,9 @@
-"""Every named value of a stance, declared once: name, unit, type, description, and where it
-goes. The fit rows (`grf-modal fit --json`/CSV, the report, the Python API), the Parquet
-table's types, the stance/modes and stance/window layouts and docs/messages.md's tables all
-follow from these declarations (`python -m grf_modal.io.schema` rewrites the docs' tables;
-test_codec.py checks them).
+"""Every named value of a stance, declared once.
+
+Each has a name, unit, type, description, and where it goes. The fit rows (`grf-modal fit
+--json`/CSV, the report, the Python API), the Parquet table's types, the stance/modes and
+stance/window layouts and docs/messages.md's tables all follow from these declarations
+(`python -m grf_modal.io.schema` rewrites the docs' tables; test_codec.py checks them).
 
 On the wire (Float64MultiArray) every value is a float: names of a ``code`` field travel as
 their index in its codes, ``flags`` as the bit mask of grf_modal.segment.stance.
@@ -27,9 +28,11 @@ PARQUET = {'float': 'float64', 'int': 'int64', 'bool': 'bool', 'str': 'string',
 
 @dataclass(frozen=True)
 class Field:
-    """One named value: its SI unit ('' for counts, ratios and names), its type (KINDS; rows
-    hold names for code and flags fields), what it is, and whether stance/modes carries it
-    (required: a message without it is malformed)."""
+    """One named value: its SI unit, type, description, and whether stance/modes carries it.
+
+    The unit is '' for counts, ratios and names; the type one of KINDS (rows hold names for
+    code and flags fields); required: a message without it is malformed.
+    """
 
     name: str
     unit: str
@@ -40,7 +43,7 @@ class Field:
     codes: tuple[str, ...] = ()
 
     def to_wire(self, value) -> float:
-        """The float a stance/modes message carries for a row's value."""
+        """Give the float a stance/modes message carries for a row's value."""
         if self.kind == 'code':
             return float(self.codes.index(value))
         if self.kind == 'flags':
@@ -161,12 +164,12 @@ COMPARISON_FIELDS = tuple(f.name for f in COMPARISON)
 
 
 def parquet_kinds() -> dict[str, str]:
-    """Column -> grf_modal.offline.arrow kind of the fit rows."""
+    """Give column -> grf_modal.offline.arrow kind of the fit rows."""
     return {f.name: PARQUET[f.kind] for f in STANCE}
 
 
 def markdown(fields: tuple[Field, ...], *, where: bool = False) -> str:
-    """A docs table of fields: name, unit, type, (where: in stance/modes,) description."""
+    """Give a docs table of fields: name, unit, type, (where: on stance/modes,) description."""
     head = '| field | unit | type |' + (' on `stance/modes` |' if where else '') + \
         ' description |'
     lines = [head, '|' + '---|' * (head.count('|') - 1)]
@@ -185,7 +188,7 @@ DOC = Path(__file__).resolve().parents[2] / 'docs' / 'messages.md'
 
 
 def render_doc(text: str) -> str:
-    """text with every block between <!-- schema:NAME --> and <!-- /schema --> generated."""
+    """Generate every block of text between <!-- schema:NAME --> and <!-- /schema -->."""
     def block(m):
         fields, where = TABLES[m.group(1)]
         return f'<!-- schema:{m.group(1)} -->\n{markdown(fields, where=where)}\n<!-- /schema -->'

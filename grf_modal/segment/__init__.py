@@ -1,6 +1,9 @@
-"""Stance segmentation of a vertical GRF stream: the segmenter (its state machine and feeds)
-in segmenter.py, its settings in config.py, what it emits in stance.py; the flight noise and
-levels, the edge arithmetic, the foot chain and the bulk feed's array view beside them."""
+"""Stance segmentation of a vertical GRF stream.
+
+The segmenter (its state machine and feeds) is in segmenter.py, its settings in config.py,
+what it emits in stance.py; the flight noise and levels, the edge arithmetic, the foot chain
+and the bulk feed's array view beside them.
+"""
 from grf_modal.segment.config import SegmenterConfig
 from grf_modal.segment.segmenter import StanceSegmenter
 from grf_modal.segment.segmenter import segment

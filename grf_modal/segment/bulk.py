@@ -1,5 +1,8 @@
-"""The bulk feed's view of an array of samples: lists for the segmenter's runs, with where a
-run must stop (a dropped or out-of-order sample, a gap) and where samples saturate."""
+"""The bulk feed's view of an array of samples.
+
+Lists for the segmenter's runs, with where a run must stop (a dropped or out-of-order sample,
+a gap) and where samples saturate.
+"""
 from __future__ import annotations
 
 from bisect import bisect_left
@@ -15,8 +18,11 @@ BLOCK_SAMPLES = 1 << 14  # feed() takes arrays this long at a time (as Python li
 
 
 class Block:
-    """The samples of one feed() call (stamps ns, validity, forces N) as lists, with what its
-    runs look up: where a sample is dropped or out of order, where one saturates."""
+    """The samples of one feed() call (stamps ns, validity, forces N) as lists.
+
+    With what its runs look up: where a sample is dropped or out of order, where one
+    saturates.
+    """
 
     def __init__(self, ns, finite, f, config: SegmenterConfig):
         self.stamps, self.values, self.finite = ns.tolist(), f.tolist(), finite.tolist()
@@ -30,8 +36,11 @@ class Block:
         self._saturated = np.flatnonzero(f >= config.saturation_N).tolist()
 
     def admissible_end(self, i, stop, period) -> int:
-        """The first sample after i and before stop that is dropped, out of order, or after a
-        gap (more than 1.5 periods, ns), else stop; sample i itself is the caller's to check."""
+        """Give the first sample after i, before stop, that a run cannot take (else stop).
+
+        That is a sample dropped, out of order, or after a gap (more than 1.5 periods, ns);
+        sample i itself is the caller's to check.
+        """
         end = self._bad[bisect_right(self._bad, i)] if self._bad and self._bad[-1] > i else stop
         end = min(end, stop)
         if end - i > 1:
@@ -47,9 +56,11 @@ class Block:
 
 
 def extend_loaded(c, block: Block, i: int, end: int) -> int:
-    """Append the samples i..end-1 of a block to the segmenter's loaded contact c up to the
-    first whose moving average is not above the liftoff level; return how many were
-    appended (as the segmenter's sample path would append them one by one)."""
+    """Append samples i..end-1 of a block to the segmenter's loaded contact c; say how many.
+
+    Up to the first whose moving average is not above the liftoff level, as the segmenter's
+    sample path would append them one by one.
+    """
     new = block.values[i:end]
     if c.half == 0:
         judged = [v - c.offset for v in new]

@@ -1,5 +1,7 @@
-"""The segmenter's settings: one dataclass, from which the node's parameters and the YAML
-follow (see grf_modal.params)."""
+"""The segmenter's settings.
+
+One dataclass, from which the node's parameters and the YAML follow (see grf_modal.params).
+"""
 from __future__ import annotations
 
 from dataclasses import dataclass

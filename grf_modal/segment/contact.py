@@ -1,5 +1,7 @@
-"""The state of the contact the segmenter has open: its samples so far, the levels it was
-opened with, and how far its liftoff has been judged."""
+"""The state of the contact the segmenter has open.
+
+Its samples so far, the levels it was opened with, and how far its liftoff has been judged.
+"""
 from __future__ import annotations
 
 from dataclasses import dataclass

@@ -1,6 +1,9 @@
-"""The arithmetic of an edge: the moving average the edges are judged on, the interpolated
-crossing of a level, the limit a fall through 2 edge sets on ringing, and the flat top of a
-clipped amplifier. Stamps in ns (floats), forces in N."""
+"""The arithmetic of an edge.
+
+The moving average the edges are judged on, the interpolated crossing of a level, the limit a
+fall through 2 edge sets on ringing, and the flat top of a clipped amplifier. Stamps in ns
+(floats), forces in N.
+"""
 from __future__ import annotations
 
 import math
@@ -17,10 +20,12 @@ def moving_mean(f, j, half) -> float:
 
 
 def edge_limit(t0, t1, y0, y1, edge, direction) -> float:
-    """The earliest touchdown (direction -1) or latest liftoff (+1), in ns, that the crossing
-    of 2 edge between (t0, y0) and (t1, y1) allows: twice the time the local slope takes from
-    2 edge to the edge, and at least one sample. Ringing of the flight beyond it is not part
-    of the contact."""
+    """Give the earliest touchdown (direction -1) or latest liftoff (+1) a fall allows (ns).
+
+    The crossing of 2 edge between (t0, y0) and (t1, y1), moved by twice the time the local
+    slope takes from 2 edge to the edge, and at least one sample. Ringing of the flight beyond
+    it is not part of the contact.
+    """
     top = 2 * edge
     at = crossing(t0, t1, y0, y1, top)
     span = max(t1 - t0, 2 * (top - edge) / abs(y1 - y0) * (t1 - t0))
@@ -39,8 +44,10 @@ FLAT_TOP_SAMPLES = 5
 
 
 def flat_topped(f) -> bool:
-    """A clipped amplifier: FLAT_TOP_SAMPLES or more consecutive samples exactly at the maximum
-    (real, unfiltered force never repeats its peak value to the last bit that often)."""
+    """Tell a clipped amplifier: FLAT_TOP_SAMPLES or more samples in a row at the maximum.
+
+    Real, unfiltered force never repeats its peak value to the last bit that often.
+    """
     at_max = f == f.max()
     if np.count_nonzero(at_max) < FLAT_TOP_SAMPLES:
         return False

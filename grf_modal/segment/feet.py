@@ -1,5 +1,8 @@
-"""Which foot a stance is: consecutive stances alternate feet (1, 2, 1, ...), and the chain is
-kept across a flight that spans a whole number of step periods (a missed stance)."""
+"""Which foot a stance is.
+
+Consecutive stances alternate feet (1, 2, 1, ...), and the chain is kept across a flight that
+spans a whole number of step periods (a missed stance).
+"""
 from __future__ import annotations
 
 from collections import deque
@@ -22,8 +25,10 @@ class FootChain:
         self._steps: deque = deque(maxlen=8)
 
     def next(self, touchdown_ns: int, partial: bool) -> int:
-        """The foot of the stance whose first sample is at touchdown_ns; 0 (unknown) for a
-        partial stance, which breaks the chain."""
+        """Give the foot of the stance whose first sample is at touchdown_ns.
+
+        0 (unknown) for a partial stance, which breaks the chain.
+        """
         last, self._last_td = self._last_td, touchdown_ns
         if partial:
             self._foot = 0
@@ -43,7 +48,7 @@ class FootChain:
         return self._foot
 
     def peek(self, touchdown_ns: int, partial: bool) -> int:
-        """The foot next() would give, the chain left as it is."""
+        """Give the foot next() would give, the chain left as it is."""
         saved = self._foot, self._last_td, deque(self._steps, maxlen=8)
         foot = self.next(touchdown_ns, partial)
         self._foot, self._last_td, self._steps = saved

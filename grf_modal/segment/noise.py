@@ -1,6 +1,9 @@
-"""The flight noise: the ring of recent flight deviations its robust estimate is taken from,
-and what the estimate sets: the adapted touchdown and liftoff levels and the width of the
-moving average edges are judged on. Forces in N."""
+"""The flight noise and what it sets.
+
+The ring of recent flight deviations its robust estimate is taken from, and what the estimate
+sets: the adapted touchdown and liftoff levels and the width of the moving average edges are
+judged on. Forces in N.
+"""
 from __future__ import annotations
 
 import math
@@ -15,16 +18,22 @@ NOISE_EVERY = 16         # flight samples between re-estimates of the flight noi
 
 
 def robust_sd(deviations: NDArray[np.float64]) -> tuple[float, float]:
-    """(SD, its white part) of flight deviations (N): 1.4826 MAD, and the sample-to-sample
-    part, 1.4826 MAD of the differences over sqrt 2 (never above the SD)."""
+    """Give (SD, its white part) of flight deviations (N).
+
+    The SD is 1.4826 MAD; the white, sample-to-sample part 1.4826 MAD of the differences over
+    sqrt 2 (never above the SD).
+    """
     noise = MAD_TO_SD * mad(deviations)
     return noise, min(noise, MAD_TO_SD / math.sqrt(2) * mad(np.diff(deviations)))
 
 
 def edge_half_width(noise: float, white: float, max_half: int, edge: float) -> tuple[int, bool]:
-    """(half width of the edge moving average in samples, ringing): the fewest samples that
-    bring white noise below a quarter of the edge level, at most max_half, and only where the
-    noise is mostly white; ringing if what is left exceeds three quarters of the edge."""
+    """Give (half width of the edge moving average in samples, ringing).
+
+    The fewest samples that bring white noise below a quarter of the edge level, at most
+    max_half, and only where the noise is mostly white; ringing if what is left exceeds three
+    quarters of the edge.
+    """
     if math.isnan(noise):
         return 0, False
     half = 0
@@ -36,9 +45,11 @@ def edge_half_width(noise: float, white: float, max_half: int, edge: float) -> t
 
 
 class Recent:
-    """The last `size` floats appended, in order of arrival, in a ring buffer (a deque of
-    Python floats cost ~14 us to turn into an array at every noise update) that also keeps
-    the `slack` before them."""
+    """The last `size` floats appended, in order of arrival, and the `slack` before them.
+
+    A ring buffer: a deque of Python floats cost ~14 us to turn into an array at every noise
+    update.
+    """
 
     def __init__(self, size: int, slack: int = 0):
         self._buf = np.empty(size + slack)
@@ -49,7 +60,9 @@ class Recent:
         self.n += 1
 
     def values(self, upto: int | None = None) -> NDArray[np.float64]:
-        """The last `size` of the first `upto` (default: all) values appended, in order; upto
-        may lag the number appended by at most `slack`."""
+        """Give the last `size` of the first `upto` (default: all) values, in order.
+
+        upto may lag the number appended by at most `slack`.
+        """
         end = self.n if upto is None else upto
         return self._buf[np.arange(max(0, end - self._size), end) % self._buf.size]

@@ -30,8 +30,10 @@ def flag_names(flags: int) -> list[str]:
 
 @dataclass(frozen=True)
 class Stance:
-    """One contact: stamps (s, from the data) and vertical force with the baseline removed (N)
-    of the window's samples; touchdown_s/liftoff_s are the interpolated edge crossings."""
+    """One contact: its window's stamps (s, from the data) and force, baseline removed (N).
+
+    touchdown_s and liftoff_s are the interpolated edge crossings.
+    """
 
     index: int
     t: NDArray[np.float64]
