@@ -87,6 +87,7 @@ PEP257 = ['--convention=pep257',
 
 # The modules whose docstrings follow ament_pep257 whole (the rest of the package does not yet).
 PEP257_MODULES = ['grf_modal/__init__.py', 'grf_modal/api.py', 'grf_modal/io/schema.py',
+                  'grf_modal/fit/consensus.py', 'grf_modal/fit/search.py',
                   *(f'grf_modal/segment/{m}.py' for m in ('__init__', 'bulk', 'config',
                                                           'contact', 'edges', 'feet', 'noise',
                                                           'stance'))]

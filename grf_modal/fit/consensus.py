@@ -37,8 +37,10 @@ RETRY_REL = 0.1      # a stance kept out of the family is tried again once the c
 
 
 class TrialConsensus:
-    """Per-foot consensus of a whole trial's free fits, gathered one fit at a time (only the
-    nonlinear parameters of each are kept: a day of stances fits in a few MB)."""
+    """Per-foot consensus of a whole trial's free fits, gathered one fit at a time.
+
+    Only the nonlinear parameters of each are kept: a day of stances fits in a few MB.
+    """
 
     def __init__(self):
         self._theta: dict[int, list] = {}
@@ -49,14 +51,14 @@ class TrialConsensus:
                 [getattr(fit.free, n) for n in THETA_NAMES])
 
     def priors(self, budget_pct: float = PRIOR_BUDGET_PCT) -> dict[int, Prior]:
-        """foot -> Prior from the fitted stances of that foot (feet without a fit get none)."""
+        """Give foot -> Prior from the fitted stances of that foot (none without a fit)."""
         return {foot: Prior.from_theta(np.array(rows), budget_pct)
                 for foot, rows in sorted(self._theta.items())}
 
 
 def trial_priors(feet: list[int], fits: list[FitResult | None], *,
                  budget_pct: float = PRIOR_BUDGET_PCT) -> dict[int, Prior]:
-    """foot -> Prior from the fitted stances of that foot (feet without a fit get none)."""
+    """Give foot -> Prior from the fitted stances of that foot (none without a fit)."""
     trial = TrialConsensus()
     for foot, fit in zip(feet, fits):
         trial.add(foot, fit)
@@ -96,8 +98,10 @@ def _fn2(fit: FitResult) -> float:
 
 
 class RunningConsensus:
-    """Per-foot consensus of the last `window` fits (foot 0, unknown, has none), and the
-    revisions it makes of those stances (see the module's docstring)."""
+    """Per-foot consensus of the last `window` fits, and the revisions it makes of them.
+
+    Foot 0 (unknown) has none; see the module's docstring for the revisions.
+    """
 
     def __init__(self, window: int = 20, min_stances: int = 5,
                  budget_pct: float = PRIOR_BUDGET_PCT):
@@ -107,13 +111,13 @@ class RunningConsensus:
         self._commits = 0
 
     def reconfigure(self, window: int, min_stances: int, budget_pct: float) -> None:
-        """New settings; the most recent fits are kept."""
+        """Take new settings; the most recent fits are kept."""
         self.window, self.min_stances, self.budget_pct = window, min_stances, budget_pct
         self._fits = {f: deque(q, maxlen=window) for f, q in self._fits.items()}
         self._kept = {f: deque(q, maxlen=window) for f, q in self._kept.items()}
 
     def prior(self, foot: int) -> Prior | None:
-        """The prior for the next stance of foot, None while it has too few fits."""
+        """Give the prior for the next stance of foot, None while it has too few fits."""
         fits = self._fits.get(foot, ())
         if foot == 0 or len(fits) < self.min_stances:
             return None
@@ -130,15 +134,20 @@ class RunningConsensus:
 
     def fit(self, t, f, foot: int, *, key=None, use_prior: bool = True, **options
             ) -> tuple[FitResult, list[tuple[object, FitResult]]]:
-        """fit_stance with this foot's prior (none when use_prior is False); the fit joins the
-        consensus, and the revisions it brings follow: the one path of the live decomposer
-        and of `analyse(prior='running')`. Returns the fit and the revisions, (key, revised
-        FitResult) of earlier stances of this foot (none without use_prior)."""
+        """Fit a stance with this foot's prior; it joins the consensus, its revisions follow.
+
+        The one path of the live decomposer and of `analyse(prior='running')`; no prior when
+        use_prior is False. Returns the fit and the revisions, (key, revised FitResult) of
+        earlier stances of this foot (none without use_prior).
+        """
         return self.commit(self.propose(t, f, foot, use_prior=use_prior, **options), key)
 
     def propose(self, t, f, foot: int, *, use_prior: bool = True, **options) -> Proposal:
-        """The fit fit() would make now, the consensus unchanged (a stance fitted before it is
-        confirmed); commit() it while it is current (nothing committed since)."""
+        """Give the fit fit() would make now, the consensus unchanged.
+
+        For a stance fitted before it is confirmed; commit() it while it is current (nothing
+        committed since).
+        """
         if options.get('method', 'joint') != 'joint':         # the prior is the joint fit's
             return Proposal(t, f, foot, use_prior, options, self._commits, None, None,
                             fit_stance(t, f, **options))
@@ -152,12 +161,12 @@ class RunningConsensus:
                         replace(result, wall_time_s=free.wall_time_s + result.wall_time_s))
 
     def current(self, proposal: Proposal) -> bool:
-        """Whether nothing was committed since proposal was made."""
+        """Tell whether nothing was committed since proposal was made."""
         return proposal.commits == self._commits
 
     def commit(self, proposal: Proposal, key=None
                ) -> tuple[FitResult, list[tuple[object, FitResult]]]:
-        """The proposal's fit joins the consensus; (the fit, the revisions it brings)."""
+        """Add the proposal's fit to the consensus; give (the fit, the revisions it brings)."""
         if not self.current(proposal):
             raise ValueError('the consensus changed since this fit was proposed')
         self._commits += 1
@@ -177,8 +186,11 @@ class RunningConsensus:
         return result, revised
 
     def _revise(self, kept: deque, prior: Prior | None) -> list[tuple[object, FitResult]]:
-        """Fit the kept stances outside the family of prior toward it (again only once its
-        centre has moved by RETRY_REL); (key, fit) of those it brings into the family."""
+        """Fit the kept stances outside prior's family toward it; give those it brings in.
+
+        A stance is tried again only once the centre has moved by RETRY_REL; returns (key,
+        fit) of each stance the refit brings into the family.
+        """
         if prior is None:
             return []
         centre, out = float(np.hypot(*prior.mu[2:4])), []

@@ -1,9 +1,9 @@
-"""The compiled search of the fit (grf_modal.fit.search_kernels, on grf_modal.fit.varpro),
-loaded the fastest way available.
+"""The compiled search of the fit, loaded the fastest way available.
 
-The ahead-of-time build (``_search_aot``, made by ``python -m grf_modal.fit.aot``, which
-scripts/setup.sh runs) is a plain extension module: importing it costs no numba, where numba's
-import, its LLVM start and the cached kernels take ~0.8 s of every process's start-up. It is
+The search is grf_modal.fit.search_kernels, on grf_modal.fit.varpro. The ahead-of-time build
+(``_search_aot``, made by ``python -m grf_modal.fit.aot``, which scripts/setup.sh runs) is a
+plain extension module: importing it costs no numba, where numba's import, its LLVM start and
+the cached kernels take ~0.8 s of every process's start-up. It is
 used when it was built from the current source (its SHA-256 is stored beside it); otherwise,
 or when it does not load, numba compiles the search just in time (cached on disk after the
 first run). The two give the same results (tested). Arrays passed to the ahead-of-time build
@@ -25,8 +25,10 @@ AOT_HASH = HERE / '_search_aot.sha256'     # the source the ahead-of-time build 
 
 
 def source_hash() -> str:
-    """SHA-256 of the search's source (SOURCES: its kernels, their constants, the build's entry
-    points)."""
+    """Give the SHA-256 of the search's source.
+
+    SOURCES: its kernels, their constants, the build's entry points.
+    """
     h = hashlib.sha256()
     for name in SOURCES:
         h.update((HERE / name).read_bytes())
@@ -34,7 +36,7 @@ def source_hash() -> str:
 
 
 def _load():
-    """(the kernels module, 'aot' or 'jit')."""
+    """Give (the kernels module, 'aot' or 'jit')."""
     try:
         if AOT_HASH.read_text().strip() == source_hash():
             from grf_modal.fit import _search_aot
@@ -54,9 +56,11 @@ class Stagewise(NamedTuple):
 
 
 class FreeFitOut(NamedTuple):
-    """What the free fit kernel returns: the stagewise fit, then the free joint fit (theta:
-    a1 w1 a2 w2 a3; params: the 12-vector; rss in N^2; others: up to two materially different
-    runs, rows of theta, best first)."""
+    """What the free fit kernel returns: the stagewise fit, then the free joint fit.
+
+    theta: a1 w1 a2 w2 a3; params: the 12-vector; rss in N^2; others: up to two materially
+    different runs, rows of theta, best first.
+    """
 
     stage: NDArray[np.float64]
     stage_ok: bool
@@ -71,8 +75,11 @@ class FreeFitOut(NamedTuple):
 
 
 class Refit(NamedTuple):
-    """What the refit kernel returns: the three-mode fit (with the prior, else the free one),
-    the two-mode fit (NaN without two_modes) with its residual sum of squares (N^2)."""
+    """What the refit kernel returns: the three-mode fit, then the two-mode one.
+
+    The three-mode fit is with the prior, else the free one; the two-mode fit (NaN without
+    two_modes) comes with its residual sum of squares (N^2).
+    """
 
     three: NDArray[np.float64]
     ok3: bool
@@ -86,17 +93,17 @@ _kernels, SOURCE = _load()
 
 
 def stagewise(t, dt, f, i0: int, max_nfev: int) -> Stagewise:
-    """The thesis' stagewise fit (grf_modal.fit.search_kernels.stagewise)."""
+    """Fit a stance the thesis' stagewise way (grf_modal.fit.search_kernels.stagewise)."""
     return Stagewise(*_kernels.stagewise(t, dt, f, i0, max_nfev))
 
 
 def free_fit(t, dt, f, i0: int, max_nfev: int, probe_nfev: int) -> FreeFitOut:
-    """The stagewise and the free joint fit (grf_modal.fit.search_kernels.free_fit)."""
+    """Fit a stance stagewise, then free and joint (grf_modal.fit.search_kernels.free_fit)."""
     return FreeFitOut(*_kernels.free_fit(t, dt, f, i0, max_nfev, probe_nfev))
 
 
 def refit(t, dt, f, stage, free_theta, free_params, others, mu, w, with_prior: bool,
           two_modes: bool, max_nfev: int, probe_nfev: int) -> Refit:
-    """The stance again, with a prior and/or two modes (grf_modal.fit.search_kernels.refit)."""
+    """Fit a stance again, with a prior and/or two modes (search_kernels.refit)."""
     return Refit(*_kernels.refit(t, dt, f, stage, free_theta, free_params, others, mu, w,
                                  with_prior, two_modes, max_nfev, probe_nfev))
