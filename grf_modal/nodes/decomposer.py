@@ -50,6 +50,9 @@ from grf_modal.offline.rows import fit_row
 from grf_modal.stamps import to_ns
 
 
+EARLY_MAX = 8            # tentative fits kept waiting for their windows
+
+
 @dataclass(frozen=True)
 class DecomposerConfig:
     method: str = param('joint', "'joint': stagewise then joint refinement; 'stagewise': "
@@ -151,6 +154,8 @@ class Decomposer(GrfNode):
                                            use_prior=self.config.prior == 'running',
                                            **self._options())
         self._early[(w.stream, w.index)] = (w, early)
+        while len(self._early) > EARLY_MAX:               # windows that never came
+            self._early.pop(next(iter(self._early)))
 
     def _early_fit(self, w):
         """The fit made of w's tentative window, if it is what fitting w now would make (the
