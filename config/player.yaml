@@ -10,5 +10,5 @@ player:
     wait_for_subscribers: 1  # wait until this many subscriptions have matched (0 = no wait); >= 0
     wait_timeout_s: 15.0  # give up waiting for subscribers after this long (s); > 0
     frame_id: 'force_plate'  # header.frame_id of every sample
-    qos_depth: 1000  # history depth of the reliable publisher; >= 1
+    qos_depth: 5000  # history depth of the reliable publisher (2.5 s at 2 kHz: a subscriber stalled that long loses no sample); >= 1
     exit_at_end: true  # exit when the recording has been played (ignored with loop)

@@ -27,6 +27,6 @@ segmenter:
     initial_baseline_N: 0.0  # offset assumed to judge whether the stream starts loaded (N)
     foot: 0  # 0: feet by alternation; 1 or 2: every stance is this foot (a plate or belt under one foot); one of 0, 1, 2
     rate_hz: 0.0  # nominal sample rate; 0 = estimated from the stamps (Hz); >= 0
-    qos_depth: 1000  # history depth of the wrench subscription (>= 1000 for 2.5 kHz); >= 1
+    qos_depth: 5000  # history depth of the wrench subscription (2.5 s at 2 kHz: a stall that long loses no sample); >= 1
     publish_partial: true  # publish stances cut by the start or end of the stream (flagged)
     publish_tentative: true  # publish each stance on stance/tentative when its force reaches the edge, before its liftoff is confirmed (the decomposer fits it meanwhile)

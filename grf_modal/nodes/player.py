@@ -51,7 +51,8 @@ class PlayerConfig:
     wait_timeout_s: float = param(15.0, 'give up waiting for subscribers after this long',
                                   's', gt=0)
     frame_id: str = param('force_plate', 'header.frame_id of every sample')
-    qos_depth: int = param(1000, 'history depth of the reliable publisher', min=1)
+    qos_depth: int = param(5000, 'history depth of the reliable publisher (2.5 s at 2 kHz: a '
+                           'subscriber stalled that long loses no sample)', min=1)
     exit_at_end: bool = param(True, 'exit when the recording has been played (ignored with '
                               'loop)')
 

@@ -38,8 +38,8 @@ class SegmenterNodeConfig(SegmenterConfig):
                                 'finite default: ROS parameters have no inf)', 'N', gt=0)
     rate_hz: float = param(0.0, 'nominal sample rate; 0 = estimated from the stamps', 'Hz',
                            min=0)
-    qos_depth: int = param(1000, 'history depth of the wrench subscription (>= 1000 for '
-                           '2.5 kHz)', min=1)
+    qos_depth: int = param(5000, 'history depth of the wrench subscription (2.5 s at 2 kHz: '
+                           'a stall that long loses no sample)', min=1)
     publish_partial: bool = param(True, 'publish stances cut by the start or end of the '
                                   'stream (flagged)')
     publish_tentative: bool = param(True, 'publish each stance on stance/tentative when its '
