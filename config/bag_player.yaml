@@ -9,6 +9,6 @@ bag_player:
     clock: false  # publish /clock from the bag time (for use_sim_time nodes)
     wait_for_subscribers: 1  # wait until every replayed topic has this many subscriptions; >= 0
     wait_timeout_s: 15.0  # give up waiting for subscribers after this long (s); > 0
-    qos_depth: 5000  # history depth of each reliable publisher (a subscriber stalled for this many messages loses none); >= 2
+    qos_depth: 1000  # history depth of each reliable publisher; >= 2
     ack_timeout_s: 5.0  # longest wait for subscribers to acknowledge a burst (s); > 0
     exit_at_end: true  # exit when the bag has been replayed (ignored with loop)

@@ -43,8 +43,7 @@ class BagPlayerConfig:
                                       'subscriptions', min=0)
     wait_timeout_s: float = param(15.0, 'give up waiting for subscribers after this long',
                                   's', gt=0)
-    qos_depth: int = param(5000, 'history depth of each reliable publisher (a subscriber '
-                           'stalled for this many messages loses none)', min=2)
+    qos_depth: int = param(1000, 'history depth of each reliable publisher', min=2)
     ack_timeout_s: float = param(5.0, 'longest wait for subscribers to acknowledge a burst',
                                  's', gt=0)
     exit_at_end: bool = param(True, 'exit when the bag has been replayed (ignored with loop)')
