@@ -28,6 +28,7 @@ from grf_modal.fit.fitting import _in_family
 from grf_modal.fit.fitting import fit_stance
 from grf_modal.fit.fitting import FitResult
 from grf_modal.fit.fitting import FreeFit
+from grf_modal.fit.fitting import mode2_rad_s
 from grf_modal.fit.fitting import Prior
 from grf_modal.fit.status import PRIOR_BUDGET_PCT
 from grf_modal.fit.fitting import THETA_NAMES
@@ -93,10 +94,6 @@ class Proposal:
     result: FitResult
 
 
-def _fn2(fit: FitResult) -> float:
-    return float(np.hypot(fit.params.a2, fit.params.w2))
-
-
 class RunningConsensus:
     """Per-foot consensus of the last `window` fits, and the revisions it makes of them.
 
@@ -157,7 +154,7 @@ class RunningConsensus:
         prior = self.prior(foot) if use_prior else None
         result = fit_stance(t, f, prior=prior, free=free.free_fit, **options)
         return Proposal(t, f, foot, use_prior, options, self._commits, free.free_fit,
-                        None if prior is None else float(np.hypot(*prior.mu[2:4])),
+                        None if prior is None else prior.centre,
                         replace(result, wall_time_s=free.wall_time_s + result.wall_time_s))
 
     def current(self, proposal: Proposal) -> bool:
@@ -171,12 +168,8 @@ class RunningConsensus:
             raise ValueError('the consensus changed since this fit was proposed')
         self._commits += 1
         p, result = proposal, proposal.result
-        if p.free is None:
-            if p.options.get('method', 'joint') != 'joint':
-                self.add(p.foot, result)
-            return result, []
-        self.add(p.foot, result)
-        if not (p.use_prior and p.foot and result.ok):
+        self.add(p.foot, result)             # (a failed fit is not added)
+        if p.free is None or not (p.use_prior and p.foot and result.ok):
             return result, []
         kept = self._kept.setdefault(p.foot, deque(maxlen=self.window))
         kept.append(_Kept(key, p.t, p.f, p.free, p.options, result, p.centre))
@@ -193,14 +186,14 @@ class RunningConsensus:
         """
         if prior is None:
             return []
-        centre, out = float(np.hypot(*prior.mu[2:4])), []
+        centre, out = prior.centre, []
         for k in kept:
-            if _in_family(_fn2(k.fit), centre) or (
+            if _in_family(mode2_rad_s(k.fit.params), centre) or (
                     k.tried is not None and abs(centre / k.tried - 1.0) <= RETRY_REL):
                 continue
             k.tried = centre
             refit = fit_stance(k.t, k.f, prior=prior, free=k.free, **k.options)
-            if refit.ok and _in_family(_fn2(refit), centre):
+            if refit.ok and _in_family(mode2_rad_s(refit.params), centre):
                 k.fit = replace(refit, revised=True)
                 out.append((k.key, k.fit))
         return out

@@ -106,6 +106,11 @@ class Prior:
         best = int(np.argmax(_within_counts(fn2, FAMILY_REL)))
         return cls(np.median(theta[_in_family(fn2, fn2[best])], axis=0), budget_pct)
 
+    @property
+    def centre(self) -> float:
+        """|lambda_2| of the consensus (rad/s): the centre of its mode-2 family."""
+        return float(np.hypot(self.mu[2], self.mu[3]))
+
     def weights(self, rss_free: float, theta_free: NDArray[np.float64], n: int,
                 peak_N: float, rss_ref: float) -> NDArray[np.float64]:
         """w of the prior residuals w (theta - mu) of (a1, w1, a2, w2, a3) for a stance whose
@@ -118,6 +123,11 @@ class Prior:
         w[[1, 3]] = 1.0 / (0.15 * np.abs(self.mu[[1, 3]]))      # one over the widths
         d2 = float(np.sum((w * (theta_free - self.mu)) ** 2))
         return np.sqrt(max(allowed, 0.0) / max(d2, 1.0)) * w
+
+
+def mode2_rad_s(params: ModalParams) -> float:
+    """|lambda_2| = hypot(a2, w2) of a fit (rad/s): where its mode-2 family is told."""
+    return float(np.hypot(params.a2, params.w2))
 
 
 def _in_family(fn2, centre):
@@ -284,8 +294,7 @@ def _choose(tf, dt, ts, fs, free: FreeFit, prior: Prior | None, auto: bool, max_
         return params, ok, 3, float('nan'), nfev
     rss3 = free.rss if prior is None else float(np.sum((fs - evaluate(params, ts)) ** 2))
     margin = bic(rss2, fs.size, 9, peak_N) - bic(rss3, fs.size, 11, peak_N)
-    if margin <= 0 and (prior is None or _in_family(np.hypot(two.a2, two.w2),
-                                                    np.hypot(params.a2, params.w2))):
+    if margin <= 0 and (prior is None or _in_family(mode2_rad_s(two), mode2_rad_s(params))):
         return two, ok2, 2, margin, nfev
     return params, ok, 3, margin, nfev
 
@@ -302,8 +311,7 @@ def _within_budget(t, f, ts, fs, prior: Prior | None, choose):
         return *free_fit, 'none', None
     fitted = choose(prior, float(np.sum((fs - evaluate(free_fit[0], ts)) ** 2)))
     p = fitted[0]
-    kept = 'consensus' if _in_family(np.hypot(p.a2, p.w2), np.hypot(prior.mu[2], prior.mu[3])) \
-        else 'other_family'
+    kept = 'consensus' if _in_family(mode2_rad_s(p), prior.centre) else 'other_family'
     nfev = fitted[4] + free_fit[4]
     model, free_model = evaluate(p, t), evaluate(free_fit[0], t)
     if nrmse_pct(f, model) - nrmse_pct(f, free_model) <= prior.budget_pct:
