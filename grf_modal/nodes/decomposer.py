@@ -123,19 +123,13 @@ class Decomposer(GrfNode):
         if w is None:
             return
         key = (w.stream, w.index)
-        revised = []
         early = self._early_fit(w)
-        if isinstance(early, FitResult):                 # a profile's fit
-            fit = early
-        elif early is not None:
-            fit, revised = self.consensus.commit(early, key=w)
-        elif self.profile is not None and self.config.prior == 'running':
-            fit = fit_stance(w.t, w.fz, prior=self.profile.get(w.foot), **self._options())
-        else:
-            fit, revised = self.consensus.fit(w.t, w.fz, w.foot, key=w,
-                                              use_prior=self.config.prior == 'running',
-                                              **self._options())
-        self.diagnostics.count('fitted_before_confirmed' if early else 'fitted_when_confirmed')
+        self.diagnostics.count('fitted_when_confirmed' if early is None
+                               else 'fitted_before_confirmed')
+        fit = self._fit_now(w) if early is None else early
+        revised = []
+        if isinstance(fit, Proposal):
+            fit, revised = self.consensus.commit(fit, key=w)
         self.ledger.add(key)             # first: a kill between the two loses, never repeats
         self._publish(w, fit)
         for stance, refit in revised:
@@ -147,15 +141,22 @@ class Decomposer(GrfNode):
         w = self._window(msg, tentative=True)
         if w is None:
             return
-        if self.profile is not None and self.config.prior == 'running':
-            early = fit_stance(w.t, w.fz, prior=self.profile.get(w.foot), **self._options())
-        else:
-            early = self.consensus.propose(w.t, w.fz, w.foot,
-                                           use_prior=self.config.prior == 'running',
-                                           **self._options())
-        self._early[(w.stream, w.index)] = (w, early)
+        self._early[(w.stream, w.index)] = (w, self._fit_now(w))
         while len(self._early) > EARLY_MAX:               # windows that never came
             self._early.pop(next(iter(self._early)))
+
+    @property
+    def _profiled(self) -> bool:
+        return self.profile is not None and self.config.prior == 'running'
+
+    def _fit_now(self, w):
+        """The fit of window w as things stand: with a profile, the FitResult; else the
+        running consensus' Proposal, to commit when w is published."""
+        if self._profiled:
+            return fit_stance(w.t, w.fz, prior=self.profile.get(w.foot), **self._options())
+        return self.consensus.propose(w.t, w.fz, w.foot,
+                                      use_prior=self.config.prior == 'running',
+                                      **self._options())
 
     def _early_fit(self, w):
         """The fit made of w's tentative window, if it is what fitting w now would make (the
@@ -164,7 +165,7 @@ class Decomposer(GrfNode):
         self._early = {k: v for k, v in self._early.items() if k[1] > w.index}  # stale ones
         if early is None or not self._same(tentative, w):
             return None
-        if self.profile is not None and self.config.prior == 'running':
+        if self._profiled:
             return early if isinstance(early, FitResult) else None
         if not isinstance(early, Proposal) or not self.consensus.current(early):
             return None
