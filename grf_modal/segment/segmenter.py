@@ -523,10 +523,9 @@ class StanceSegmenter:
 
     def _tentative(self, c):
         """on_tentative(the stance c is if its liftoff is confirmed); the state unchanged."""
-        if c.t[c.end] - c.t[0] >= self._ns['min_contact_s']:
-            period = to_ns(1.0 / self.rate_hz) if self.rate_hz > 0 else self._period_cache
-            foot = self.config.foot or self._feet.peek(int(c.t[0]), bool(c.flags & PARTIAL))
-            self.on_tentative(self._stance(c, c.flags, c.end, period, foot))
+        if c.t[c.end] - c.t[0] >= self._ns['min_contact_s']:     # (the period: this sample's)
+            self.on_tentative(self._stance(c, c.flags, c.end, self._period(),
+                                           self._next_foot(c, c.flags, peek=True)))
 
     def _baseline_stepped(self, c):
         """The force has stayed below liftoff for min_flight_s without reaching the old
@@ -555,7 +554,7 @@ class StanceSegmenter:
         self._flight.clear()
 
     def _emit(self, c, flags, end) -> Stance:
-        stance = self._stance(c, flags, end, self._period(), None)
+        stance = self._stance(c, flags, end, self._period(), self._next_foot(c, flags))
         self._index += 1
         self._last_offset = c.offset
         self.counters['stances'] += 1
@@ -565,7 +564,7 @@ class StanceSegmenter:
         return stance
 
     def _stance(self, c, flags, end, period, foot) -> Stance:
-        """The Stance of contact c ending at sample end (foot None: the next in the chain)."""
+        """The Stance of contact c ending at sample end (period ns)."""
         t_ns = np.array(c.t[:end + 1], dtype=np.int64)
         f = np.array(c.f[:end + 1])
         if flat_topped(f):
@@ -580,15 +579,15 @@ class StanceSegmenter:
         return Stance(index=self._index, t=t_ns / NS, fz=f - c.offset, offset_N=c.offset,
                       rate_hz=NS / period if period > 0 else float('nan'), flags=flags,
                       touchdown_s=c.touchdown_ns / NS, liftoff_s=liftoff_ns / NS,
-                      flight_noise_N=c.noise,
-                      foot=self._next_foot(c, flags) if foot is None else foot)
+                      flight_noise_N=c.noise, foot=foot)
 
-    def _next_foot(self, c, flags) -> int:
-        """Feet by alternation (FootChain); a plate configured for one foot labels every
-        stance with it."""
+    def _next_foot(self, c, flags, peek: bool = False) -> int:
+        """Feet by alternation (FootChain; peek: the chain left as it is); a plate configured
+        for one foot labels every stance with it."""
         if self.config.foot:
             return self.config.foot
-        return self._feet.next(int(c.t[0]), bool(flags & PARTIAL))
+        chain = self._feet.peek if peek else self._feet.next
+        return chain(int(c.t[0]), bool(flags & PARTIAL))
 
 
 def segment(t_s, fz_N, *, config: SegmenterConfig | None = None,
