@@ -25,7 +25,7 @@ def test_core_modules_import_no_rclpy():
 # Each folder (or top-level module) of grf_modal and its layer: a module imports only from
 # lower layers (or its own folder), so the arrows of the import graph all point down.
 LAYERS = {
-    0: ('errors', 'median', 'stamps', 'ledger', 'pacing'),
+    0: ('errors', 'median', 'stamps', 'ledger', 'pacing', 'heap'),
     1: ('params', 'model'),
     2: ('fit', 'segment', 'reference'),
     3: ('io', 'lpm'),

@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import faulthandler
-import gc
 import signal
 import sys
 import threading
@@ -16,6 +15,7 @@ from rclpy.event_handler import PublisherEventCallbacks
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
+from grf_modal import heap
 from grf_modal.errors import ConfigError
 from grf_modal.nodes.diagnostics import Diagnostics
 
@@ -95,7 +95,7 @@ def run(node_cls, args=None) -> int:
     traceback and ends the node at once, still closed in order, with exit code 1 (it never
     sits idle until stopped). SIGUSR1 writes every thread's stack to stderr (Graph.stop asks
     for it before it kills a node). Once built (its fit kernels warmed up), the node's objects
-    are frozen out of the collector (gc.freeze): a full collection then scans only what the
+    are frozen out of the collector (heap.freeze): a full collection then scans only what the
     stream allocates."""
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     faulthandler.register(signal.SIGUSR1, all_threads=True)   # every thread's stack, to stderr
@@ -112,10 +112,7 @@ def run(node_cls, args=None) -> int:
         print(f'{node_cls.NAME}: invalid parameter: {exc}', file=sys.stderr)
         rclpy.try_shutdown()
         return EXIT_CONFIG
-    # Start-up's garbage collected, the rest frozen out of every later full collection (numba's
-    # JIT leaves ~120 000 objects: a full collection of them took ~40 ms, ~4 ms without numba).
-    gc.collect()
-    gc.freeze()
+    heap.freeze()
     executor = SingleThreadedExecutor()
     executor.add_node(node)
     failed: list[str] = []

@@ -11,11 +11,11 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from dataclasses import field
 from multiprocessing import get_context
-import gc
 import os
 import signal
 from typing import Iterator
 
+from grf_modal import heap
 from grf_modal.offline import interrupt
 from grf_modal.fit.consensus import PRIOR_MODES
 from grf_modal.fit.consensus import RunningConsensus
@@ -115,8 +115,7 @@ def _pool(workers: int):
         yield None
         return
     warm_up()
-    gc.collect()                # the rest frozen: no worker's full collection scans the parent's
-    gc.freeze()                 # objects (numba's JIT leaves ~120 000: ~40 ms a collection)
+    heap.freeze()
     with ProcessPoolExecutor(max_workers=workers, mp_context=get_context('fork'),
                              initializer=_ignore_sigint) as pool:
         yield pool

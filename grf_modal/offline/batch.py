@@ -16,7 +16,6 @@ from __future__ import annotations
 
 from collections import deque
 from contextlib import suppress
-import gc
 import glob
 import hashlib
 import json
@@ -24,6 +23,7 @@ import os
 from pathlib import Path
 import time
 
+from grf_modal import heap
 from grf_modal.offline.arrow import table
 from grf_modal.offline.analysis import analyse_stream
 from grf_modal.errors import GrfModalError
@@ -164,8 +164,7 @@ def _warm(paths) -> None:
             open_recording(p)           # imports the reader; reads nothing
         except GrfModalError:
             pass                        # reported by the task
-    gc.collect()                        # the rest frozen: no worker's full collection scans
-    gc.freeze()                         # (or copies) the parent's objects, numba's among them
+    heap.freeze()
 
 
 def _write_json(path: Path, obj) -> None:
