@@ -88,10 +88,6 @@ def decode_window(dims, data) -> Stance:
                   stream=int(out['stream']))
 
 
-def status_code(status: str) -> int:
-    return STATUSES.index(status)
-
-
 def status_name(code: float) -> str:
     i = int(code)
     return STATUSES[i] if 0 <= i < len(STATUSES) else f'unknown({i})'
