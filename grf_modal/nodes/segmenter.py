@@ -57,8 +57,8 @@ class Segmenter(GrfNode):
     def __init__(self):
         super().__init__('segmenter')
         self.config = declare_config(self, SegmenterNodeConfig)
-        self.seg = StanceSegmenter(self.config.core(), rate_hz=self.config.rate_hz,
-                                   on_tentative=self._tentative)
+        self.seg = StanceSegmenter(self.config.core(), rate_hz=self.config.rate_hz)
+        self._tentatives(self.config)
         self.pub = self.matched_publisher(Float64MultiArray, 'stance/window', stance_qos())
         self.tentative_pub = self.create_publisher(Float64MultiArray, 'stance/tentative',
                                                    tentative_qos())
@@ -70,6 +70,11 @@ class Segmenter(GrfNode):
 
     def on_config(self, config):
         self.seg.reconfigure(config.core())
+        self._tentatives(config)
+
+    def _tentatives(self, config):
+        """The segmenter makes tentative stances only while they are published."""
+        self.seg.on_tentative = self._tentative if config.publish_tentative else None
 
     def _on_wrench(self, data: bytes):
         self._sample(data)
@@ -91,8 +96,7 @@ class Segmenter(GrfNode):
             self._publish(stance)
 
     def _tentative(self, stance):
-        if self.config.publish_tentative:
-            self.tentative_pub.publish(array_msg(encode(window_fields(stance, self.stream))))
+        self.tentative_pub.publish(array_msg(encode(window_fields(stance, self.stream))))
 
     def _publish(self, stance):
         if not stance.complete and not self.config.publish_partial:
