@@ -214,11 +214,12 @@ def test_recorder_stopped_with_sigterm_writes_a_complete_indexed_bag(tmp_path):
     bag = tmp_path / 'termed'
     try:
         g.start('recorder', f'output:={bag}', 'topics:=["force_plate/wrench"]')
-        wait_graph(g.env, {'/force_plate/wrench': 1})
+        g.start('listener', script=ROOT / 'test' / 'data' / 'diagnostics_listener.py')
+        wait_graph(g.env, {'/force_plate/wrench': 1, '/diagnostics': 1})
         g.start('simulator', 'mode:=runner', 'n_steps:=4', 'rate:=2.0', 'step_frequency_hz:=2.0',
                 'wait_for_subscribers:=1')
         assert g.wait('simulator', timeout=60) == 0
-        time.sleep(0.5)        # let the last samples cross the wire before stopping
+        g.wait_for_count('listener', 'messages[/force_plate/wrench]', 2400)   # all recorded
         assert g.stop('recorder', sig=signal.SIGTERM) == 0
     finally:
         g.close()
@@ -305,7 +306,7 @@ def test_decomposer_killed_and_restarted_fits_every_stance_once(tmp_path):
         g.wait_for_log('decomposer', 'stance 2:', timeout=30)
         g.procs['decomposer'].send_signal(signal.SIGKILL)
         g.procs['decomposer'].wait(timeout=10)
-        time.sleep(2.0)                            # stances go by with no decomposer
+        g.wait_for_log('segmenter', 'stance 6:', timeout=30)   # stances go by with no decomposer
         g.start('decomposer', name='decomposer2')
         assert g.wait('simulator', timeout=60) == 0
         g.wait_for_log('decomposer2', 'stance 23:', timeout=60)
@@ -359,8 +360,10 @@ def test_bag_player_delivers_a_burst_at_one_log_time_whole(tmp_path):
 def test_segmenter_started_mid_stream_resynchronises(tmp_path):
     g = Graph(tmp_path)
     try:
+        g.start('listener', script=ROOT / 'test' / 'data' / 'diagnostics_listener.py')
+        wait_graph(g.env, {'/diagnostics': 1})
         g.start('simulator', 'mode:=runner', 'n_steps:=12', 'step_frequency_hz:=2.0')
-        time.sleep(1.2)        # the fault is timed on purpose: join a running stream late
+        g.wait_for_count('listener', 'samples_out', 1000)     # join a running stream late
         g.start('segmenter')
         assert g.wait('simulator', timeout=60) == 0
         assert g.stop('segmenter') == 0
@@ -381,11 +384,11 @@ def test_bag_player_replays_a_bag_the_recorder_is_still_writing(tmp_path):
     try:
         g.start('recorder', f'output:={bag}', 'topics:=["force_plate/wrench"]',
                 'flush_period_s:=0.2')
-        wait_graph(g.env, {'/force_plate/wrench': 1})
+        g.start('listener', script=ROOT / 'test' / 'data' / 'diagnostics_listener.py')
+        wait_graph(g.env, {'/force_plate/wrench': 1, '/diagnostics': 1})
         g.start('simulator', 'mode:=runner', 'n_steps:=20', 'step_frequency_hz:=2.0',
                 'wait_for_subscribers:=1')
-        g.wait_for_log('simulator', 'matched: publishing', timeout=30)   # streaming from now on
-        time.sleep(2.0)        # the fault is timed on purpose: read while it is being written
+        g.wait_for_count('listener', 'messages[/force_plate/wrench]', 1500, timeout=30)
         g.start('bag_player', f'bag:={bag}', 'rate:=0.0', 'topics:=["/force_plate/wrench"]')
         assert g.wait('bag_player', timeout=60) == 0, g.log('bag_player')
         log = g.log('bag_player')

@@ -2,6 +2,10 @@
 stance/window from a *volatile* publisher, once argv[2] subscriptions have matched it, and
 prints as JSON the stance indices that come back on stance/modes and lpm/comparison.
 
+The last stance is the end marker: reliable delivery keeps one writer's order, and each node
+answers its windows in order, so once the marker has come back on both topics every answer to
+the stances before it (a duplicate included) has come too. The marker is not reported.
+
     python test/volatile_windows.py RECORDING N_SUBSCRIPTIONS
 """
 import json
@@ -48,14 +52,13 @@ def main():
         rclpy.spin_once(node, timeout_sec=0.05)
     for s in stances:
         pub.publish(array_msg(encode(window_fields(s, 7))))
+    marker = stances[-1].index
     deadline = time.monotonic() + 60
-    while min(map(len, got.values())) < len(stances) and time.monotonic() < deadline:
+    while any(marker not in g for g in got.values()) and time.monotonic() < deadline:
         rclpy.spin_once(node, timeout_sec=0.05)
-    end = time.monotonic() + 1.0           # duplicates, if any, would arrive by now
-    while time.monotonic() < end:
-        rclpy.spin_once(node, timeout_sec=0.05)
-    print(json.dumps({'published': [s.index for s in stances], **got, 'revised': revised}),
-          flush=True)
+    got = {topic: [i for i in g if i != marker] for topic, g in got.items()}
+    print(json.dumps({'published': [s.index for s in stances[:-1]], **got,
+                      'revised': [i for i in revised if i != marker]}), flush=True)
     node.destroy_node()
     rclpy.try_shutdown()
 

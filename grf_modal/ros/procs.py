@@ -119,6 +119,19 @@ class Graph:
             time.sleep(0.05)
         raise AssertionError(f'{name} did not log {text!r} in {timeout} s:\n{self.log(name)}')
 
+    def wait_for_count(self, name: str, key: str, n: int, timeout: float = 15.0) -> None:
+        """Until process name has logged ``key=<count>`` with a count of at least n (as the
+        /diagnostics listener prints a node's counters)."""
+        pattern = re.compile(rf'{re.escape(key)}=(\d+)')
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if any(int(c) >= n for c in pattern.findall(self.log(name))):
+                return
+            if self.procs[name].poll() is not None:
+                break
+            time.sleep(0.05)
+        raise AssertionError(f'{name} did not log {key} >= {n} in {timeout} s:\n{self.log(name)}')
+
     def wait_for_matched(self, name: str, topic: str, n: int, timeout: float = 20.0) -> None:
         """Until node name has logged that its publisher of topic matched at least n
         subscriptions (GrfNode.matched_publisher logs every change of the count)."""
