@@ -40,7 +40,7 @@ def _finite(v):
 
 
 def reader_options(args) -> dict:
-    """The reader options given on the command line (--column, --units, --plate, ...)."""
+    """Return the reader options given on the command line (--column, --units, --plate, ...)."""
     names = ('column', 'units', 'plate', 'vertical_sign')
     out = {n: getattr(args, n) for n in names if getattr(args, n, None) is not None}
     if getattr(args, 'strict', False):
@@ -74,7 +74,7 @@ def add_segmenter_options(p) -> None:
 
 
 def segmenter_config(args):
-    """SegmenterConfig from the command line (its defaults where an option is not given)."""
+    """Make a SegmenterConfig from the command line (its defaults where no option is given)."""
     from grf_modal.segment import SegmenterConfig
     changes = {k: getattr(args, k) for k in ('touchdown', 'liftoff', 'edge', 'foot')
                if getattr(args, k, None) is not None}
@@ -89,7 +89,7 @@ def segmenter_config(args):
 
 
 def _positive(text: str) -> float:
-    """A number > 0 (argparse type)."""
+    """Parse a number > 0 (argparse type)."""
     value = float(text)
     if not value > 0:
         raise argparse.ArgumentTypeError(f'must be > 0, got {text}')
@@ -114,7 +114,7 @@ def _prior_option(p) -> None:
 
 
 def add_analysis_options(p, *, method: bool = True) -> None:
-    """The options of every command that segments and fits a recording."""
+    """Add the options of every command that segments and fits a recording."""
     if method:
         p.add_argument('--method', choices=('joint', 'stagewise'), default='joint')
     _prior_option(p)
@@ -123,20 +123,23 @@ def add_analysis_options(p, *, method: bool = True) -> None:
 
 
 def open_input(args):
-    """The recording named on the command line, as a stream of blocks."""
+    """Open the recording named on the command line, as a stream of blocks."""
     from grf_modal.io.recording import open_recording
     return open_recording(args.path, **reader_options(args))
 
 
 def print_warnings(stream) -> None:
-    """The reader's warnings, one a line on stderr (known once the stream is read)."""
+    """Print the reader's warnings, one a line on stderr (known once the stream is read)."""
     for warning in stream.warnings:
         print(f'warning: {warning}', file=sys.stderr)
 
 
 class Output:
-    """Rows to stdout as they come: a JSON object (head, rows, then the tail) or a table.
-    close() ends the JSON validly after an error or Ctrl-C too, saying which in the tail."""
+    """Write rows to stdout as they come, as JSON or as a table.
+
+    Rows to stdout as they come: a JSON object (head, rows, then the tail) or a table. close()
+    ends the JSON validly after an error or Ctrl-C too, saying which in the tail.
+    """
 
     def __init__(self, as_json: bool, head: dict, columns):
         from grf_modal.io.results import JsonRows
@@ -159,10 +162,13 @@ class Output:
 
 
 def stream_rows(rows, output_for, *, empty_error=None, keep=None):
-    """Write each row of rows through output_for() (made at the first row that keep(row)
-    accepts: rows before it wait, so a run with none writes nothing and raises empty_error()).
-    Ctrl-C is taken between stances; on it or an error the output is closed validly, saying
-    so, and the exception re-raised."""
+    """Write each accepted row through one output, ending it on Ctrl-C or an error.
+
+    Write each row of rows through output_for() (made at the first row that keep(row) accepts:
+    rows before it wait, so a run with none writes nothing and raises empty_error()). Ctrl-C is
+    taken between stances; on it or an error the output is closed validly, saying so, and the
+    exception re-raised.
+    """
     from grf_modal.io.results import ended_by
     out, waiting = None, []
 
@@ -195,8 +201,7 @@ def stream_rows(rows, output_for, *, empty_error=None, keep=None):
 
 
 def write_rows(stream, bar, rows, output_for, **options) -> None:
-    """stream_rows, then the progress bar closed and the reader's warnings printed, whatever
-    happened."""
+    """Run stream_rows, then close the progress bar and print the warnings, whatever happened."""
     try:
         stream_rows(rows, output_for, **options)
     finally:

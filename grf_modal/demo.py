@@ -90,7 +90,7 @@ def main(argv=None) -> int:
 
 
 def _rows(g) -> list[str]:
-    """The printer's header and rows (examples/print_modes.py), without the ROS log lines."""
+    """Return the printer's header and rows (examples/print_modes.py), no ROS log lines."""
     return [x for x in g.log('print_modes').splitlines()
             if x.split() and (x.split()[0].isdigit() or x.split()[:2] == ['stance', 'foot'])]
 

@@ -1,5 +1,8 @@
-"""The stances a node has published, kept on disk, so that a restarted node that receives a
-stream's history again publishes no stance twice (no rclpy here)."""
+"""The stances a node has published, kept on disk (no rclpy here).
+
+The stances a node has published, kept on disk, so that a restarted node that receives a stream's
+history again publishes no stance twice (no rclpy here).
+"""
 from __future__ import annotations
 
 from collections import deque
@@ -14,8 +17,11 @@ def default_path(node_name: str) -> Path:
 
 
 class Ledger:
-    """Keys (stream id, stance index) seen, the last `keep` of them, appended to a text file
-    (one 'stream index' line each) and read back at start; path None keeps them in memory."""
+    """Keys (stream id, stance index) seen, the last `keep` of them, kept in a text file.
+
+    Keys (stream id, stance index) seen, the last `keep` of them, appended to a text file (one
+    'stream index' line each) and read back at start; path None keeps them in memory.
+    """
 
     def __init__(self, path: Path | None, keep: int = 1000):
         self.path = path

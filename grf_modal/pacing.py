@@ -1,5 +1,8 @@
-"""Release the items of a stream at their own times on the monotonic clock (no ROS): the pacing of
-the players and of the simulator's runner mode."""
+"""Release the items of a stream at their own times on the monotonic clock (no ROS).
+
+Release the items of a stream at their own times on the monotonic clock (no ROS): the pacing of the
+players and of the simulator's runner mode.
+"""
 from __future__ import annotations
 
 import math
@@ -7,10 +10,13 @@ import time
 
 
 class StreamPacer:
-    """Release the items of (time_s, item) pairs at their times (s from the first) scaled by
+    """Release (time_s, item) pairs at their times scaled by 1/rate, one pair ahead.
+
+    Release the items of (time_s, item) pairs at their times (s from the first) scaled by
     1/rate on the monotonic clock, reading one pair ahead: memory does not grow with the
     stream. make() gives a fresh iterable (again on restart). rate 0 releases as fast as the
-    caller takes them, at most burst per call."""
+    caller takes them, at most burst per call.
+    """
 
     def __init__(self, make, rate: float, burst: int = 5000, start_delay_s: float = 0.0):
         self.make, self.rate, self.burst = make, rate, burst
@@ -24,7 +30,7 @@ class StreamPacer:
         self.released = 0
 
     def due(self):
-        """The items due now, in order (advances as they are taken)."""
+        """Return the items due now, in order (advances as they are taken)."""
         now = time.monotonic() - self._t0
         if now < 0:
             return

@@ -1,6 +1,9 @@
-"""One schema per configuration: each dataclass field carries its description, unit, range or
-choices (``param``). From it come the ROS parameter descriptors (ranges that `ros2 param
-describe` lists), the range checks of ``validate()`` and the config/*.yaml files."""
+"""One schema per configuration: descriptors, validation and YAML from one dataclass.
+
+One schema per configuration: each dataclass field carries its description, unit, range or choices
+(``param``). From it come the ROS parameter descriptors (ranges that `ros2 param describe` lists),
+the range checks of ``validate()`` and the config/*.yaml files.
+"""
 from __future__ import annotations
 
 from dataclasses import field
@@ -12,15 +15,18 @@ from grf_modal.errors import ConfigError
 
 def param(default, description: str, unit: str = '', *, gt=None, min=None, max=None,
           choices=None):
-    """A config field: default, description, unit, and its rule: > gt or >= min, <= max, or
-    one of choices."""
+    """Declare a config field: default, description, unit and its rule.
+
+    A config field: default, description, unit, and its rule: > gt or >= min, <= max, or one of
+    choices.
+    """
     return field(default=default, metadata={'description': description, 'unit': unit,
                                             'gt': gt, 'min': min, 'max': max,
                                             'choices': tuple(choices) if choices else None})
 
 
 def describe(f) -> str:
-    """A field's description with its unit and rule, as the descriptor and the yaml show it."""
+    """Describe a field with its unit and rule, as the descriptor and the yaml show it."""
     m = f.metadata
     text = m.get('description', '')
     if m.get('unit'):
@@ -30,7 +36,7 @@ def describe(f) -> str:
 
 
 def rule_text(f) -> str:
-    """The field's rule in words ('> 0', 'in (0, 1]', 'one of joint, stagewise'), '' if none."""
+    """Say the field's rule in words ('> 0', 'in (0, 1]', 'one of joint, stagewise')."""
     m = f.metadata
     if m.get('choices'):
         return 'one of ' + ', '.join(map(str, m['choices']))
@@ -46,7 +52,7 @@ def rule_text(f) -> str:
 
 
 def bounds(f) -> tuple[float, float] | None:
-    """The closed interval a descriptor range can show ((gt, max] shown as [gt, max])."""
+    """Return the closed interval a descriptor range can show ((gt, max] as [gt, max])."""
     m = f.metadata
     low = m['gt'] if m.get('gt') is not None else m.get('min')
     high = m.get('max')
@@ -56,7 +62,7 @@ def bounds(f) -> tuple[float, float] | None:
 
 
 def check(cfg) -> None:
-    """ConfigError naming the first field of cfg that breaks its rule."""
+    """Raise ConfigError naming the first field of cfg that breaks its rule."""
     for f in fields(cfg):
         m, v = f.metadata, getattr(cfg, f.name)
         if not m:

@@ -1,5 +1,4 @@
-"""The thesis' published numbers (resources/thesis_tables.json) and stances synthesized from
-them."""
+"""The thesis' published numbers (resources/thesis_tables.json) and stances made from them."""
 from __future__ import annotations
 
 from functools import lru_cache

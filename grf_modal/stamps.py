@@ -1,5 +1,8 @@
-"""Stamps: data time (s, float) <-> header stamp (sec, nanosec), one rounding rule everywhere,
-so an offline run over the same samples sees bit-identical times to the streaming graph."""
+"""Stamps: data time (s, float) to and from header stamp (sec, nanosec), one rounding rule.
+
+Stamps: data time (s, float) <-> header stamp (sec, nanosec), one rounding rule everywhere, so an
+offline run over the same samples sees bit-identical times to the streaming graph.
+"""
 from __future__ import annotations
 
 NS = 1_000_000_000

@@ -8,9 +8,12 @@ from grf_modal.segment import segment
 
 def runner_stream(model, step_frequency_hz: float, rate_hz: float, n_steps: int, *,
                   noise_N: float = 0.0, seed: int = 0, lead_s: float = 0.2):
-    """(t s, fz N, number of stances): n_steps copies of model.stance(rate_hz), one every
+    """Return a synthetic runner's stream: n_steps copies of a model's stance.
+
+    (t s, fz N, number of stances): n_steps copies of model.stance(rate_hz), one every
     1/step_frequency_hz, flights of zero force between them and lead_s of flight at both ends.
-    ValueError when the stance is longer than the step period (no flight phase)."""
+    ValueError when the stance is longer than the step period (no flight phase).
+    """
     ts, fs = model.stance(rate_hz)
     period = 1.0 / step_frequency_hz
     if ts[-1] + 2.0 / rate_hz >= period:
@@ -27,8 +30,11 @@ def runner_stream(model, step_frequency_hz: float, rate_hz: float, n_steps: int,
 
 
 def flight_baseline(t, fz, *, level_N: float = 60.0, guard_s: float = 0.015):
-    """Baseline (N) at every sample of a running recording: the median of each flight (samples
-    below level_N more than guard_s from a contact), linearly interpolated between flights."""
+    """Return the baseline (N) at every sample of a running recording.
+
+    Baseline (N) at every sample of a running recording: the median of each flight (samples
+    below level_N more than guard_s from a contact), linearly interpolated between flights.
+    """
     rate = 1.0 / float(np.median(np.diff(t)))
     loaded = np.convolve(fz > level_N + np.median(fz[fz < level_N]),
                          np.ones(2 * int(guard_s * rate) + 1), 'same') > 0
@@ -43,8 +49,11 @@ def flight_baseline(t, fz, *, level_N: float = 60.0, guard_s: float = 0.015):
 
 def belt_vibration(t, flight_mask, sd_N: float, *, band_hz=(20.0, 60.0), seed: int = 0,
                    taper_s: float = 0.005):
-    """Band-limited noise (4th-order Butterworth band) of sd_N in the flights, faded in and out
-    over taper_s at the edges (a loaded belt stops ringing)."""
+    """Make band-limited belt vibration in the flights.
+
+    Band-limited noise (4th-order Butterworth band) of sd_N in the flights, faded in and out
+    over taper_s at the edges (a loaded belt stops ringing).
+    """
     from scipy.signal import butter, sosfiltfilt
     rate = 1.0 / float(np.median(np.diff(t)))
     sos = butter(4, band_hz, btype='bandpass', fs=rate, output='sos')
@@ -57,7 +66,7 @@ def belt_vibration(t, flight_mask, sd_N: float, *, band_hz=(20.0, 60.0), seed: i
 
 
 def lowpass_decimate(t, fz, cutoff_hz: float, factor: int):
-    """A lab's processing: zero-lag 4th-order Butterworth low-pass, then every factor-th sample."""
+    """Low-pass and decimate as a lab does: zero-lag 4th-order Butterworth, then decimation."""
     from scipy.signal import butter, sosfiltfilt
     rate = 1.0 / float(np.median(np.diff(t)))
     sos = butter(2, cutoff_hz, fs=rate, output='sos')     # 2nd order, run twice: 4th, no lag
@@ -75,16 +84,19 @@ def resample(t, fz, rate_hz: float):
 
 
 def _drift(t):
-    """A plate offset drifting between -60 and +20 N over 20 s."""
+    """Make a plate offset drifting between -60 and +20 N over 20 s."""
     return -20.0 - 40.0 * np.sin(2 * np.pi * (t - t[0]) / 20.0)
 
 
 def stress_cases(t, fz, *, seed: int = 0):
-    """Stress versions of a running recording, name -> (t s, measured N, clean force above the
+    """Return stress versions of a running recording.
+
+    Stress versions of a running recording, name -> (t s, measured N, clean force above the
     true baseline N): belt vibration of 20, 40 and 60 N SD in the flights, a 30 Hz low-pass
     decimated to 500 Hz, baselines drifting between -60 and +20 N, resampling to 2 and 2.5 kHz,
-    and combinations. The clean reference is the recording itself, transformed alike, minus
-    its flight baseline."""
+    and combinations. The clean reference is the recording itself, transformed alike, minus its
+    flight baseline.
+    """
     base = flight_baseline(t, fz)
     above = fz - base
     flight = above < 10.0
@@ -108,10 +120,13 @@ def stress_cases(t, fz, *, seed: int = 0):
 
 def long_run(t, fz, duration_s: float, *, rate_hz: float = 0.0, seed: int = 0,
              gain_sd: float = 0.02, noise_N: float = 3.0):
-    """Blocks (t s, fz N) of a long recording: the running part of (t, fz), from the middle of
-    its first flight to the middle of its last, tiled until duration_s, each tile scaled by a
+    """Yield blocks of a long recording tiled from a running one.
+
+    Blocks (t s, fz N) of a long recording: the running part of (t, fz), from the middle of its
+    first flight to the middle of its last, tiled until duration_s, each tile scaled by a
     random gain (SD gain_sd), with white noise of noise_N and (rate_hz > 0) resampled; stamps
-    continue on one grid. One tile per block, so memory does not grow with duration_s."""
+    continue on one grid. One tile per block, so memory does not grow with duration_s.
+    """
     base = flight_baseline(t, fz)
     flight = np.flatnonzero(fz - base < 10.0)
     runs = np.split(flight, np.flatnonzero(np.diff(flight) > 1) + 1)
@@ -130,8 +145,11 @@ def long_run(t, fz, duration_s: float, *, rate_hz: float = 0.0, seed: int = 0,
 
 
 def _contacts(t, fz, *, level_N: float = 10.0, min_s: float = 0.05):
-    """(start, stop) sample ranges where fz rises level_N above its flight baseline for at
-    least min_s, those cut by the recording's ends left out."""
+    """Return the sample ranges of the contacts of fz.
+
+    (start, stop) sample ranges where fz rises level_N above its flight baseline for at least
+    min_s, those cut by the recording's ends left out.
+    """
     loaded = np.concatenate([[0], (fz - flight_baseline(t, fz)) > level_N, [0]]).astype(np.int8)
     edges = np.flatnonzero(np.diff(loaded))
     rate = 1.0 / float(np.median(np.diff(t)))
@@ -140,9 +158,12 @@ def _contacts(t, fz, *, level_N: float = 10.0, min_s: float = 0.05):
 
 
 def _sprint_stream(shapes, rate_hz, flight_s, vibration_N, noise_N, seed):
-    """(t s, fz N): the contact shapes (arrays on the rate_hz grid, zero-based at both ends)
-    one after another with flight_s of flight between them (0.2 s at both ends), white noise
-    of noise_N, belt vibration of vibration_N SD in the flights and a drifting baseline."""
+    """Join contact shapes into a stream with flights between them.
+
+    (t s, fz N): the contact shapes (arrays on the rate_hz grid, zero-based at both ends) one
+    after another with flight_s of flight between them (0.2 s at both ends), white noise of
+    noise_N, belt vibration of vibration_N SD in the flights and a drifting baseline.
+    """
     lead = int(round(0.2 * rate_hz))
     gap = int(round(flight_s * rate_hz))
     parts = [np.zeros(lead)]
@@ -159,12 +180,15 @@ def _sprint_stream(shapes, rate_hz, flight_s, vibration_N, noise_N, seed):
 def sprint_from_recording(t, fz, *, rate_hz: float = 2000.0, contact_s=(0.150, 0.110),
                           peak_bw=(2.5, 4.0), flight_s: float = 0.11,
                           vibration_N: float = 50.0, noise_N: float = 3.0, seed: int = 0):
-    """A sprint-like trial made from a running recording: each stance, in order, time-scaled to
-    a contact time going linearly from contact_s[0] to contact_s[1] over the trial (a runner
-    who speeds up) and scaled to an active peak going from peak_bw[0] to peak_bw[1] body
-    weights (the body weight: the recording's mean force over whole strides), cubic-
-    interpolated onto a rate_hz grid; flights of flight_s with belt vibration and noise, a
-    drifting baseline. Returns (t s, fz N, clean contact shapes N)."""
+    """Make a sprint-like trial from a running recording.
+
+    A sprint-like trial made from a running recording: each stance, in order, time-scaled to a
+    contact time going linearly from contact_s[0] to contact_s[1] over the trial (a runner who
+    speeds up) and scaled to an active peak going from peak_bw[0] to peak_bw[1] body weights
+    (the body weight: the recording's mean force over whole strides), cubic- interpolated onto
+    a rate_hz grid; flights of flight_s with belt vibration and noise, a drifting baseline.
+    Returns (t s, fz N, clean contact shapes N).
+    """
     from scipy.interpolate import CubicSpline
     base = flight_baseline(t, fz)
     above = fz - base
@@ -190,11 +214,14 @@ def sprint_from_lpm(n_steps: int = 40, *, body_mass_kg: float = 75.0,
                     rate_hz: float = 2000.0, stiffening=(1.63, 1.95), peak_bw=(2.5, 4.0),
                     flight_s: float = 0.11, vibration_N: float = 50.0, noise_N: float = 3.0,
                     seed: int = 0):
-    """A sprint-like trial from Verheul et al.'s optimized two-mass model (Table 5): step k's
+    """Make a sprint-like trial from Verheul et al.'s optimized two-mass model.
+
+    A sprint-like trial from Verheul et al.'s optimized two-mass model (Table 5): step k's
     natural frequencies scaled by a factor going linearly from stiffening[0] to stiffening[1]
     (contacts ~150 to ~110 ms: a stiffening leg), its touchdown velocities scaled so that the
     peak goes from peak_bw[0] to peak_bw[1] body weights; flights as sprint_from_recording.
-    Returns (t s, fz N, clean contact shapes N)."""
+    Returns (t s, fz N, clean contact shapes N).
+    """
     from grf_modal.lpm.catalogue import verheul_table5
     _, p = verheul_table5('optimized')
     from grf_modal.lpm.catalogue import verheul
@@ -217,9 +244,12 @@ def sprint_from_lpm(n_steps: int = 40, *, body_mass_kg: float = 75.0,
 
 
 def split_belt(t, fz, *, noise_N: float = 2.0, seed: int = 0):
-    """A split-belt treadmill made from a one-plate running recording: (t, belt 1, belt 2), belt
-    k carrying foot k's stances (from 10 ms before to 10 ms after each window) and elsewhere the
-    flight baseline with noise_N of white noise; partial stances are left off both."""
+    """Make a split-belt treadmill from a one-plate running recording.
+
+    A split-belt treadmill made from a one-plate running recording: (t, belt 1, belt 2), belt k
+    carrying foot k's stances (from 10 ms before to 10 ms after each window) and elsewhere the
+    flight baseline with noise_N of white noise; partial stances are left off both.
+    """
     stances = [s for s in segment(t, fz) if s.complete]
     base = flight_baseline(t, fz) + np.random.default_rng(seed).normal(0.0, noise_N, t.size)
     belts = {1: base.copy(), 2: base.copy()}

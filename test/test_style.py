@@ -85,22 +85,9 @@ PEP257 = ['--convention=pep257',
           '--add-ignore=D100,D101,D102,D103,D104,D105,D106,D107,D203,D212,D404']
 
 
-# The modules whose docstrings follow ament_pep257 whole (the rest of the package does not yet).
-PEP257_MODULES = ['grf_modal/__init__.py', 'grf_modal/api.py', 'grf_modal/io/schema.py',
-                  'grf_modal/fit/consensus.py', 'grf_modal/fit/search.py',
-                  *(f'grf_modal/segment/{m}.py' for m in ('__init__', 'bulk', 'config',
-                                                          'contact', 'edges', 'feet', 'noise',
-                                                          'stance'))]
-
-
-def test_the_python_apis_docstrings_follow_ament_pep257():
-    """PEP257_MODULES whole, and the fit_stance and identify grf_modal exports: one-line
-    summaries, numpydoc sections."""
-    files = [*PEP257_MODULES, 'grf_modal/fit/fitting.py', 'grf_modal/model/identification.py']
-    out = subprocess.run([sys.executable, '-m', 'pydocstyle', *PEP257, *files], cwd=ROOT,
+def test_every_docstring_follows_ament_pep257():
+    """The whole package, as ament_pep257 checks a ROS package: one-line summaries ending in a
+    period, a blank line before the description, the imperative mood."""
+    out = subprocess.run([sys.executable, '-m', 'pydocstyle', *PEP257, 'grf_modal'], cwd=ROOT,
                          capture_output=True, text=True, timeout=120)
-    report = out.stdout.splitlines()
-    where = [x for x in report if not x.startswith(' ')]
-    api = [x for x in where if x.split(':')[0] in PEP257_MODULES
-           or x.endswith(('`fit_stance`:', '`identify`:'))]
-    assert where and api == []
+    assert out.returncode == 0 and out.stdout == '', out.stdout + out.stderr

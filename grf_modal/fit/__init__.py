@@ -1,2 +1,1 @@
-"""The fit engine: the per-stance fit of Eq. (126), its compiled search, priors and
-standard errors."""
+"""The fit engine: the per-stance fit of Eq. (126), its compiled search, priors and errors."""

@@ -1,9 +1,12 @@
-"""Build the fit kernels ahead of time: ``python -m grf_modal.fit.aot [--force]`` compiles
+"""Build the fit kernels ahead of time for this machine's CPU.
+
+Build the fit kernels ahead of time: ``python -m grf_modal.fit.aot [--force]`` compiles
 grf_modal.fit.search_kernels's three entry points into grf_modal/fit/_search_aot (an extension
-module for this machine's CPU, as numba's JIT compiles them) and stores the source's SHA-256
-beside it, so that grf_modal.fit.search uses the build only while it matches the source (an
-up-to-date build is kept unless --force). Needs numba and a C compiler at build time only; ~6 s,
-~25 s when numba's own cache is cold."""
+module for this machine's CPU, as numba's JIT compiles them) and stores the source's SHA-256 beside
+it, so that grf_modal.fit.search uses the build only while it matches the source (an up-to-date
+build is kept unless --force). Needs numba and a C compiler at build time only; ~6 s, ~25 s when
+numba's own cache is cold.
+"""
 from __future__ import annotations
 
 import sys

@@ -67,10 +67,12 @@ FAMILY_REL = 0.3      # a fit is of a consensus' family if its f_n2 lies within 
 
 @dataclass(frozen=True)
 class Prior:
-    """A Gaussian prior on the joint fit's angular frequencies w1 and w2 (rad/s: they set the
-    decomposition's family), centred on a consensus (per-foot medians of earlier fits),
-    entered as augmented residuals w (theta - mu) of the variable-projection least squares;
-    the decay rates are left to the data.
+    """A Gaussian prior on the joint fit's angular frequencies w1 and w2 (rad/s).
+
+    A Gaussian prior on the joint fit's angular frequencies w1 and w2 (rad/s: they set the
+    decomposition's family), centred on a consensus (per-foot medians of earlier fits), entered
+    as augmented residuals w (theta - mu) of the variable-projection least squares; the decay
+    rates are left to the data.
 
     Widths: 15 % of the consensus. Weight, from the stance's residual level and the budget:
     with the free fit's rmse r over n samples and the peak P, the budget b (NRMSE points)
@@ -89,18 +91,21 @@ class Prior:
     @classmethod
     def from_params(cls, params: list[ModalParams],
                     budget_pct: float = PRIOR_BUDGET_PCT) -> Prior:
-        """The consensus of params (see from_theta)."""
+        """Make the consensus of params (see from_theta)."""
         return cls.from_theta(np.array([[getattr(p, n) for n in THETA_NAMES] for p in params]),
                               budget_pct)
 
     @classmethod
     def from_theta(cls, theta: NDArray[np.float64],
                    budget_pct: float = PRIOR_BUDGET_PCT) -> Prior:
-        """The consensus of fits' nonlinear parameters (rows a1, w1, a2, w2, a3): their median
-        over the largest family, the fits whose mode-2 natural frequency lies within 30 % of
-        the value that has the most others within 30 % (free fits of one foot can split into
-        two families of nearly equivalent decompositions; a median across both would lie in
-        neither). O(n log n): a day of stances has its consensus in bounded memory."""
+        """Make the consensus of fits' nonlinear parameters from their largest family.
+
+        The consensus of fits' nonlinear parameters (rows a1, w1, a2, w2, a3): their median
+        over the largest family, the fits whose mode-2 natural frequency lies within 30 %
+        of the value that has the most others within 30 % (free fits of one foot can split
+        into two families of nearly equivalent decompositions; a median across both would
+        lie in neither). O(n log n): a day of stances has its consensus in bounded memory.
+        """
         theta = np.asarray(theta, dtype=float).reshape(-1, len(THETA_NAMES))
         fn2 = np.hypot(theta[:, 2], theta[:, 3])
         best = int(np.argmax(_within_counts(fn2, FAMILY_REL)))
@@ -113,10 +118,13 @@ class Prior:
 
     def weights(self, rss_free: float, theta_free: NDArray[np.float64], n: int,
                 peak_N: float, rss_ref: float) -> NDArray[np.float64]:
-        """w of the prior residuals w (theta - mu) of (a1, w1, a2, w2, a3) for a stance whose
+        """Weights of the prior residuals that keep a stance's cost within the budget.
+
+        w of the prior residuals w (theta - mu) of (a1, w1, a2, w2, a3) for a stance whose
         free three-mode fit has the sum of squares rss_free (N^2) over n samples at
         theta_free, its free fit (the choice of modes made) rss_ref >= rss_free, its peak
-        force peak_N (N); zero for the decay rates."""
+        force peak_N (N); zero for the decay rates.
+        """
         rmse = np.sqrt(rss_ref / n)
         allowed = n * (rmse + self.budget_pct * peak_N / 100.0) ** 2 - rss_free
         w = np.zeros(5)
@@ -131,14 +139,20 @@ def mode2_rad_s(params: ModalParams) -> float:
 
 
 def _in_family(fn2, centre):
-    """Whether mode-2 natural frequencies fn2 (rad/s, array or scalar) lie within FAMILY_REL of
-    centre."""
+    """Tell whether mode-2 natural frequencies lie within FAMILY_REL of centre.
+
+    Whether mode-2 natural frequencies fn2 (rad/s, array or scalar) lie within FAMILY_REL of
+    centre.
+    """
     return np.abs(fn2 / centre - 1.0) <= FAMILY_REL
 
 
 def _within_counts(x: NDArray[np.float64], rel: float) -> NDArray[np.int64]:
-    """For each x[i] > 0: how many x[j] satisfy |x[j] / x[i] - 1| <= rel (itself included),
-    by bisection of the sorted values, the predicate evaluated exactly at the boundaries."""
+    """Count, for each positive x[i], the values within rel of it.
+
+    For each x[i] > 0: how many x[j] satisfy |x[j] / x[i] - 1| <= rel (itself included), by
+    bisection of the sorted values, the predicate evaluated exactly at the boundaries.
+    """
     xs = np.sort(x)
     counts = np.empty(x.size, dtype=np.int64)
     for i, v in enumerate(x):
@@ -154,9 +168,12 @@ def _within_counts(x: NDArray[np.float64], rel: float) -> NDArray[np.int64]:
 
 @dataclass(frozen=True)
 class FreeFit:
-    """The prior-free part of a joint fit -- the stagewise fit, the free joint fit and the best
+    """The prior-free part of a joint fit, kept so that a refit with a prior does not redo it.
+
+    The prior-free part of a joint fit -- the stagewise fit, the free joint fit and the best
     materially different runs -- kept so that refitting the stance with a prior (the trial
-    consensus' second pass) does not redo it; the result is the same as a fit from scratch."""
+    consensus' second pass) does not redo it; the result is the same as a fit from scratch.
+    """
 
     active_start: int                  # index of the active region's start (the dip)
     stage: ModalParams
@@ -215,10 +232,13 @@ def _smooth(f, n):
 
 def _prominent_maxima(x: NDArray[np.float64], height: float,
                       prominence: float) -> NDArray[np.int64]:
-    """Indices of the local maxima of x at least height high and prominence prominent, as
+    """Find the local maxima of x as scipy.signal.find_peaks does.
+
+    Indices of the local maxima of x at least height high and prominence prominent, as
     scipy.signal.find_peaks(x, height=, prominence=) gives them (a flat maximum at its middle,
     rounded down; the ends are never maxima; a maximum's prominence is its height above the
-    higher of the lowest points between it and the nearest higher sample on either side)."""
+    higher of the lowest points between it and the nearest higher sample on either side).
+    """
     change = np.empty(x.size, dtype=bool)                      # runs of equal values
     change[0] = True
     np.not_equal(x[1:], x[:-1], out=change[1:])
@@ -257,7 +277,7 @@ def active_region_start(t: NDArray[np.float64], f: NDArray[np.float64]) -> int:
 # --- the methods (compiled: grf_modal.fit.search_kernels) -------------------------------------
 
 def _free(tf, dt, fs, i0, max_nfev) -> FreeFit:
-    """The stagewise and the free joint fit (grf_modal.fit.search_kernels.free_fit)."""
+    """Fit stagewise, then jointly and free (grf_modal.fit.search_kernels.free_fit)."""
     out = search.free_fit(tf, dt, fs, i0, max_nfev, PROBE_NFEV)
     return FreeFit(i0, ModalParams(*out.stage), bool(out.stage_ok), int(out.stage_nfev),
                    out.theta, ModalParams(*out.params), float(out.rss), out.others, bool(out.ok),
@@ -266,8 +286,11 @@ def _free(tf, dt, fs, i0, max_nfev) -> FreeFit:
 
 def _refit(tf, dt, fs, free: FreeFit, prior: Prior | None, two_modes: bool, max_nfev,
            peak_N: float, rss_ref: float):
-    """grf_modal.fit.search_kernels.refit: (three-mode params, converged, two-mode params or
-    None, their residual sum of squares, converged, evaluations)."""
+    """Call grf_modal.fit.search_kernels.refit and name its results.
+
+    grf_modal.fit.search_kernels.refit: (three-mode params, converged, two-mode params or None,
+    their residual sum of squares, converged, evaluations).
+    """
     mu, w = (prior.mu, prior.weights(free.rss, free.theta, fs.size, peak_N, rss_ref)) \
         if prior else (np.zeros(5), np.zeros(5))
     out = search.refit(
@@ -281,10 +304,13 @@ def _refit(tf, dt, fs, free: FreeFit, prior: Prior | None, two_modes: bool, max_
 
 def _choose(tf, dt, ts, fs, free: FreeFit, prior: Prior | None, auto: bool, max_nfev,
             peak_N: float, rss_ref: float):
-    """(params, converged, modes used, BIC margin, evaluations): the stance refitted with the
-    prior (the free fit kept without one), then with or without the overdamped mode (auto;
-    with a prior, two modes only in the three-mode fit's family: dropping a mode must not
-    change the decomposition)."""
+    """Refit the stance with the prior and choose its modes.
+
+    (params, converged, modes used, BIC margin, evaluations): the stance refitted with the
+    prior (the free fit kept without one), then with or without the overdamped mode (auto; with
+    a prior, two modes only in the three-mode fit's family: dropping a mode must not change the
+    decomposition).
+    """
     if prior is None and not auto:
         return free.free, free.ok, 3, float('nan'), 0
     three, ok3, two, rss2, ok2, nfev = _refit(tf, dt, fs, free, prior, auto, max_nfev, peak_N,
@@ -300,12 +326,15 @@ def _choose(tf, dt, ts, fs, free: FreeFit, prior: Prior | None, auto: bool, max_
 
 
 def _within_budget(t, f, ts, fs, prior: Prior | None, choose):
-    """choose(prior)'s (params, converged, modes used, BIC margin, evaluations), the prior's
+    """Keep the fit with the prior while it costs at most the budget.
+
+    choose(prior)'s (params, converged, modes used, BIC margin, evaluations), the prior's
     reason (grf_modal.fit.status.PRIOR_REASONS) and the model of those params on t (None
     without a prior): the fit with the prior while it costs at most prior.budget_pct points of
-    NRMSE (on all the samples t, f) against the free fit as fit_stance gives it without a
-    prior (the same choice of modes), else that free fit. choose(prior, rss_ref): see _choose;
-    ts, fs are the fit's samples."""
+    NRMSE (on all the samples t, f) against the free fit as fit_stance gives it without a prior
+    (the same choice of modes), else that free fit. choose(prior, rss_ref): see _choose; ts, fs
+    are the fit's samples.
+    """
     free_fit = choose(None, 0.0)
     if prior is None:
         return *free_fit, 'none', None
@@ -320,18 +349,24 @@ def _within_budget(t, f, ts, fs, prior: Prior | None, choose):
 
 
 def bic(rss: float, n: int, k: int, peak_N: float = 0.0) -> float:
-    """Bayesian information criterion of a least-squares fit with k parameters (Gaussian
-    residuals): n ln(RSS / n) + k ln n, RSS floored at what rounding leaves of an exact fit,
-    n (1e-12 peak_N)^2 (two fits at rounding error then choose the one with fewer
-    parameters, whatever the CPU's last digits)."""
+    """Bayesian information criterion of a least-squares fit with k parameters.
+
+    Bayesian information criterion of a least-squares fit with k parameters (Gaussian
+    residuals): n ln(RSS / n) + k ln n, RSS floored at what rounding leaves of an exact fit, n
+    (1e-12 peak_N)^2 (two fits at rounding error then choose the one with fewer parameters,
+    whatever the CPU's last digits).
+    """
     rss = max(rss, n * (RSS_FLOOR_REL * peak_N) ** 2)
     return n * np.log(rss / n) + k * np.log(n)
 
 
 def warm_up() -> float:
-    """Load the compiled search (the ahead-of-time build: ~0.05 s; without it numba compiles
-    it, ~30 s the first time, then loads it from its cache, ~0.5 s) by fitting a synthetic
-    stance free and then with a prior; returns the seconds it took."""
+    """Load the compiled search by fitting a synthetic stance; return the seconds it took.
+
+    Load the compiled search (the ahead-of-time build: ~0.05 s; without it numba compiles it,
+    ~30 s the first time, then loads it from its cache, ~0.5 s) by fitting a synthetic stance
+    free and then with a prior; returns the seconds it took.
+    """
     start = time.perf_counter()
     t = np.arange(250) / 1000.0
     f = (2000.0 * np.sin(np.pi * t / t[-1])

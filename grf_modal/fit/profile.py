@@ -1,6 +1,8 @@
-"""Runner profiles: each foot's consensus of one trial, saved as JSON, so that a later trial
-(offline, or the live decomposer from its first stance) starts from the runner's modes instead
-of learning them again.
+"""Runner profiles: each foot's consensus of one trial, saved as JSON.
+
+Runner profiles: each foot's consensus of one trial, saved as JSON, so that a later trial (offline,
+or the live decomposer from its first stance) starts from the runner's modes instead of learning
+them again.
 
 The file: {"format": "grf_modal.profile", "version": 1, "source": ..., "budget_pct": b,
 "feet": {"1": {"a1": ..., "w1": ..., "a2": ..., "w2": ..., "a3": ...}, "2": {...}}}, the
@@ -33,8 +35,11 @@ def save_profile(path, priors: dict[int, Prior], source: str = '') -> None:
 
 
 def load_profile(path, budget_pct: float | None = None) -> dict[int, Prior]:
-    """foot -> Prior of the runner profile at path (budget_pct: the prior's budget, default
-    the profile's own). ConfigError naming the file and what is wrong with it."""
+    """Load the per-foot priors of the runner profile at path.
+
+    foot -> Prior of the runner profile at path (budget_pct: the prior's budget, default the
+    profile's own). ConfigError naming the file and what is wrong with it.
+    """
     try:
         doc = json.loads(Path(path).read_text())
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:

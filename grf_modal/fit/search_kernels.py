@@ -1,7 +1,8 @@
-"""The modal fit's search, compiled with numba (grf_modal.fit.fitting's method, without its ~1 ms
-a stance of Python around the kernels): screens of the projected cost choose the starts, the
-compiled multi-start LM of grf_modal.fit.varpro runs from them, a fresh run from the best has the
-last word.
+"""The modal fit's search, compiled with numba.
+
+The modal fit's search, compiled with numba (grf_modal.fit.fitting's method, without its ~1 ms a
+stance of Python around the kernels): screens of the projected cost choose the starts, the compiled
+multi-start LM of grf_modal.fit.varpro runs from them, a fresh run from the best has the last word.
 
 * stagewise -- the thesis' method: mode 1 on the active region (from the dip at i0 to the end),
   then modes 2 and 3 jointly on the residual of the whole stance.
@@ -87,8 +88,11 @@ def _values_into(cand, term, a):
 
 @_jit
 def _best(t, dt, y, kinds, cand, counts, lo, hi, n_best):
-    """The n_best rows (lowest projected cost first, ties in product order) of the product of
-    the terms' candidates, each clipped to its bounds in lo/hi; a last term must be CONST."""
+    """Return the n_best rows of the product of the terms' candidates.
+
+    The n_best rows (lowest projected cost first, ties in product order) of the product of the
+    terms' candidates, each clipped to its bounds in lo/hi; a last term must be CONST.
+    """
     j = 0
     for a in range(kinds.size - 1):
         width = 2 if kinds[a] == OSC else 1
@@ -124,8 +128,11 @@ def _osc(a, w, cs, cc):
 
 @_jit
 def _params(th, coef, e2):
-    """The 12 parameters of a joint solution (theta, coef) with three modes, or two (theta of
-    4: G3 = a3 = 0); E2 kept at e2 (E1 = E - e2)."""
+    """Return the 12 parameters of a joint solution (theta, coef).
+
+    The 12 parameters of a joint solution (theta, coef) with three modes, or two (theta of 4:
+    G3 = a3 = 0); E2 kept at e2 (E1 = E - e2).
+    """
     g1, p1 = _osc(th[TH_A1], th[TH_W1], coef[0], coef[1])
     g2, p2 = _osc(th[TH_A2], th[TH_W2], coef[2], coef[3])
     g3, a3 = (coef[4], th[TH_A3]) if th.size == 5 else (0.0, 0.0)
@@ -143,8 +150,11 @@ def _lm(t, dt, y, n_osc, n_exp, theta0, lo, hi, max_nfev, margin, mu, w):
 
 @_jit
 def stagewise(t, dt, f, i0, max_nfev):
-    """The thesis' stagewise fit on uniform or not (dt = 0) times t from touchdown: (params,
-    evaluations, converged)."""
+    """Fit a stance stagewise, as the thesis does.
+
+    The thesis' stagewise fit on uniform or not (dt = 0) times t from touchdown: (params,
+    evaluations, converged).
+    """
     contact = t[t.size - 1]
     ta, fa = t[i0:], f[i0:]
     w_lo = max(W1_MIN, TWO_PI * 0.25 / contact)
@@ -180,10 +190,13 @@ def stagewise(t, dt, f, i0, max_nfev):
 
 @_jit
 def joint_bounds(w1, w2):
-    """Box of the joint fit: the physical bounds, with modes 1 and 2 kept apart in frequency at
+    """Return the box of the joint fit: the physical bounds, modes 1 and 2 kept apart.
+
+    Box of the joint fit: the physical bounds, with modes 1 and 2 kept apart in frequency at
     the geometric mean of w1 and w2 (the stagewise fit's, or a prior's consensus). Two modes
     closer than a stance's spectral resolution (~1/T) are not separable: on the bundled data
-    they cancelled each other with amplitudes of ~19 peak forces, for 0.1 points of NRMSE."""
+    they cancelled each other with amplitudes of ~19 peak forces, for 0.1 points of NRMSE.
+    """
     split = math.sqrt(w1 * w2) if w2 > w1 else 1.3 * w1
     lo, hi = JOINT_LO.copy(), JOINT_HI.copy()
     hi[TH_W1] = min(hi[TH_W1], split)
@@ -193,12 +206,15 @@ def joint_bounds(w1, w2):
 
 @_jit
 def _joint_starts(t, dt, f, stage, lo, hi):
-    """The stagewise solution; the best three of a screen that keeps its modes 1 and 3 and
-    scans mode 2 over decay rate and a frequency grid finer than the stance's spectral
-    resolution (a weakly damped mode over a stance of length T has local minima every
-    ~1/T Hz); the best three of a coarse screen of all five nonlinear parameters (for stances
-    where the stagewise mode 1 is far off: three instead of one lowered the NRMSE of 7 of the
-    94 bundled stances, by up to 0.38 points)."""
+    """Return the starts of the joint fit.
+
+    The stagewise solution; the best three of a screen that keeps its modes 1 and 3 and scans
+    mode 2 over decay rate and a frequency grid finer than the stance's spectral resolution (a
+    weakly damped mode over a stance of length T has local minima every ~1/T Hz); the best
+    three of a coarse screen of all five nonlinear parameters (for stances where the stagewise
+    mode 1 is far off: three instead of one lowered the NRMSE of 7 of the 94 bundled stances,
+    by up to 0.38 points).
+    """
     contact = t[t.size - 1]
     base = np.array([stage[A1], stage[W1], stage[A2], stage[W2], stage[A3]])
     kinds = np.array([OSC, OSC, EXP, CONST])
@@ -224,8 +240,11 @@ def _joint_starts(t, dt, f, stage, lo, hi):
 
 @_jit
 def _different(theta, other):
-    """A materially different decomposition: mode 1's natural frequency 10 % or mode 2's 30 %
-    away (theta = a1, w1, a2, w2, a3)."""
+    """Tell whether two decompositions are materially different.
+
+    A materially different decomposition: mode 1's natural frequency 10 % or mode 2's 30 % away
+    (theta = a1, w1, a2, w2, a3).
+    """
     f1, f2 = math.hypot(theta[TH_A1], theta[TH_W1]), math.hypot(theta[TH_A2], theta[TH_W2])
     o1, o2 = math.hypot(other[TH_A1], other[TH_W1]), math.hypot(other[TH_A2], other[TH_W2])
     return abs(o1 / f1 - 1) > 0.1 or abs(o2 / f2 - 1) > 0.3
@@ -233,10 +252,12 @@ def _different(theta, other):
 
 @_jit
 def free_fit(t, dt, f, i0, max_nfev, probe_nfev):
-    """The stagewise fit and the free joint fit of one stance. Returns (stage params,
-    stagewise converged, its evaluations, theta, params, residual sum of squares (N^2), up to
-    two materially different runs (rows of theta, best first), converged, ambiguous, the joint
-    fit's evaluations)."""
+    """Fit one stance stagewise, then jointly without a prior.
+
+    Returns (stage params, stagewise converged, its evaluations, theta, params, residual sum of
+    squares (N^2), up to two materially different runs (rows of theta, best first), converged,
+    ambiguous, the joint fit's evaluations).
+    """
     stage, stage_nfev, stage_ok = stagewise(t, dt, f, i0, max_nfev)
     lo, hi = joint_bounds(stage[W1], stage[W2])
     none = np.zeros(5)
@@ -263,13 +284,15 @@ def free_fit(t, dt, f, i0, max_nfev, probe_nfev):
 @_jit
 def refit(t, dt, f, stage, free_theta, free_params, others, mu, w, with_prior, two_modes,
           max_nfev, probe_nfev):
-    """The stance again: with_prior, a multi-start of the cost augmented by the prior
-    residuals w (theta - mu) from the free fit, the consensus mu and the materially different
-    free runs, in the box split at the consensus frequencies (else the free fit is kept);
-    two_modes, modes 1 and 2 alone (G3 = a3 = 0, as thesis Tables 16-19 print) from the
-    three-mode fit's and the stagewise fit's modes 1 and 2 (and mu's, with the prior). Returns
-    (three-mode params, converged, two-mode params, their residual sum of squares, converged,
-    evaluations)."""
+    """Fit the stance again, with a prior or with two modes.
+
+    The stance again: with_prior, a multi-start of the cost augmented by the prior residuals w
+    (theta - mu) from the free fit, the consensus mu and the materially different free runs, in
+    the box split at the consensus frequencies (else the free fit is kept); two_modes, modes 1
+    and 2 alone (G3 = a3 = 0, as thesis Tables 16-19 print) from the three-mode fit's and the
+    stagewise fit's modes 1 and 2 (and mu's, with the prior). Returns (three-mode params,
+    converged, two-mode params, their residual sum of squares, converged, evaluations).
+    """
     nfev, ok3 = 0, True
     three = free_params
     zeros = np.zeros(5)

@@ -1,5 +1,7 @@
-"""Standard errors of a fitted stance: sigma^2 (J^T J)^-1 at the optimum, J the Jacobian of
-Eq. (126) with respect to its identifiable parameters, sigma^2 = RSS / (n - p).
+"""Standard errors of a fitted stance from the Jacobian at the optimum.
+
+Standard errors of a fitted stance: sigma^2 (J^T J)^-1 at the optimum, J the Jacobian of Eq. (126)
+with respect to its identifiable parameters, sigma^2 = RSS / (n - p).
 
 E1 and E2 enter the model only as their sum E, so 11 parameters are identifiable: the 10 of the
 modes and E. The standard error of E is reported as se_E1 (the joint fit estimates the sum and
@@ -24,8 +26,11 @@ _IDENTIFIABLE = ('G1', 'a1', 'w1', 'p1', 'G2', 'a2', 'w2', 'p2', 'G3', 'a3', 'E1
 
 def jacobian(params: ModalParams, t: NDArray[np.float64], modes: int = 3
              ) -> NDArray[np.float64]:
-    """d F / d (G1 a1 w1 p1 G2 a2 w2 p2 [G3 a3] E) at t (s from touchdown), shape (n, 11), or
-    (n, 9) for a two-mode fit."""
+    """Jacobian of the modal model with respect to its identifiable parameters.
+
+    d F / d (G1 a1 w1 p1 G2 a2 w2 p2 [G3 a3] E) at t (s from touchdown), shape (n, 11), or (n,
+    9) for a two-mode fit.
+    """
     jac = np.empty((t.size, 11 if modes == 3 else 9))
     for k, (g, a, w, p) in enumerate(((params.G1, params.a1, params.w1, params.p1),
                                       (params.G2, params.a2, params.w2, params.p2))):
@@ -41,7 +46,7 @@ def jacobian(params: ModalParams, t: NDArray[np.float64], modes: int = 3
 
 
 def identifiable(modes: int = 3) -> tuple[str, ...]:
-    """The names of the identifiable parameters, in the order of the covariance (E1 for E)."""
+    """Return the names of the identifiable parameters, in covariance order (E1 for E)."""
     return _IDENTIFIABLE if modes == 3 else tuple(n for n in _IDENTIFIABLE
                                                   if n not in ('G3', 'a3'))
 
@@ -49,9 +54,12 @@ def identifiable(modes: int = 3) -> tuple[str, ...]:
 def covariance(params: ModalParams, t: NDArray[np.float64], f: NDArray[np.float64],
                modes: int = 3, model: NDArray[np.float64] | None = None
                ) -> NDArray[np.float64] | None:
-    """sigma^2 (J^T J)^-1 of the identifiable parameters (identifiable(modes) order), None when
-    there are too few samples or the Jacobian is rank deficient (two terms that cannot be
-    told apart). model: evaluate(params, t - t[0]), when the caller has it."""
+    """Covariance sigma^2 (J^T J)^-1 of the identifiable parameters, or None.
+
+    sigma^2 (J^T J)^-1 of the identifiable parameters (identifiable(modes) order), None when
+    there are too few samples or the Jacobian is rank deficient (two terms that cannot be told
+    apart). model: evaluate(params, t - t[0]), when the caller has it.
+    """
     t = np.asarray(t, float) - float(t[0])
     jac = jacobian(params, t, modes)
     n, p = jac.shape
@@ -69,8 +77,11 @@ def covariance(params: ModalParams, t: NDArray[np.float64], f: NDArray[np.float6
 
 
 def standard_errors(cov: NDArray[np.float64] | None, modes: int = 3) -> dict[str, float]:
-    """se_<name> (same units as the parameter) of every parameter from covariance(); NaN for
-    se_E2, for se_G3 and se_a3 of a two-mode fit, and for all without a covariance."""
+    """Return the standard error se_<name> of every parameter, from covariance().
+
+    se_<name> (same units as the parameter) of every parameter from covariance(); NaN for
+    se_E2, for se_G3 and se_a3 of a two-mode fit, and for all without a covariance.
+    """
     out = dict.fromkeys(SE_NAMES, float('nan'))
     if cov is None:
         return out

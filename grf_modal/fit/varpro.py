@@ -1,5 +1,7 @@
-"""Compiled variable projection for sums of damped oscillations, decaying exponentials and a
-constant -- the building blocks of Eq. (126).
+"""Compiled variable projection for sums of damped oscillations, exponentials and a constant.
+
+Compiled variable projection for sums of damped oscillations, decaying exponentials and a constant
+-- the building blocks of Eq. (126).
 
 Model, for n_osc oscillating and n_exp exponential terms (oscillating terms first):
 
@@ -53,7 +55,7 @@ def _dot(x, y):
 
 @_jit
 def _gram(a, out):
-    """out = a a^T (a: rows of samples)."""
+    """Compute out = a a^T (a: rows of samples)."""
     for p in range(a.shape[0]):
         for q in range(p + 1):
             out[p, q] = out[q, p] = _dot(a[p], a[q])
@@ -62,7 +64,7 @@ def _gram(a, out):
 
 @_jit
 def _cross(a, b, out):
-    """out = a b^T."""
+    """Compute out = a b^T."""
     for p in range(a.shape[0]):
         for q in range(b.shape[0]):
             out[p, q] = _dot(a[p], b[q])
@@ -71,7 +73,7 @@ def _cross(a, b, out):
 
 @_jit
 def _times(a, x, out):
-    """out = a x."""
+    """Compute out = a x."""
     for p in range(a.shape[0]):
         out[p] = _dot(a[p], x)
     return out
@@ -90,10 +92,13 @@ def _columns(t, dt, theta, n_osc, n_exp, phi):
 
 @_jit
 def _term(t, dt, lam, osc, rows, row):
-    """e^{lam t} into rows[row] (its imaginary part, and the real part into rows[row + 1],
-    when osc) or rows[row] (the real part). On a uniform t (dt > 0), from the recurrence
-    z(t + 4 dt) = z(t) e^{4 lam dt} in four interleaved chains (independent products overlap
-    in the processor), re-anchored every ANCHOR samples."""
+    """Write e^{lam t} into the basis rows of one term.
+
+    e^{lam t} into rows[row] (its imaginary part, and the real part into rows[row + 1], when
+    osc) or rows[row] (the real part). On a uniform t (dt > 0), from the recurrence z(t + 4 dt)
+    = z(t) e^{4 lam dt} in four interleaved chains (independent products overlap in the
+    processor), re-anchored every ANCHOR samples.
+    """
     n = t.size
     if dt <= 0.0:
         for i in range(n):
@@ -131,8 +136,11 @@ def _put(rows, row, osc, i, z):
 
 @_jit
 def _factor_scaled(gram, d, low):
-    """Cholesky factor, into low, of D gram D with D = diag(d); with a ridge where that matrix
-    is singular. Returns False if it is not positive even so."""
+    """Cholesky-factor the equilibrated Gram matrix D gram D into low.
+
+    Cholesky factor, into low, of D gram D with D = diag(d); with a ridge where that matrix is
+    singular. Returns False if it is not positive even so.
+    """
     m = gram.shape[0]
     for ridge in (0.0, RIDGE):
         ok = True
@@ -164,7 +172,7 @@ def _factor(gram, low, d):
 
 @_jit
 def _forward(low, d, b, z):
-    """z = L^(-1) D b."""
+    """Solve z = L^(-1) D b."""
     for i in range(b.size):
         s = d[i] * b[i]
         for k in range(i):
@@ -174,7 +182,7 @@ def _forward(low, d, b, z):
 
 @_jit
 def _solve(low, d, b, x):
-    """x = gram^(-1) b from _factor's low and d: D (L L^T)^(-1) D b."""
+    """Solve x = gram^(-1) b from _factor's low and d: D (L L^T)^(-1) D b."""
     m = b.size
     _forward(low, d, b, x)
     for i in range(m - 1, -1, -1):
@@ -188,8 +196,11 @@ def _solve(low, d, b, x):
 
 @_jit
 def _evaluate(t, dt, y, theta, n_osc, n_exp, phi):
-    """Basis at theta into phi; returns (residual y - phi^T coef, its sum of squares, coef,
-    Cholesky factor and scaling of the equilibrated Gram matrix, ok)."""
+    """Evaluate the basis at theta and solve for its linear coefficients.
+
+    Basis at theta into phi; returns (residual y - phi^T coef, its sum of squares, coef,
+    Cholesky factor and scaling of the equilibrated Gram matrix, ok).
+    """
     _columns(t, dt, theta, n_osc, n_exp, phi)
     m = phi.shape[0]
     low, d, coef = np.empty((m, m)), np.empty(m), np.empty(m)
@@ -206,8 +217,11 @@ def _evaluate(t, dt, y, theta, n_osc, n_exp, phi):
 
 @_jit
 def _derivatives(t, phi, coef, n_osc, n_exp):
-    """V (p, n): V[l] = (d phi / d theta_l)^T coef, the derivative of the model phi^T coef at
-    fixed coefficients."""
+    """Differentiate the model at fixed coefficients: V, shape (p, n).
+
+    V (p, n): V[l] = (d phi / d theta_l)^T coef, the derivative of the model phi^T coef at
+    fixed coefficients.
+    """
     p = 2 * n_osc + n_exp
     v = np.empty((p, t.size))
     for k in range(n_osc):
@@ -241,8 +255,11 @@ def _projected(phi, v, low, d):
 
 @_jit
 def _kaufman(t, phi, coef, low, d, n_osc, n_exp):
-    """Kaufman's Jacobian of the projected residual r = y - phi^T coef w.r.t. theta, as
-    (p, n): -(I - P) V^T, transposed, with P the projection on the columns of phi^T."""
+    """Kaufman's Jacobian of the projected residual, shape (p, n).
+
+    Kaufman's Jacobian of the projected residual r = y - phi^T coef w.r.t. theta, as (p, n):
+    -(I - P) V^T, transposed, with P the projection on the columns of phi^T.
+    """
     v = _derivatives(t, phi, coef, n_osc, n_exp)
     _, sol = _projected(phi, v, low, d)
     jac = np.empty_like(v)
@@ -259,10 +276,13 @@ def _kaufman(t, phi, coef, low, d, n_osc, n_exp):
 
 @_jit
 def _normal_equations(t, phi, coef, low, d, n_osc, n_exp, r, scale):
-    """(J^T J, J^T r) of the Kaufman Jacobian J = -(I - P) V^T with row l of J^T scaled by
-    scale[l] (the chain rule of the bound transform), without forming J: P is a projection,
-    so J^T J = V V^T - (phi V^T)^T G^(-1) phi V^T, and the projected residual r is orthogonal
-    to the columns, so J^T r = -V r."""
+    """Form the normal equations of the Kaufman Jacobian without forming the Jacobian.
+
+    (J^T J, J^T r) of the Kaufman Jacobian J = -(I - P) V^T with row l of J^T scaled by
+    scale[l] (the chain rule of the bound transform), without forming J: P is a projection, so
+    J^T J = V V^T - (phi V^T)^T G^(-1) phi V^T, and the projected residual r is orthogonal to
+    the columns, so J^T r = -V r.
+    """
     v = _derivatives(t, phi, coef, n_osc, n_exp)
     ptv, sol = _projected(phi, v, low, d)
     p = v.shape[0]
@@ -280,16 +300,18 @@ def _normal_equations(t, phi, coef, low, d, n_osc, n_exp, r, scale):
 
 @_jit
 def residual(t, dt, y, theta, n_osc, n_exp):
-    """The projected residual y - phi^T coef (n,) at theta."""
+    """Return the projected residual y - phi^T coef (n,) at theta."""
     phi = np.empty((2 * n_osc + n_exp + 1, t.size))
     return _evaluate(t, dt, y, theta, n_osc, n_exp, phi)[0]
 
 
 @_jit
 def residual_jacobian(t, dt, y, theta, n_osc, n_exp):
-    """(residual y - phi^T coef (n,), Kaufman Jacobian (p, n), coef (m,)) at theta: the
-    explicit Jacobian, the reference that the normal equations (formed without it) are tested
-    against."""
+    """Residual, explicit Kaufman Jacobian and coefficients at theta.
+
+    (residual y - phi^T coef (n,), Kaufman Jacobian (p, n), coef (m,)) at theta: the explicit
+    Jacobian, the reference that the normal equations (formed without it) are tested against.
+    """
     phi = np.empty((2 * n_osc + n_exp + 1, t.size))
     r, _, coef, low, d, _ = _evaluate(t, dt, y, theta, n_osc, n_exp, phi)
     return r, _kaufman(t, phi, coef, low, d, n_osc, n_exp), coef
@@ -308,7 +330,9 @@ def _with_prior(jtj, grad, cost, theta, slope, mu, w):
 @_jit
 def levenberg_marquardt(t, dt, y, n_osc, n_exp, theta0, lo, hi, max_nfev, ftol, xtol, gtol,
                         mu_prior, w_prior):
-    """Bounded VarPro least squares from theta0 (strictly inside [lo, hi]), with the prior
+    """Bounded VarPro least squares from theta0, with optional prior residuals.
+
+    Bounded VarPro least squares from theta0 (strictly inside [lo, hi]), with the prior
     residuals w_prior (theta - mu_prior) appended (w_prior = 0: none).
 
     Returns (theta, coef, cost, nfev, converged); cost is the augmented sum of squares (N^2).
@@ -375,8 +399,11 @@ def levenberg_marquardt(t, dt, y, n_osc, n_exp, theta0, lo, hi, max_nfev, ftol, 
 
 @_jit
 def inside(theta, lo, hi, margin):
-    """theta moved at least margin (a share of the box) inside [lo, hi]: on a bound the sine
-    transform's slope is zero and LM cannot move."""
+    """Move theta at least margin (a share of the box) inside [lo, hi].
+
+    theta moved at least margin (a share of the box) inside [lo, hi]: on a bound the sine
+    transform's slope is zero and LM cannot move.
+    """
     gap = margin * (hi - lo)
     return np.minimum(np.maximum(theta, lo + gap), hi - gap)
 
@@ -384,13 +411,16 @@ def inside(theta, lo, hi, margin):
 @_jit
 def multistart(t, dt, y, n_osc, n_exp, starts, lo, hi, margin, probe_nfev, max_nfev, refine,
                tol, mu_prior, w_prior):
-    """levenberg_marquardt from every row of starts, each moved margin (a share of the box)
-    inside [lo, hi], with probe_nfev evaluations; refine: the lowest-cost run, unless it has
+    """Run levenberg_marquardt from every row of starts, then refine the best.
+
+    levenberg_marquardt from every row of starts, each moved margin (a share of the box) inside
+    [lo, hi], with probe_nfev evaluations; refine: the lowest-cost run, unless it has
     converged, runs on from there (moved inside again) with max_nfev. One call, not one per
     start: the per-call overhead of a compiled function is ~5 us.
 
     Returns (theta, coef, cost, converged) of the best, the evaluations of all runs, and every
-    run's theta (k, p) and cost (k,)."""
+    run's theta (k, p) and cost (k,).
+    """
     k, p = starts.shape
     thetas, costs = np.empty((k, p)), np.empty(k)
     nfev, best = 0, 0
@@ -508,10 +538,13 @@ def screen_costs(gram_u, rhs_u, yy, idx):
 
 @_jit
 def _factor_rows(gram_u, rhs_u, d_u, cols, d, low, z, start, ridge):
-    """Rows start.. of the Cholesky factor of D G D (G the Gram matrix of the columns cols,
-    D their equilibration, ridge added to its diagonal) and of z = L^(-1) D rhs, the rows
-    before start being in place; _factor_scaled and _forward by rows. Returns the number of
-    rows done: all of them, or the row whose pivot was not positive."""
+    """Factor rows start onwards of the Cholesky factor of D G D.
+
+    Rows start.. of the Cholesky factor of D G D (G the Gram matrix of the columns cols, D
+    their equilibration, ridge added to its diagonal) and of z = L^(-1) D rhs, the rows before
+    start being in place; _factor_scaled and _forward by rows. Returns the number of rows done:
+    all of them, or the row whose pivot was not positive.
+    """
     for i in range(start, cols.size):
         ci = cols[i]
         d[i] = d_u[ci]

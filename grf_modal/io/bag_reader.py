@@ -1,5 +1,8 @@
-"""Reading bags (ours or rosbag2's, split or not) with rosbags: raw messages in log-time order,
-and force_plate/wrench as recording blocks, both in bounded memory."""
+"""Read bags (ours or rosbag2's, split or not) with rosbags, in bounded memory.
+
+Reading bags (ours or rosbag2's, split or not) with rosbags: raw messages in log-time order, and
+force_plate/wrench as recording blocks, both in bounded memory.
+"""
 from __future__ import annotations
 
 import heapq
@@ -28,7 +31,7 @@ def _bag_dir(path: Path) -> Path:
 
 
 def open_reader(path) -> AnyReader:
-    """An opened AnyReader over a bag directory; BagError with the reason otherwise."""
+    """Open an AnyReader over a bag directory; BagError with the reason otherwise."""
     path = _bag_dir(Path(path))
     try:
         reader = AnyReader([path], default_typestore=get_typestore(Stores.ROS2_JAZZY))
@@ -51,21 +54,27 @@ def iter_raw(path, topics=None):
 
 
 def one_line(text: str, limit: int = 160) -> str:
-    """The first line of a library's message, at most limit characters: a reader's error can
-    hold a whole message schema, a warning is one line."""
+    """Return the first line of a library's message, at most limit characters.
+
+    The first line of a library's message, at most limit characters: a reader's error can hold
+    a whole message schema, a warning is one line.
+    """
     lines = [x.strip() for x in str(text).splitlines() if x.strip()] or ['']
     first = lines[0] + (f' (+{len(lines) - 1} more lines)' if len(lines) > 1 else '')
     return first if len(first) <= limit else first[:limit - 3] + '...'
 
 
 class RawBag:
-    """The messages of a bag as (topic, msgtype, log_time_ns, cdr bytes), in log-time order,
-    read one by one (memory does not grow with the bag). Where rosbags cannot open the bag (no
-    metadata.yaml yet: a recorder still writing it or killed; a truncated file) or reads nothing
-    although the MCAP holds messages (a metadata.yaml that disagrees with the file), the MCAP
-    records are read directly up to the first broken one, of each file as long as it was when
-    RawBag was made (a recorder still writing it does not make the read endless); warnings says
-    so (one line, complete after the iteration)."""
+    """The messages of a bag as (topic, msgtype, log_time_ns, cdr bytes), in log-time order.
+
+    The messages of a bag as (topic, msgtype, log_time_ns, cdr bytes), in log-time order, read
+    one by one (memory does not grow with the bag). Where rosbags cannot open the bag (no
+    metadata.yaml yet: a recorder still writing it or killed; a truncated file) or reads
+    nothing although the MCAP holds messages (a metadata.yaml that disagrees with the file),
+    the MCAP records are read directly up to the first broken one, of each file as long as it
+    was when RawBag was made (a recorder still writing it does not make the read endless);
+    warnings says so (one line, complete after the iteration).
+    """
 
     def __init__(self, path, topics=None):
         self.path, self.topics = Path(path), topics
@@ -100,8 +109,11 @@ class RawBag:
         self.warnings.append(warning if self.done else warning.split('; read')[0])
 
     def connections(self) -> list[tuple[str, str]]:
-        """(topic, msgtype) of every topic with messages: from the bag's index, or where that
-        cannot be read, from a pass over the MCAP records (keeping none of the messages)."""
+        """Return (topic, msgtype) of every topic with messages.
+
+        (topic, msgtype) of every topic with messages: from the bag's index, or where that
+        cannot be read, from a pass over the MCAP records (keeping none of the messages).
+        """
         try:
             reader = open_reader(self.path)
         except BagError:
@@ -128,9 +140,12 @@ REORDER = 4096       # messages held to put header stamps in order (a recorder's
 
 
 def wrench_blocks(stream, path, *, topic: str = WRENCH_TOPIC, block: int = 65536):
-    """Blocks of force_plate/wrench (or topic) of a bag (a RecordingStream's reader): header
+    """Read force_plate/wrench of a bag in blocks (a RecordingStream's reader).
+
+    Blocks of force_plate/wrench (or topic) of a bag (a RecordingStream's reader): header
     stamps (s), force (N). Header stamps are put in order within REORDER messages; a bag cut
-    mid-chunk gives what precedes the cut, with a warning."""
+    mid-chunk gives what precedes the cut, with a warning.
+    """
     name = topic.lstrip('/')
     bag = RawBag(path)
     try:

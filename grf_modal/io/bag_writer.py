@@ -26,7 +26,7 @@ TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
 
 
 def ros2msg_schema(msgtype: str) -> bytes:
-    """The ros2msg schema text (the type and its dependencies) of a Jazzy message type."""
+    """Return the ros2msg schema text (the type and its dependencies) of a Jazzy message type."""
     try:
         text, _ = TYPESTORE.generate_msgdef(msgtype, ros_version=2)
     except Exception as exc:   # rosbags raises its own error types for unknown types

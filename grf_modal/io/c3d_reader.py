@@ -1,5 +1,7 @@
-"""C3D force platforms (the pure-Python `c3d` package): the vertical force of a plate's Fz
-analog channel, scale and offsets applied: (raw - ANALOG:OFFSET) * ANALOG:SCALE * GEN_SCALE.
+"""C3D force platforms: the vertical force of a plate's Fz analog channel.
+
+C3D force platforms (the pure-Python `c3d` package): the vertical force of a plate's Fz analog
+channel, scale and offsets applied: (raw - ANALOG:OFFSET) * ANALOG:SCALE * GEN_SCALE.
 
 Which channel: FORCE_PLATFORM:CHANNEL (the 3rd row is Fz of each plate). Units: ANALOG:UNITS of
 that channel ('N' or 'kN'); other or missing units are refused unless ``units`` is given.
@@ -98,8 +100,11 @@ class _Plates:
 
 
 def _vertical_sign(plates: _Plates, path) -> int:
-    """+1 or -1: the sign of the median of the samples within half of the largest |force|
-    (two more reads of the file: the largest, then counts of those samples by sign)."""
+    """Return the sign (+1 or -1) of the plate's vertical force.
+
+    +1 or -1: the sign of the median of the samples within half of the largest |force| (two
+    more reads of the file: the largest, then counts of those samples by sign).
+    """
     top = max((float(np.max(np.abs(f))) for f in plates), default=0.0)
     if top == 0:
         raise DataError(f'{path}: no load on the plate to tell the vertical sign; pass '
@@ -119,8 +124,10 @@ def _vertical_sign(plates: _Plates, path) -> int:
 
 def c3d_blocks(stream, path, *, plate: int | None = None, units: str | None = None,
                vertical_sign: int | None = None):
-    """Blocks of a C3D file's force plates (a RecordingStream's reader). Without
-    vertical_sign the file is read twice more first, to take the sign from the data."""
+    """Blocks of a C3D file's force plates (a RecordingStream's reader).
+
+    Without vertical_sign the file is read twice more first, to take the sign from the data.
+    """
     if vertical_sign not in (None, 1, -1):
         raise DataError(f'vertical_sign must be +1 or -1, got {vertical_sign}')
     plates = _Plates(Path(path), plate, units)
@@ -134,5 +141,5 @@ def c3d_blocks(stream, path, *, plate: int | None = None, units: str | None = No
 
 
 def read_c3d(path, **options) -> Recording:
-    """The whole of a C3D file's plate force (see c3d_blocks)."""
+    """Read the whole of a C3D file's plate force (see c3d_blocks)."""
     return RecordingStream.of(c3d_blocks, path, **options).collect()

@@ -32,17 +32,19 @@ def encode(fields: dict) -> tuple[list[tuple[str, int, int]], list[float]]:
 
 
 def unknown_labels(dims, expected: tuple[str, ...]) -> list[str]:
-    """The labels of a layout that expected does not name (a later version's fields)."""
+    """Return the labels of a layout that expected does not name (a later version's fields)."""
     known = set(expected)
     return [d[0] for d in dims if d[0] not in known]
 
 
 def decode(dims, data, expected: tuple[str, ...], required: tuple[str, ...] | None = None
            ) -> dict:
-    """label -> value (float, or ndarray for sized fields) of every expected label, by label: a
-    label the layout lacks reads NaN, one it adds is ignored. CodecError for a duplicate
-    label, a field outside the data or a missing required label (default: every expected
-    one)."""
+    """Decode a message's fields by label.
+
+    label -> value (float, or ndarray for sized fields) of every expected label, by label: a
+    label the layout lacks reads NaN, one it adds is ignored. CodecError for a duplicate label,
+    a field outside the data or a missing required label (default: every expected one).
+    """
     labels = [d[0] for d in dims]
     if len(set(labels)) != len(labels):
         raise CodecError(f'layout labels {labels} repeat a label')
@@ -66,8 +68,11 @@ def decode(dims, data, expected: tuple[str, ...], required: tuple[str, ...] | No
 
 
 def window_fields(stance, stream: int | None = None) -> dict:
-    """stance/window fields (grf_modal.io.schema.WINDOW) of a Stance; stream identifies the
-    segmenter run (an integer < 2**53; default the stance's own)."""
+    """Return the stance/window fields of a Stance.
+
+    stance/window fields (grf_modal.io.schema.WINDOW) of a Stance; stream identifies the
+    segmenter run (an integer < 2**53; default the stance's own).
+    """
     out = {name: getattr(stance, name) for name in WINDOW_HEAD}
     if stream is not None:
         out['stream'] = stream
@@ -75,7 +80,7 @@ def window_fields(stance, stream: int | None = None) -> dict:
 
 
 def decode_window(dims, data) -> Stance:
-    """The Stance a stance/window message carries (CodecError if it is malformed)."""
+    """Decode the Stance a stance/window message carries (CodecError if it is malformed)."""
     out = decode(dims, data, WINDOW_HEAD + WINDOW_ARRAYS)
     if out['t_s'].size != out['fz_N'].size:
         raise CodecError(f"t_s has {out['t_s'].size} values but fz_N {out['fz_N'].size}")
@@ -94,13 +99,19 @@ def status_name(code: float) -> str:
 
 
 def decode_modes(dims, data) -> dict:
-    """label -> value of a stance/modes message (every MODES_FIELDS label; NaN where an earlier
-    version's layout lacks it); CodecError if it is malformed."""
+    """Decode a stance/modes message by label.
+
+    label -> value of a stance/modes message (every MODES_FIELDS label; NaN where an earlier
+    version's layout lacks it); CodecError if it is malformed.
+    """
     return decode(dims, data, MODES_FIELDS, MODES_REQUIRED)
 
 
 def modes_fields(row: dict) -> dict:
-    """stance/modes fields of a stance's row (grf_modal.offline.rows.fit_row): every
+    """Return the stance/modes fields of a stance's row, as wire values.
+
+    stance/modes fields of a stance's row (grf_modal.offline.rows.fit_row): every
     grf_modal.io.schema.MODES field, as its wire value (NaN features when the fit has no
-    parameters)."""
+    parameters).
+    """
     return {f.name: f.to_wire(row[f.name]) if f.name in row else float('nan') for f in MODES}

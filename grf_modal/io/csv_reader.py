@@ -29,12 +29,14 @@ def _column(header, axis):
 
 def csv_blocks(stream, path, *, vertical: str = 'fz', column: str | None = None,
                strict: bool = False):
-    """Blocks of a project CSV (a RecordingStream's reader); DataError names a missing column.
+    """Read a project CSV in blocks (a RecordingStream's reader).
+
+    Blocks of a project CSV (a RecordingStream's reader); DataError names a missing column.
     column picks the vertical force of one plate, e.g. fz_belt1 (or fz_belt1_N) of a split-belt
-    treadmill's CSV; default fz_N (or fz_kN).
-    A row that does not parse (a corrupt line, a missing value) is skipped and reported in the
-    stream's warnings, one line for all of them (`skipped 1 bad row (line 203)`); strict=True
-    refuses the file at the first."""
+    treadmill's CSV; default fz_N (or fz_kN). A row that does not parse (a corrupt line, a
+    missing value) is skipped and reported in the stream's warnings, one line for all of them
+    (`skipped 1 bad row (line 203)`); strict=True refuses the file at the first.
+    """
     path = Path(path)
     with path.open('rb') as fh:
         try:
@@ -63,7 +65,7 @@ def csv_blocks(stream, path, *, vertical: str = 'fz', column: str | None = None,
 
 
 def read_csv(path, **options) -> Recording:
-    """The whole of a project CSV (see csv_blocks)."""
+    """Read the whole of a project CSV (see csv_blocks)."""
     return RecordingStream.of(csv_blocks, path, **options).collect()
 
 

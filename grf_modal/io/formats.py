@@ -1,6 +1,9 @@
-"""The recording formats, one table: each format's suffixes, its reader and how one plate of a
+"""The recording formats, one table: suffixes, reader and plate choice.
+
+The recording formats, one table: each format's suffixes, its reader and how one plate of a
 multi-plate recording is picked. open_recording, `grf-modal batch` (which files of a folder it
-takes) and the player's `plate` parameter follow from it; a new format is one row here."""
+takes) and the player's `plate` parameter follow from it; a new format is one row here.
+"""
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -19,12 +22,12 @@ class Format:
     plate_help: str
 
     def blocks(self):
-        """The reader function (imported when first used)."""
+        """Return the reader function (imported when first used)."""
         module, function = self.reader.split(':')
         return getattr(import_module(module), function)
 
     def plate(self, path, plate: str) -> dict:
-        """The reader options that pick plate (a parameter's text) of a recording at path."""
+        """Return the reader options that pick one plate, given as text, of a recording."""
         if self.plate_option != 'plate':
             return {self.plate_option: plate}
         try:
@@ -49,8 +52,11 @@ BAG = FORMATS[-1]             # a directory is a rosbag2 bag
 
 
 def format_of(path) -> Format:
-    """The format of the recording at path, by its suffix (a directory: a bag); DataError for
-    an unknown one, naming the known."""
+    """Return the format of the recording at path, by its suffix.
+
+    The format of the recording at path, by its suffix (a directory: a bag); DataError for an
+    unknown one, naming the known.
+    """
     path = Path(path)
     suffix = path.suffix.lower()
     for f in FORMATS:

@@ -19,8 +19,11 @@ from grf_modal.io.text_rows import recording_rows
 
 def mot_blocks(stream, path, *, column: str | None = None,
                vertical_suffix: str = 'force_vy', strict: bool = False):
-    """Blocks of an OpenSim GRF file (a RecordingStream's reader). Rows that do not parse are
-    skipped and reported in one warning line (strict=True refuses the file at the first)."""
+    """Blocks of an OpenSim GRF file (a RecordingStream's reader).
+
+    Rows that do not parse are skipped and reported in one warning line (strict=True refuses
+    the file at the first).
+    """
     path = Path(path)
     with path.open('rb') as fh:
         head, lineno = [], 0
@@ -54,5 +57,5 @@ def mot_blocks(stream, path, *, column: str | None = None,
 
 
 def read_mot(path, **options) -> Recording:
-    """The whole of an OpenSim GRF file (see mot_blocks)."""
+    """Read the whole of an OpenSim GRF file (see mot_blocks)."""
     return RecordingStream.of(mot_blocks, path, **options).collect()

@@ -1,5 +1,8 @@
-"""One recording type for every reader: stamps (s) and vertical force (N, z up), whole
-(Recording) or in blocks of bounded size (RecordingStream)."""
+"""One recording type for every reader: stamps (s) and vertical force (N, z up).
+
+One recording type for every reader: stamps (s) and vertical force (N, z up), whole (Recording) or
+in blocks of bounded size (RecordingStream).
+"""
 from __future__ import annotations
 
 from dataclasses import dataclass
@@ -19,8 +22,11 @@ DEFAULT_NAME = 'dryft_treadmill/dryft_treadmill_run_1000Hz.csv'
 
 
 def default_recording_path() -> Path:
-    """The bundled real treadmill recording: the source tree's data/ (pip -e, CI) or the
-    package's share/grf_modal/data (colcon install)."""
+    """Return the path of the bundled real treadmill recording.
+
+    The bundled real treadmill recording: the source tree's data/ (pip -e, CI) or the package's
+    share/grf_modal/data (colcon install).
+    """
     here = Path(__file__).resolve()
     candidates = [here.parents[2] / 'data' / DEFAULT_NAME]
     try:
@@ -68,9 +74,12 @@ class Block(NamedTuple):
 
 
 class RecordingStream:
-    """A recording read in blocks, in memory bounded whatever its length: iterate it once for
+    """A recording read in blocks, in memory bounded whatever its length.
+
+    A recording read in blocks, in memory bounded whatever its length: iterate it once for
     Blocks in time order. warnings (one line each) fill as the reader skips something;
-    fraction() is the share of the input read so far (for a progress bar)."""
+    fraction() is the share of the input read so far (for a progress bar).
+    """
 
     def __init__(self, source: str):
         self.source = source
@@ -80,7 +89,7 @@ class RecordingStream:
 
     @classmethod
     def of(cls, reader, path, **options) -> RecordingStream:
-        """The stream of reader(stream, path, **options), a generator of Blocks."""
+        """Make the stream of reader(stream, path, **options), a generator of Blocks."""
         stream = cls(str(path))
         stream._blocks = reader(stream, Path(path), **options)
         return stream
@@ -102,8 +111,11 @@ class RecordingStream:
 
 
 def open_recording(path, **options) -> RecordingStream:
-    """A RecordingStream of any supported file by its suffix: .csv, .mot/.sto, .c3d, a bag
-    (.mcap or folder); DataError for a missing file or an option the format does not take."""
+    """Open a RecordingStream of any supported file, by its suffix.
+
+    A RecordingStream of any supported file by its suffix: .csv, .mot/.sto, .c3d, a bag (.mcap
+    or folder); DataError for a missing file or an option the format does not take.
+    """
     path = Path(path)
     if not path.exists():
         raise DataError(f'{path}: no such file or directory')
@@ -114,15 +126,18 @@ def open_recording(path, **options) -> RecordingStream:
 
 
 def plate_options(path, plate: str) -> dict:
-    """Reader options that pick one plate of a multi-plate recording: a CSV or .mot/.sto
-    column (fz_belt1, r_ground_force_vy), a C3D plate index (0-based) or a bag topic."""
+    """Reader options that pick one plate of a multi-plate recording.
+
+    Reader options that pick one plate of a multi-plate recording: a CSV or .mot/.sto column
+    (fz_belt1, r_ground_force_vy), a C3D plate index (0-based) or a bag topic.
+    """
     if not plate:
         return {}
     return format_of(path).plate(path, plate)
 
 
 def read_recording(path, **options) -> Recording:
-    """The whole of a recording (open_recording's blocks joined)."""
+    """Read the whole of a recording (open_recording's blocks joined)."""
     return open_recording(path, **options).collect()
 
 

@@ -1,5 +1,7 @@
-"""Per-stance rows written as they come: a JSON object with a list of rows, and a CSV. Both
-are complete, valid files after close(), whenever it comes (the end, an error, Ctrl-C)."""
+"""Per-stance rows written as they come: a JSON object with a list of rows, and a CSV.
+
+Both are complete, valid files after close(), whenever it comes (the end, an error, Ctrl-C).
+"""
 from __future__ import annotations
 
 import csv
@@ -9,20 +11,23 @@ import math
 
 
 def finite(row: dict) -> dict:
-    """row with non-finite floats as None (JSON has no NaN)."""
+    """Return row with non-finite floats as None (JSON has no NaN)."""
     return {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
             for k, v in row.items()}
 
 
 def _nested(value) -> str:
-    """value as json.dump(indent=1) writes it one level down."""
+    """Format value as json.dump(indent=1) writes it one level down."""
     return json.dumps(value, indent=1).replace('\n', '\n ')
 
 
 def _flat(row: dict, pad: str) -> str | None:
-    """A row of scalars as json.dumps(indent=1) lays it out with its items at pad (its closing
+    """Format a row of scalars as json.dumps(indent=1) lays it out, or None.
+
+    A row of scalars as json.dumps(indent=1) lays it out with its items at pad (its closing
     brace one space less), formatted as json formats each (~4x faster than the encoder's
-    pure-Python indent path); None for anything else (empty, nested, non-str keys)."""
+    pure-Python indent path); None for anything else (empty, nested, non-str keys).
+    """
     items = []
     for k, v in row.items():
         if v is None:
@@ -44,16 +49,22 @@ def _flat(row: dict, pad: str) -> str | None:
 
 
 def ended_by(exc: BaseException) -> dict:
-    """What an output closed early says of why: {'interrupted': True} after Ctrl-C, {'error':
-    the message} after an error."""
+    """Say why an output closed early.
+
+    What an output closed early says of why: {'interrupted': True} after Ctrl-C, {'error': the
+    message} after an error.
+    """
     if isinstance(exc, KeyboardInterrupt):
         return {'interrupted': True}
     return {'error': str(exc)} if isinstance(exc, Exception) else {}
 
 
 class JsonRows:
-    """{head..., key: [rows...], tail...} written row by row, laid out as json.dump(obj,
-    indent=1) lays it out."""
+    """A JSON object written row by row, laid out as json.dump(obj, indent=1).
+
+    {head..., key: [rows...], tail...} written row by row, laid out as json.dump(obj, indent=1)
+    lays it out.
+    """
 
     def __init__(self, fh, head: dict, key: str = 'stances'):
         self.fh, self.n, self.closed = fh, 0, False

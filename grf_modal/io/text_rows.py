@@ -22,7 +22,8 @@ class RowReader:
 
     fh is positioned at the first data line, whose 1-based line number is first_line;
     delimiter None means whitespace. bytes_read counts what has been consumed; warnings() says
-    what was skipped, in one line."""
+    what was skipped, in one line.
+    """
 
     def __init__(self, fh, columns: list[int], *, first_line: int, delimiter: str | None,
                  name: str, strict: bool = False):
@@ -104,9 +105,12 @@ class RowReader:
 
 
 def recording_rows(stream, rows: RowReader, label: str):
-    """forward(rows, label) for a RecordingStream's reader: its progress kept in stream.done/total
+    """Forward a text reader's rows as blocks, with its progress and warnings.
+
+    forward(rows, label) for a RecordingStream's reader: its progress kept in stream.done/total
     (bytes), the rows' warnings and the dropped stamps' added to it at the end, and DataError
-    when the file has no data row."""
+    when the file has no data row.
+    """
     stream.total = os.fstat(rows.fh.fileno()).st_size
     n = 0
     dropped = DroppedStamps(rows.name)
@@ -120,8 +124,11 @@ def recording_rows(stream, rows: RowReader, label: str):
 
 
 class DroppedStamps:
-    """Rows dropped because their time did not increase, by reason ('duplicate': equal to the
-    last kept one, 'backwards': before it), with their line ranges (the first 5 kept)."""
+    """Rows dropped because their time did not increase, by reason, with their lines.
+
+    Rows dropped because their time did not increase, by reason ('duplicate': equal to the last
+    kept one, 'backwards': before it), with their line ranges (the first 5 kept).
+    """
 
     REASONS = {'duplicate': 'duplicate stamps', 'backwards': 'stamps that ran backwards'}
 
@@ -151,10 +158,13 @@ class DroppedStamps:
 
 
 def forward(rows: RowReader, label: str, dropped: DroppedStamps):
-    """rows' blocks without the rows whose first column (time) is not after the last kept one
+    """Forward rows' blocks without the rows whose time is not after the last kept one.
+
+    rows' blocks without the rows whose first column (time) is not after the last kept one
     (duplicate or backwards stamps, as the live segmenter drops them), each counted in dropped;
     rows.strict refuses the file with DataError at the first instead. Line numbers are exact
-    where no row before them was skipped."""
+    where no row before them was skipped.
+    """
     last, n = -np.inf, 0
     for data in rows:
         t = data[:, 0]

@@ -42,7 +42,7 @@ def get_model(name: str):
 
 
 def linear_network(model) -> LinearLPM | None:
-    """The LinearLPM behind a model (for modal analysis), None for a nonlinear one."""
+    """Return the LinearLPM behind a model (for modal analysis), None for a nonlinear one."""
     if isinstance(model, LinearLPM):
         return model
     if isinstance(model, SpringMass1D):
@@ -55,8 +55,11 @@ def _spring_mass(k, v0, *, m):
 
 
 def fittable(name: str, body_mass_kg: float):
-    """(builder, start values) to fit a model's free parameters to a stance of a runner of
-    body_mass_kg; the masses scale with body mass where the model has them."""
+    """Return the builder and start values to fit a model's free parameters.
+
+    (builder, start values) to fit a model's free parameters to a stance of a runner of
+    body_mass_kg; the masses scale with body mass where the model has them.
+    """
     scale = body_mass_kg / catalogue.MT
     if name.startswith('lpm3'):
         base = get_model(name if name in MODELS else 'lpm3_soft')

@@ -1,5 +1,7 @@
-"""Alexander (1990) 2-DOF padded foot (thesis Eq. 6-8; the thesis gives no equations of motion,
-so they are derived here).
+"""Alexander (1990) 2-DOF padded foot (thesis Eq. 6-8).
+
+Alexander (1990) 2-DOF padded foot (thesis Eq. 6-8; the thesis gives no equations of motion, so
+they are derived here).
 
 Body M rides on the leg spring K above the foot m; the foot stands on a pad: a spring k with a
 rate-independent damper that returns the fraction beta of the work done on it, modelled as a
@@ -50,8 +52,11 @@ class PaddedFoot:
         return self.k * y if vy >= 0.0 else self.beta * self.k * y
 
     def solve(self, t_max: float = 0.5, dt: float = 1e-5):
-        """(t, y, Y, y', Y') on a fixed grid by semi-implicit Euler: the hysteretic pad force
-        switches with the sign of y', a discontinuity that stalls adaptive integrators."""
+        """Integrate the model on a fixed grid by semi-implicit Euler.
+
+        (t, y, Y, y', Y') on a fixed grid by semi-implicit Euler: the hysteretic pad force
+        switches with the sign of y', a discontinuity that stalls adaptive integrators.
+        """
         n = int(round(t_max / dt)) + 1
         out = np.empty((5, n))
         y = yb = 0.0
@@ -88,7 +93,7 @@ class PaddedFoot:
         return (i_max + int(off[0]) if off.size else f.size), f
 
     def contact_phases(self, t_max: float = 0.5) -> int:
-        """Number of separate foot-ground contacts in the stance (1 = no chattering)."""
+        """Count the separate foot-ground contacts in the stance (1 = no chattering)."""
         s = self.solve(t_max)
         end, f = self._end(s)
         on = f[:end] > 0
@@ -102,8 +107,11 @@ class PaddedFoot:
         return t, np.interp(t, s[0], f)
 
     def peaks(self, rate_hz: float = 20000.0) -> tuple[float, float]:
-        """(f_max, F_max): the GRF's first local maximum (the foot's impact) and its largest
-        value (the body's peak), N."""
+        """Return the GRF's impact peak and its largest value (N).
+
+        (f_max, F_max): the GRF's first local maximum (the foot's impact) and its largest
+        value (the body's peak), N.
+        """
         t, f = self.stance(rate_hz)
         maxima = np.flatnonzero((f[1:-1] > f[:-2]) & (f[1:-1] >= f[2:])) + 1
         first = int(maxima[0]) if maxima.size else int(np.argmax(f))

@@ -44,7 +44,7 @@ class SpringMass1D:
         return np.where(t <= self.contact_time(), self.k * np.maximum(y, 0.0), 0.0)
 
     def as_network(self) -> LinearLPM:
-        """The same model on the shared linear machinery (for modal analysis)."""
+        """Return the same model on the shared linear machinery (for modal analysis)."""
         return LinearLPM(name=self.name, masses=(self.m,), springs=((0, GROUND, self.k),),
                          dampers=(), v0=(self.v0,), g=self.g)
 
@@ -99,7 +99,7 @@ class SpringMass2D:
         return f * x, f * y
 
     def energy(self, state):
-        """Kinetic + gravitational + elastic energy (J) of states (4, n)."""
+        """Return the kinetic, gravitational and elastic energy, J, of states (4, n)."""
         x, y, vx, vy = state
         r = np.hypot(x, y)
         return (0.5 * self.m * (vx ** 2 + vy ** 2) + self.m * self.g * y

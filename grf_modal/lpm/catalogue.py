@@ -36,8 +36,11 @@ def azm5(k0: float, k01: float, c0: float, *, v_foot: float = 0.96, v_body: floa
 def lpm3(k0: float, k01: float, k1: float, c0: float, c1: float, m1: float, *,
          m_total: float = MT, v_foot: float = 0.96, v_body: float = 2.0,
          name: str = 'lpm3') -> LinearLPM:
-    """Derrick's two-mass model with the AZM (3-DOF, Eq. 106): masses [m0, m1, m3], m3 the rest
-    of m_total; k1 and c1 join m1 and m3."""
+    """Derrick's two-mass model with the AZM (3-DOF, Eq. 106).
+
+    Derrick's two-mass model with the AZM (3-DOF, Eq. 106): masses [m0, m1, m3], m3 the rest of
+    m_total; k1 and c1 join m1 and m3.
+    """
     m3 = m_total - M0 - m1
     if m3 <= 0:
         raise ValueError(f'm1 = {m1} kg leaves no upper-body mass of {m_total} kg')
@@ -70,9 +73,11 @@ def lpm3_table12() -> LinearLPM:
 
 
 def lpm3_table21() -> LinearLPM:
-    """Appendix A's Table 21 (3-DOF fitted to Tongen & Wunderlich). As printed it gives an
-    implausible stance (about 4 BW active peak, impulse 40 % above the data): likely misprinted.
-    Kept to show it, flagged by ``IMPLAUSIBLE``."""
+    """Appendix A's Table 21 (3-DOF fitted to Tongen & Wunderlich).
+
+    As printed it gives an implausible stance (about 4 BW active peak, impulse 40 % above the
+    data): likely misprinted. Kept to show it, flagged by ``IMPLAUSIBLE``.
+    """
     p = tables()['three_dof_fit_to_tongen_appendix_a']
     ms, ks, cs = p['masses_kg'], p['springs_N_per_m'], p['dampers_Ns_per_m']
     return lpm3(ks['k0'], ks['k01'], ks['k1'], cs['c0'], cs['c1'], ms['m1'],

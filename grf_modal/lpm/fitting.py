@@ -1,5 +1,8 @@
-"""Fitting an LPM's free parameters to a target GRF (the thesis' pattern-search step, done with
-bounded least squares on log-parameters: every LPM parameter here is positive)."""
+"""Fit an LPM's free parameters to a target GRF.
+
+Fitting an LPM's free parameters to a target GRF (the thesis' pattern-search step, done with
+bounded least squares on log-parameters: every LPM parameter here is positive).
+"""
 from __future__ import annotations
 
 from dataclasses import dataclass

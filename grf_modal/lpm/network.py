@@ -1,5 +1,7 @@
-"""One machinery for every linear lumped parameter model: point masses joined by springs and
-dampers to each other or to the ground, the GRF being the force in the ground elements.
+"""One machinery for every linear lumped parameter model.
+
+One machinery for every linear lumped parameter model: point masses joined by springs and dampers
+to each other or to the ground, the GRF being the force in the ground elements.
 
 Coordinates are displacements from touchdown, positive downwards (thesis convention), so
 gravity is the constant force m g on each mass. The solution is exact: the state-space modes
@@ -56,7 +58,7 @@ class LinearLPM:
                     raise ValueError(f'{self.name}: {kind} ({i}, {j}) must be >= 0, got {value}')
 
     def with_values(self, **changes) -> LinearLPM:
-        """A copy with dataclass fields replaced."""
+        """Return a copy with dataclass fields replaced."""
         return replace(self, **changes)
 
     @staticmethod
@@ -93,7 +95,7 @@ class LinearLPM:
         return np.concatenate([np.asarray(self.v0, dtype=float), x0])
 
     def forcing(self) -> NDArray[np.float64]:
-        """p = {0, m g} of A y' + B y = p (N)."""
+        """Return the forcing p = {0, m g} of A y' + B y = p (N)."""
         return np.concatenate([np.zeros(len(self.masses)), np.asarray(self.masses) * self.g])
 
     def analysis(self) -> ModalAnalysis:
@@ -133,11 +135,14 @@ class LinearLPM:
 
 
 def contact_window(t, f):
-    """Cut (t, f) at liftoff: the first sample, once f has exceeded 10 % of its maximum, where
-    f <= 0 (the ground can only push). A model that never lifts off (Nigg & Liu's body keeps
+    """Cut (t, f) at liftoff, where the ground force falls to zero.
+
+    Cut (t, f) at liftoff: the first sample, once f has exceeded 10 % of its maximum, where f
+    <= 0 (the ground can only push). A model that never lifts off (Nigg & Liu's body keeps
     oscillating about body weight) is cut at its first local minimum below 30 % of its maximum
     (the end of the active peak, not the dip after an impact peak), the thesis' comparison
-    window."""
+    window.
+    """
     loaded = np.flatnonzero(f > 0.1 * np.max(f))
     if not loaded.size:
         return t[:1], np.zeros(1)

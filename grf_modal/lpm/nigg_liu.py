@@ -26,7 +26,7 @@ from grf_modal.reference import tables
 
 
 def nlm_body(v_foot: float = 0.96, v_body: float = 2.0) -> LinearLPM:
-    """The NLM's four masses [m1, m2, m3, m4] without ground elements."""
+    """Return the NLM's four masses [m1, m2, m3, m4] without ground elements."""
     b = NLM_BODY
     return LinearLPM(
         name='nlm_body', masses=(b['m1'], b['m2'], b['m3'], b['m4']),
@@ -38,9 +38,11 @@ def nlm_body(v_foot: float = 0.96, v_body: float = 2.0) -> LinearLPM:
 
 @dataclass(frozen=True)
 class NiggLiu:
-    """The nonlinear model; ``sole`` 'soft' or 'hard'. Default touchdown velocities are Table 9's
-    (0.96 m/s foot, 2.0 m/s body), the ones the thesis' AZM/3-DOF fits target; Table 1's
-    original is v = 0.6 m/s for all masses."""
+    """The nonlinear model; ``sole`` 'soft' or 'hard'.
+
+    Default touchdown velocities are Table 9's (0.96 m/s foot, 2.0 m/s body), the ones the
+    thesis' AZM/3-DOF fits target; Table 1's original is v = 0.6 m/s for all masses.
+    """
 
     sole: str = 'soft'
     v_foot: float = 0.96
@@ -82,7 +84,10 @@ class NiggLiu:
         return np.array([contact(x, v) for x, v in zip(sol.y[n], sol.y[0])])
 
     def stance(self, rate_hz: float = 10000.0, t_max: float = 0.6):
-        """(t s, GRF N) over the comparison window (touchdown to the first minimum after the
-        active peak)."""
+        """Return (t s, GRF N) over the comparison window.
+
+        (t s, GRF N) over the comparison window (touchdown to the first minimum after the
+        active peak).
+        """
         t = np.arange(0.0, t_max, 1.0 / rate_hz)
         return contact_window(t, self.grf(t))

@@ -1,2 +1,1 @@
-"""The modal model (Eq. 126), the modal analysis of LPMs and the two-mass body identified from
-the modes."""
+"""The modal model (Eq. 126), the modal analysis of LPMs and the two-mass body behind it."""

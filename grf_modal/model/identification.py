@@ -1,5 +1,7 @@
-"""The bodies behind the modes: a linear two-mass LPM identified from one stance's modal fit,
-the inverse of the thesis' chapter 4 (which goes from an LPM to its modes).
+"""The bodies behind the modes: a two-mass LPM identified from one stance's fit.
+
+The bodies behind the modes: a linear two-mass LPM identified from one stance's modal fit, the
+inverse of the thesis' chapter 4 (which goes from an LPM to its modes).
 
 The model (x positive downwards, from touchdown): an upper mass m1 on a leg spring k1 over a
 lower mass m2, which meets the ground through a contact with a spring k2 and a damper c2.
@@ -48,7 +50,8 @@ class TwoMassLPM:
     """A two-mass LPM with a Kelvin-Voigt or Zener ground contact (see the module docstring).
 
     kg, N/m, N s/m; k3 = inf for Kelvin-Voigt. y0: touchdown state (x1, v1, x2, v2[, z]) in m,
-    m/s (downwards)."""
+    m/s (downwards).
+    """
 
     kind: str
     m1: float
@@ -65,8 +68,11 @@ class TwoMassLPM:
         return self.m1 + self.m2
 
     def values(self) -> dict[str, float]:
-        """The determined combinations: m1/m2, k1, k2 (and k3) per kg of body mass, and the
-        contact's damping ratio c2 / (2 sqrt(k2 m2)) (k3 NaN for Kelvin-Voigt)."""
+        """Return the determined combinations of the body's parameters.
+
+        The determined combinations: m1/m2, k1, k2 (and k3) per kg of body mass, and the
+        contact's damping ratio c2 / (2 sqrt(k2 m2)) (k3 NaN for Kelvin-Voigt).
+        """
         bm = self.body_mass_kg
         return {'mass_ratio': self.m1 / self.m2, 'k_leg_per_kg': self.k1 / bm,
                 'k_ground_per_kg': self.k2 / bm,
@@ -91,8 +97,11 @@ class TwoMassLPM:
         return np.linalg.eigvals(self.system()[0])
 
     def modal_params(self) -> ModalParams:
-        """Its modes as the modal model's parameters (thesis ch. 4): the two underdamped pairs
-        by frequency, the overdamped mode (Zener), the static force in E1 (E2 = 0)."""
+        """Return its modes as the modal model's parameters.
+
+        Its modes as the modal model's parameters (thesis ch. 4): the two underdamped pairs
+        by frequency, the overdamped mode (Zener), the static force in E1 (E2 = 0).
+        """
         F, f, h = self.system()
         lam, phi = np.linalg.eig(F)
         y_p = -np.linalg.solve(F, f)
@@ -117,8 +126,11 @@ class TwoMassLPM:
 
 
 def _modal_terms(p: ModalParams, three: bool):
-    """(poles, output amplitudes beta) with the modes as sum beta_i e^{pole_i t}, the static
-    force E1 + E2 (N)."""
+    """Return the modes' poles and output amplitudes, and the static force (N).
+
+    (poles, output amplitudes beta) with the modes as sum beta_i e^{pole_i t}, the static force
+    E1 + E2 (N).
+    """
     poles, beta = [], []
     for G, a, w, phase in ((p.G1, p.a1, p.w1, p.p1), (p.G2, p.a2, p.w2, p.p2)):
         b = G * np.exp(1j * phase) / 2j                      # G e^{at} sin(wt + phase)
@@ -198,7 +210,7 @@ def identify(params: ModalParams, modes_used: int = 0) -> TwoMassLPM:
 
 
 def _with_touchdown_state(model: TwoMassLPM, poles, beta) -> TwoMassLPM:
-    """model with y0 such that each mode's output amplitude is beta (matched pole by pole)."""
+    """Set the model's y0 so that each mode's output amplitude is beta (pole by pole)."""
     F, f, h = model.system()
     lam, phi = np.linalg.eig(F)
     match = [int(np.argmin(np.abs(lam - z))) for z in poles]
@@ -223,10 +235,13 @@ STEP_REL = 1e-6          # forward-difference step of the delta method, relative
 
 def standard_errors(params: ModalParams, modes_used: int, model: TwoMassLPM, cov,
                     names) -> dict[str, float]:
-    """id_se_<value> of the values of model, identified from params, propagated from the fit's
-    covariance cov of the parameters names (delta method: forward differences of identify
-    in the poles and the static force); NaN without a covariance, or where a perturbed fit is
-    not identifiable."""
+    """Return the standard errors id_se_<value> of the identified values (delta method).
+
+    id_se_<value> of the values of model, identified from params, propagated from the fit's
+    covariance cov of the parameters names (delta method: forward differences of identify in
+    the poles and the static force); NaN without a covariance, or where a perturbed fit is not
+    identifiable.
+    """
     out = dict.fromkeys(SE_NAMES, float('nan'))
     if cov is None:
         return out
@@ -251,10 +266,13 @@ def standard_errors(params: ModalParams, modes_used: int, model: TwoMassLPM, cov
 
 def identified_row(params: ModalParams | None, modes_used: int, cov=None,
                    names: tuple[str, ...] = ()) -> dict:
-    """Per-stance row values: id_model (kelvin_voigt, zener, or '' when not identifiable),
+    """Per-stance row values of the identified body.
+
+    Per-stance row values: id_model (kelvin_voigt, zener, or '' when not identifiable),
     id_<value> for VALUE_NAMES (NaN when not identifiable), their standard errors id_se_<value>
-    from the fit's covariance cov of the parameters names (NaN without one) and id_reason
-    (why not, else '')."""
+    from the fit's covariance cov of the parameters names (NaN without one) and id_reason (why
+    not, else '').
+    """
     out = dict.fromkeys(ROW_NAMES[1:-1], float('nan'))
     if params is None:
         return {'id_model': '', **out, 'id_reason': 'no fit'}

@@ -63,7 +63,7 @@ class Mode:
         return float(-self.eigenvalue.real / abs(self.eigenvalue))
 
     def evaluate(self, t: NDArray[np.float64]) -> NDArray[np.float64]:
-        """This mode's output at times t (s from touchdown)."""
+        """Evaluate this mode's output at times t (s from touchdown)."""
         t = np.asarray(t, dtype=float)
         if self.kind == 'underdamped':
             return self.G * np.exp(self.a * t) * np.sin(self.omega * t + self.phi) + self.E
@@ -71,15 +71,18 @@ class Mode:
 
 
 def state_space(M, C, K) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """The thesis' A and B matrices (Eq. 108b-c)."""
+    """Return the thesis' A and B matrices (Eq. 108b-c)."""
     M, C, K = (np.atleast_2d(np.asarray(x, dtype=float)) for x in (M, C, K))
     z = np.zeros_like(M)
     return np.block([[z, M], [M, C]]), np.block([[-M, z], [z, K]])
 
 
 def _order(eigenvalues):
-    """Thesis order: underdamped (Im > 0 first of each pair) by |alpha|, then real ones by
-    decreasing |alpha|."""
+    """Sort poles in the thesis' order.
+
+    Thesis order: underdamped (Im > 0 first of each pair) by |alpha|, then real ones by
+    decreasing |alpha|.
+    """
     tol = 1e-9 * np.max(np.abs(eigenvalues))
     pairs = [i for i, e in enumerate(eigenvalues) if e.imag > tol]
     pairs.sort(key=lambda i: abs(eigenvalues[i]))

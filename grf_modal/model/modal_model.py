@@ -51,7 +51,7 @@ class ModalParams:
         return cls(g1, a1, 2 * np.pi * f1, p1, e1, g2, a2, 2 * np.pi * f2, p2, e2, g3, a3)
 
     def as_array(self) -> NDArray[np.float64]:
-        """The 12 values in PARAM_NAMES order."""
+        """Return the 12 values in PARAM_NAMES order."""
         return np.array([getattr(self, name) for name in PARAM_NAMES], dtype=float)
 
     def as_dict(self) -> dict[str, float]:
@@ -65,7 +65,7 @@ def modes(params: ModalParams, t: NDArray[np.float64]) -> NDArray[np.float64]:
 
 
 def _mode_rows(p: ModalParams, t: NDArray[np.float64]):
-    """The three modes' forces (N) at t, one array each."""
+    """Evaluate the three modes' forces (N) at t, one array each."""
     return (p.G1 * np.exp(p.a1 * t) * np.sin(p.w1 * t + p.p1) + p.E1,
             p.G2 * np.exp(p.a2 * t) * np.sin(p.w2 * t + p.p2) + p.E2,
             p.G3 * np.exp(p.a3 * t))
@@ -101,7 +101,7 @@ def damped_mode_properties(a: float, w: float) -> tuple[float, float]:
 
 
 def features(params: ModalParams, contact_s: float, rate_hz: float = 10000.0) -> dict[str, float]:
-    """Derived features of a modelled stance of duration contact_s (s).
+    """Derive the features of a modelled stance of duration contact_s (s).
 
     Impact peak: the first local maximum of the model before the active peak (NaN when the
     curve has none). Active peak: the global maximum. Loading rate: mean slope (N/s) from 20 %

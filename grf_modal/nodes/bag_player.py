@@ -1,5 +1,7 @@
-"""bag_player: replay an MCAP bag (ours, or rosbag2's, split files included) into the graph with
-its original timing, a rate factor, loop, topic selection, a start offset and optional /clock.
+"""bag_player: replay an MCAP bag into the graph with its original timing.
+
+bag_player: replay an MCAP bag (ours, or rosbag2's, split files included) into the graph with its
+original timing, a rate factor, loop, topic selection, a start offset and optional /clock.
 
 Messages are published as the serialized bytes stored in the bag (no decode/encode), on
 publishers of the recorded types; topics whose type is not installed are skipped and counted.
@@ -88,8 +90,11 @@ class BagPlayer(GrfNode):
         self.timer = self.create_timer(TICK_S, self._tick)
 
     def _records(self):
-        """(log time s, record) of the replayed records, read from the bag as they are due;
-        the bag's warnings are logged and counted once it has been read through."""
+        """Yield (log time s, record) of the replayed records as they are due.
+
+        (log time s, record) of the replayed records, read from the bag as they are due;
+        the bag's warnings are logged and counted once it has been read through.
+        """
         first = None
         for record in self.bag:
             stamp = record[2]

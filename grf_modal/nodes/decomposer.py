@@ -1,5 +1,7 @@
-"""decomposer: fit the modal model to every stance/window; publish stance/modes and the fitted
-curve on model/wrench (at the stance's stamps, offset added back, to overlay the raw wrench).
+"""decomposer: fit the modal model to every stance/window and publish the modes.
+
+decomposer: fit the modal model to every stance/window; publish stance/modes and the fitted curve
+on model/wrench (at the stance's stamps, offset added back, to overlay the raw wrench).
 
 It subscribes before its fit kernels load (15 s on a first run, when numba compiles them):
 windows queue in the subscription's history meanwhile. stance/window and stance/modes are
@@ -136,8 +138,11 @@ class Decomposer(GrfNode):
             self._publish(stance, refit)
 
     def _on_tentative(self, msg):
-        """A stance whose liftoff is not confirmed yet: fitted now, the fit kept until its
-        window comes (used if the window is the same and nothing was fitted since)."""
+        """Fit a stance whose liftoff is not confirmed yet, and keep the fit for its window.
+
+        A stance whose liftoff is not confirmed yet: fitted now, the fit kept until its
+        window comes (used if the window is the same and nothing was fitted since).
+        """
         w = self._window(msg, tentative=True)
         if w is None:
             return
@@ -150,8 +155,11 @@ class Decomposer(GrfNode):
         return self.profile is not None and self.config.prior == 'running'
 
     def _fit_now(self, w):
-        """The fit of window w as things stand: with a profile, the FitResult; else the
-        running consensus' Proposal, to commit when w is published."""
+        """Fit window w as things stand.
+
+        The fit of window w as things stand: with a profile, the FitResult; else the
+        running consensus' Proposal, to commit when w is published.
+        """
         if self._profiled:
             return fit_stance(w.t, w.fz, prior=self.profile.get(w.foot), **self._options())
         return self.consensus.propose(w.t, w.fz, w.foot,
@@ -159,8 +167,11 @@ class Decomposer(GrfNode):
                                       **self._options())
 
     def _early_fit(self, w):
-        """The fit made of w's tentative window, if it is what fitting w now would make (the
-        same samples and foot, the same settings, nothing fitted since), else None."""
+        """Return the fit made of w's tentative window if it still holds, else None.
+
+        The fit made of w's tentative window, if it is what fitting w now would make (the
+        same samples and foot, the same settings, nothing fitted since), else None.
+        """
         tentative, early = self._early.pop((w.stream, w.index), (None, None))
         self._early = {k: v for k, v in self._early.items() if k[1] > w.index}  # stale ones
         if early is None or not self._same(tentative, w):
@@ -174,7 +185,7 @@ class Decomposer(GrfNode):
         return early if same else None
 
     def _window(self, msg, tentative: bool = False):
-        """The decoded window of msg, or None (counted) when it is not to be fitted."""
+        """Decode the window of msg, or return None (counted) when it is not to be fitted."""
         try:
             w = decode_window(array_dims(msg), msg.data)
         except CodecError as exc:
@@ -197,8 +208,11 @@ class Decomposer(GrfNode):
         return a.foot == b.foot and np.array_equal(a.t, b.t) and np.array_equal(a.fz, b.fz)
 
     def _publish(self, w, fit):
-        """stance/modes of the window w and its fit (a revision: again, revised 1), and the
-        fitted curve on model/wrench (first fits only: its stamps must not run back)."""
+        """Publish stance/modes of window w and its fit, and the fitted curve.
+
+        stance/modes of the window w and its fit (a revision: again, revised 1), and the
+        fitted curve on model/wrench (first fits only: its stamps must not run back).
+        """
         row = fit_row(w, fit, identify=False)          # the message has no id_* fields
         self.modes_pub.publish(array_msg(encode(modes_fields(row))))
         if fit.revised:

@@ -30,15 +30,21 @@ class Diagnostics:
         self._log(key, self.counters[key], detail)
 
     def watch(self, counters) -> None:
-        """Log the rejections a science-core object counted in its own counters (keys
-        rejected_*, and stream_restarts) by the policy of _log; call it after feeding it."""
+        """Log the rejections a science-core object counted in its own counters.
+
+        Log the rejections a science-core object counted in its own counters (keys
+        rejected_*, and stream_restarts) by the policy of _log; call it after feeding it.
+        """
         for key, n in counters.items():
             if key.startswith('rejected') or key == 'stream_restarts':
                 self._log(key, n, 'counted in /diagnostics')
 
     def _log(self, key: str, n: float, detail: str) -> None:
-        """The logging policy of every rejection: the first of each reason, then once per
-        LOG_EVERY more (a line per bad sample would flood the log at 2.5 kHz)."""
+        """Log a rejection: the first of each reason, then once per LOG_EVERY more.
+
+        The logging policy of every rejection: the first of each reason, then once per
+        LOG_EVERY more (a line per bad sample would flood the log at 2.5 kHz).
+        """
         last = self._logged.get(key, 0)
         if n > last and (last == 0 or n // LOG_EVERY > last // LOG_EVERY):
             self.node.get_logger().warning(f'{key} x{int(n)}: {detail}')

@@ -1,5 +1,7 @@
-"""foxglove: a Foxglove WebSocket server (foxglove-sdk) for a live view of the graph, where a
-pip install of ROS has no foxglove_bridge.
+"""foxglove: a Foxglove WebSocket server for a live view of the graph.
+
+foxglove: a Foxglove WebSocket server (foxglove-sdk) for a live view of the graph, where a pip
+install of ROS has no foxglove_bridge.
 
 Each topic is forwarded as a channel with its ros2msg schema and the CDR bytes as received
 (raw subscriptions, no decoding: 2.5 kHz costs a copy, not a message object), so Foxglove's ROS
@@ -67,7 +69,7 @@ class FoxgloveConfig:
 
 
 def stance_values(m: dict) -> dict:
-    """The named per-stance values of a decoded stance/modes message (JSON: NaN as null)."""
+    """Return the named per-stance values of a decoded stance/modes message (NaN as null)."""
     out = {k: m[k] for k in VALUE_NAMES}
     out['contact_ms'] = 1e3 * (m['liftoff_s'] - m['touchdown_s'])
     out['status'] = status_name(m['status'])

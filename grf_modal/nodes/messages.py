@@ -1,5 +1,4 @@
-"""Float64MultiArray messages from and to the codec's (label, size, offset) layouts; message
-classes by type name."""
+"""Float64MultiArray messages from and to the codec's layouts; message classes by name."""
 from __future__ import annotations
 
 import importlib
@@ -27,9 +26,12 @@ def array_dims(msg):
 
 
 def modes_of(node, msg) -> dict | None:
-    """The fields of a stance/modes message (grf_modal.io.codec.decode_modes), or None for a
-    malformed one, which node's diagnostics reject; a layout with fields this version does
-    not know is counted (modes_with_unknown_fields)."""
+    """Decode a stance/modes message, or return None for a malformed one.
+
+    The fields of a stance/modes message (grf_modal.io.codec.decode_modes), or None for a
+    malformed one, which node's diagnostics reject; a layout with fields this version does not
+    know is counted (modes_with_unknown_fields).
+    """
     dims = array_dims(msg)
     try:
         fields = decode_modes(dims, msg.data)
@@ -42,7 +44,7 @@ def modes_of(node, msg) -> dict | None:
 
 
 def message_class(msgtype: str):
-    """The Python class of 'pkg/msg/Type'; ValueError if it is not installed."""
+    """Return the Python class of 'pkg/msg/Type'; ValueError if it is not installed."""
     try:
         pkg, kind, name = msgtype.split('/')
         return getattr(importlib.import_module(f'{pkg}.{kind}'), name)

@@ -33,8 +33,11 @@ JOIN_S = 5.0                    # how long a stop waits for a callback in progre
 
 
 class GrfNode(Node):
-    """Base of every grf_modal node: a config, diagnostics, and a Future that completes when
-    the node's job is done (players at the end of their data)."""
+    """Base of every grf_modal node: a config, diagnostics and a finished Future.
+
+    Base of every grf_modal node: a config, diagnostics, and a Future that completes when the
+    node's job is done (players at the end of their data).
+    """
 
     NAME = 'grf_modal'
 
@@ -44,24 +47,30 @@ class GrfNode(Node):
         self.diagnostics = Diagnostics(self)
 
     def on_config(self, config) -> None:
-        """Called after a run-time parameter change was accepted."""
+        """React to a run-time parameter change once it is accepted (a hook)."""
 
     def diagnostic_values(self) -> dict:
         """Counters of the node's core objects, merged into each /diagnostics message."""
         return {}
 
     def matched_publisher(self, msg_type, topic: str, qos):
-        """A publisher that logs each change of its matched subscriptions ("<topic>: N
-        subscriber(s) matched"): discovery is visible in the log, and tests wait on it."""
+        """Create a publisher that logs each change of its matched subscriptions.
+
+        A publisher that logs each change of its matched subscriptions ("<topic>: N
+        subscriber(s) matched"): discovery is visible in the log, and tests wait on it.
+        """
         def on_matched(info):
             self.get_logger().info(f'{topic}: {info.current_count} subscriber(s) matched')
         return self.create_publisher(msg_type, topic, qos,
                                      event_callbacks=PublisherEventCallbacks(matched=on_matched))
 
     def wait_acked(self, publishers, timeout_s: float) -> None:
-        """Block until every subscriber acknowledged every message of these reliable
-        publishers (a writer that exits at once loses what is still in flight); a timeout is
-        counted and logged."""
+        """Block until every subscriber acknowledged every message of these publishers.
+
+        Block until every subscriber acknowledged every message of these reliable
+        publishers (a writer that exits at once loses what is still in flight); a timeout
+        is counted and logged.
+        """
         for pub in publishers:
             if pub is not None and not pub.wait_for_all_acked(Duration(seconds=timeout_s)):
                 self.diagnostics.count('ack_timeouts')
@@ -69,7 +78,7 @@ class GrfNode(Node):
                                           f'subscriber in {timeout_s} s')
 
     def finish(self, message: str) -> None:
-        """The node's job is done: log, publish the diagnostics, let main() return."""
+        """End the node's job: log, publish the diagnostics, let main() return."""
         if not self.finished.done():
             self.get_logger().info(message)
             self.diagnostics.publish()
@@ -85,18 +94,21 @@ class GrfNode(Node):
 
 
 def run(node_cls, args=None) -> int:
-    """main() of every node: build it, spin it in a background thread, and wait in the main
-    thread (where Python signal handlers run) for SIGINT/SIGTERM, node.finished or the end of
-    the spinner. The spinner takes one wait at a time (at most SPIN_WAIT_S each) and ends once
+    """Build a node, spin it in a background thread and wait for the end.
+
+    main() of every node: build it, spin it in a background thread, and wait in the main thread
+    (where Python signal handlers run) for SIGINT/SIGTERM, node.finished or the end of the
+    spinner. The spinner takes one wait at a time (at most SPIN_WAIT_S each) and ends once
     asked to, so it is joined before executor.shutdown() (which destroys what a running wait
-    uses). close() then runs while the context is still valid (final stances, diagnostics,
-    the bag summary), and only then is rclpy shut down. A ConfigError at start-up ends with
-    exit code 2; an exception in a callback (or in the executor itself) is logged with its
-    traceback and ends the node at once, still closed in order, with exit code 1 (it never
-    sits idle until stopped). SIGUSR1 writes every thread's stack to stderr (Graph.stop asks
-    for it before it kills a node). Once built (its fit kernels warmed up), the node's objects
-    are frozen out of the collector (heap.freeze): a full collection then scans only what the
-    stream allocates."""
+    uses). close() then runs while the context is still valid (final stances, diagnostics, the
+    bag summary), and only then is rclpy shut down. A ConfigError at start-up ends with exit
+    code 2; an exception in a callback (or in the executor itself) is logged with its traceback
+    and ends the node at once, still closed in order, with exit code 1 (it never sits idle
+    until stopped). SIGUSR1 writes every thread's stack to stderr (Graph.stop asks for it
+    before it kills a node). Once built (its fit kernels warmed up), the node's objects are
+    frozen out of the collector (heap.freeze): a full collection then scans only what the
+    stream allocates.
+    """
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     faulthandler.register(signal.SIGUSR1, all_threads=True)   # every thread's stack, to stderr
     stop = threading.Event()

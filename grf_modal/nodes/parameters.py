@@ -1,5 +1,4 @@
-"""A node's parameters from its config dataclass (grf_modal.params): descriptors, validation,
-run-time sets."""
+"""A node's parameters from its config dataclass: descriptors, validation, run-time sets."""
 from __future__ import annotations
 
 from dataclasses import fields
@@ -19,11 +18,14 @@ from grf_modal.params import rule_text
 
 
 def declare_config(node, cls):
-    """Declare every field of config dataclass cls as a parameter, its descriptor from the
-    field's schema (grf_modal.params: description, unit, rule; a FloatingPointRange or
-    IntegerRange where it has bounds, so that `ros2 param describe` lists them), build and
-    validate the config; run-time sets are validated the same way and refused (old value
-    kept) with the rule in the reason."""
+    """Declare every field of config dataclass cls as a parameter.
+
+    Declare every field of config dataclass cls as a parameter, its descriptor from the field's
+    schema (grf_modal.params: description, unit, rule; a FloatingPointRange or IntegerRange
+    where it has bounds, so that `ros2 param describe` lists them), build and validate the
+    config; run-time sets are validated the same way and refused (old value kept) with the rule
+    in the reason.
+    """
     defaults = cls()
     for f in fields(cls):
         # dynamic typing so that `-p rate:=2` (an integer) is accepted for a double;
@@ -62,7 +64,7 @@ INT64 = (-2 ** 63, 2 ** 63 - 1)       # an integer range's open ends
 
 
 def descriptor(f, default) -> ParameterDescriptor:
-    """The ROS descriptor of a config field: description with unit and rule, the range."""
+    """Make the ROS descriptor of a config field: description with unit and rule, the range."""
     d = ParameterDescriptor(description=describe(f), dynamic_typing=True,
                             additional_constraints=rule_text(f))
     limits = bounds(f)
@@ -76,7 +78,7 @@ def descriptor(f, default) -> ParameterDescriptor:
 
 
 def _coerce(cls, name, value):
-    """An integer given for a double parameter becomes a float."""
+    """Turn an integer given for a double parameter into a float."""
     default = getattr(cls(), name)
     if isinstance(default, float) and isinstance(value, int) and not isinstance(value, bool):
         return float(value)

@@ -88,8 +88,11 @@ class Player(GrfNode):
         return open_recording(self.path, **plate_options(self.path, self.config.plate))
 
     def _samples(self):
-        """(t, fz) of one pass over the recording, block by block; its warnings logged and
-        counted at the end of the pass, its span kept for the next lap's stamps."""
+        """Yield (t, fz) of one pass over the recording, block by block.
+
+        (t, fz) of one pass over the recording, block by block; its warnings logged and
+        counted at the end of the pass, its span kept for the next lap's stamps.
+        """
         stream = self._open()
         first, last, n = math.inf, -math.inf, 0
         try:

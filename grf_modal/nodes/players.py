@@ -1,5 +1,4 @@
-"""Publishing samples at their own timing: the subscriber gate and the sample player of the player
-and the simulator."""
+"""Publish samples at their own timing: the subscriber gate and the sample player."""
 from __future__ import annotations
 
 import time
@@ -14,10 +13,13 @@ TICK_S = 0.002          # pacing timers' period (s): every sample due is publish
 
 
 class SubscriberGate:
-    """Opens once every publisher has matched n subscriptions, or timeout_s after it was
-    made (a warning): the first samples of a stream are not lost to discovery (0.1-3 s).
-    Polled from the node's timer, never blocking, so the node spins while it waits and a
-    Ctrl-C is taken at once; what it waits for, and when it opens, is logged."""
+    """A gate that opens once every publisher has matched n subscriptions, or at a timeout.
+
+    Opens once every publisher has matched n subscriptions, or timeout_s after it was made (a
+    warning): the first samples of a stream are not lost to discovery (0.1-3 s). Polled from
+    the node's timer, never blocking, so the node spins while it waits and a Ctrl-C is taken at
+    once; what it waits for, and when it opens, is logged.
+    """
 
     def __init__(self, node, publishers, n: int, timeout_s: float):
         self.node, self.n, self.timeout_s = node, n, timeout_s
@@ -30,7 +32,7 @@ class SubscriberGate:
                                    f'{timeout_s:g} s)')
 
     def ready(self) -> bool:
-        """True from the moment the subscribers have matched or the time is up."""
+        """Tell whether the subscribers have matched or the time is up (stays True)."""
         if not self.is_open:
             got = min(p.get_subscription_count() for p in self.pubs)
             if got >= self.n:
@@ -45,10 +47,13 @@ class SubscriberGate:
 
 
 class SamplePlayer:
-    """Force-plate samples published on pub as WrenchStamped CDR bytes at their own timing (a
+    """Force-plate samples published as WrenchStamped CDR bytes at their own timing.
+
+    Force-plate samples published on pub as WrenchStamped CDR bytes at their own timing (a
     StreamPacer polled by a TICK_S timer: every sample due per tick), read one ahead from
     make() -- an iterable of (t s, fz N) -- so a recording of any length plays in bounded
-    memory; for the player and the simulator's runner mode."""
+    memory; for the player and the simulator's runner mode.
+    """
 
     def __init__(self, node, pub, make, rate: float, frame_id: str,
                  start_delay_s: float = 0.0):
@@ -70,8 +75,11 @@ class SamplePlayer:
         return self.pacer.done
 
     def finish(self, what: str) -> None:
-        """At the end: the achieved rate in /diagnostics, the subscribers' acknowledgements
-        awaited, the node finished with what and the time it took."""
+        """End the stream: report the rate, await the acknowledgements, finish the node.
+
+        At the end: the achieved rate in /diagnostics, the subscribers' acknowledgements
+        awaited, the node finished with what and the time it took.
+        """
         if self.node.finished.done():
             return
         elapsed = time.monotonic() - self.started

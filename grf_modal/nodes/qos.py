@@ -19,9 +19,12 @@ STANCE_DEPTH = 100
 
 
 def stance_qos(depth: int = STANCE_DEPTH) -> QoSProfile:
-    """Per-stance topics: reliable, transient_local, keep-last depth, so that a subscriber
-    started late (a decomposer still compiling, a viewer) receives the recent stances.
-    Volatile subscribers match it too."""
+    """Return the QoS of the per-stance topics: reliable, transient_local, keep-last depth.
+
+    Per-stance topics: reliable, transient_local, keep-last depth, so that a subscriber started
+    late (a decomposer still compiling, a viewer) receives the recent stances. Volatile
+    subscribers match it too.
+    """
     return QoSProfile(depth=depth, history=HistoryPolicy.KEEP_LAST,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -35,13 +38,16 @@ def tentative_qos() -> QoSProfile:
 
 
 class StanceSubscription:
-    """A per-stance topic subscribed reliable and transient_local (the recent stances of a
-    publisher started earlier), and volatile too from the moment a volatile publisher
-    appears (a user's script: it cannot match transient_local). A transient_local publisher
-    matches both subscriptions, so each of its messages arrives twice: the second arrival of
-    a message, by its bytes, through the other subscription is dropped (counted as
-    duplicates_dropped); a message repeated through one subscription is a real repeat and is
-    passed on. The last 4 * depth distinct messages are remembered."""
+    """A per-stance topic subscribed transient_local, and volatile too when needed.
+
+    A per-stance topic subscribed reliable and transient_local (the recent stances of a
+    publisher started earlier), and volatile too from the moment a volatile publisher appears
+    (a user's script: it cannot match transient_local). A transient_local publisher matches
+    both subscriptions, so each of its messages arrives twice: the second arrival of a message,
+    by its bytes, through the other subscription is dropped (counted as duplicates_dropped); a
+    message repeated through one subscription is a real repeat and is passed on. The last 4 *
+    depth distinct messages are remembered.
+    """
 
     def __init__(self, node, msg_type, topic: str, callback, depth: int = STANCE_DEPTH,
                  raw: bool = False):
@@ -75,8 +81,11 @@ class StanceSubscription:
 
 
 def offered_qos(node, topic: str, depth: int) -> QoSProfile:
-    """What rosbag2 does: subscribe transient_local where every publisher offers it (to get
-    their history), else volatile (which matches any publisher)."""
+    """Choose the subscription's durability as rosbag2 does.
+
+    What rosbag2 does: subscribe transient_local where every publisher offers it (to get their
+    history), else volatile (which matches any publisher).
+    """
     qos = stream_qos(depth)
     infos = node.get_publishers_info_by_topic(topic)
     if infos and all(i.qos_profile.durability == DurabilityPolicy.TRANSIENT_LOCAL
@@ -86,7 +95,7 @@ def offered_qos(node, topic: str, depth: int) -> QoSProfile:
 
 
 def queued(sub, limit: int = 256):
-    """The messages already waiting in subscription sub (up to limit), taken at once.
+    """Take the messages already waiting in subscription sub (up to limit) at once.
 
     rclpy's executors take one message per wait of their wait set, and that wait, not the
     callback, is most of the cost of a 2.5 kHz stream (~100 us a message). A callback that

@@ -73,7 +73,7 @@ class Segmenter(GrfNode):
         self._tentatives(config)
 
     def _tentatives(self, config):
-        """The segmenter makes tentative stances only while they are published."""
+        """Let the segmenter make tentative stances only while they are published."""
         self.seg.on_tentative = self._tentative if config.publish_tentative else None
 
     def _on_wrench(self, data: bytes):

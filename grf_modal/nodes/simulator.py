@@ -158,15 +158,18 @@ class Simulator(GrfNode):
         self._publish(w, lpm)
 
     def _publish(self, w, lpm):
-        """The LPM's GRF of stance w on lpm/wrench at its stamps, and its half of the
-        comparison."""
+        """Publish the LPM's GRF of stance w and its half of the comparison.
+
+        The LPM's GRF of stance w on lpm/wrench at its stamps, and its half of the
+        comparison.
+        """
         for ti, fi in zip(w.t, lpm + w.offset_N):
             self.lpm_pub.publish(pack(to_ns(ti), float(fi), self.config.frame_id))
         self.lpm_nrmse[w.index] = (w.touchdown_s, nrmse_pct(w.fz, lpm))
         self._compare(w.index)
 
     def _identified(self, index):
-        """The identified LPM of a stance whose window and modes have both arrived."""
+        """Identify the LPM of a stance whose window and modes have both arrived."""
         if index not in self.windows or index not in self.modal_params:
             return
         w, (params, modes_used) = self.windows.pop(index), self.modal_params.pop(index)

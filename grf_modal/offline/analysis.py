@@ -1,7 +1,10 @@
-"""Offline analysis of a recording of any length: the online segmenter fed block by block,
-each stance fitted as it completes (optionally over several processes, with results identical
-to serial), by default in two passes: free fits, then every stance again with a prior toward
-its foot's consensus (grf_modal.fit.consensus). Memory is bounded whatever the length."""
+"""Offline analysis of a recording of any length, stance by stance as it is read.
+
+Offline analysis of a recording of any length: the online segmenter fed block by block, each stance
+fitted as it completes (optionally over several processes, with results identical to serial), by
+default in two passes: free fits, then every stance again with a prior toward its foot's consensus
+(grf_modal.fit.consensus). Memory is bounded whatever the length.
+"""
 from __future__ import annotations
 
 from collections import Counter
@@ -40,7 +43,7 @@ class StanceFit:
     fitted_row: dict | None = field(default=None, repr=False, compare=False)  # by the fitter
 
     def row(self) -> dict:
-        """The stance's named values (grf_modal.offline.rows.fit_row), made where it was fitted."""
+        """Return the stance's named values (grf_modal.offline.rows.fit_row)."""
         if self.fitted_row is not None:
             return self.fitted_row
         return fit_row(self.stance, self.fit)
@@ -51,15 +54,18 @@ IN_FLIGHT = 4          # tasks queued per worker: bounds the stances held in mem
 
 
 def stances_of(blocks, segmenter: StanceSegmenter) -> Iterator[Stance]:
-    """The stances of a stream of Blocks, as the segmenter completes them (then its flush)."""
+    """Yield the stances of a stream of Blocks as the segmenter completes them, then flush."""
     for b in blocks:
         yield from segmenter.feed(b.t, b.fz)
     yield from segmenter.flush()
 
 
 def _fit_chunk(jobs):
-    """(FitResult, its row or None) of (stance, fit_stance options, row wanted) jobs; None
-    for a None job. The row is made here, in the worker, not in the process that writes it."""
+    """Fit a chunk of jobs, making each row in the worker.
+
+    (FitResult, its row or None) of (stance, fit_stance options, row wanted) jobs; None for a
+    None job. The row is made here, in the worker, not in the process that writes it.
+    """
     out = []
     for job in jobs:
         if job is None:
@@ -77,9 +83,12 @@ def _ignore_sigint():
 
 
 def _in_order(items, job, pool, workers: int) -> Iterator[tuple]:
-    """(item, job(item)'s (fit, row) or None) in the order of items, fitted in the pool's processes
-    (here when pool is None; workers is its size) with a bounded queue (items are consumed
-    as the fits keep up, never all at once)."""
+    """Yield each item with its fit and row, in the order of items.
+
+    (item, job(item)'s (fit, row) or None) in the order of items, fitted in the pool's
+    processes (here when pool is None; workers is its size) with a bounded queue (items are
+    consumed as the fits keep up, never all at once).
+    """
     if pool is None:
         for item in items:
             args = job(item)
@@ -109,8 +118,11 @@ def _in_order(items, job, pool, workers: int) -> Iterator[tuple]:
 
 @contextmanager
 def _pool(workers: int):
-    """None for one worker, else a pool of forked processes that inherit the compiled fit
-    kernels, loaded here first (each process would otherwise load them: ~0.4 s apiece)."""
+    """Return a pool of forked processes that inherit the compiled kernels, or None.
+
+    None for one worker, else a pool of forked processes that inherit the compiled fit kernels,
+    loaded here first (each process would otherwise load them: ~0.4 s apiece).
+    """
     if workers <= 1:
         yield None
         return
@@ -122,8 +134,11 @@ def _pool(workers: int):
 
 
 def _running_fits(stances, budget_pct: float, method: str, modes: str):
-    """(stance, its fit or None) with the live decomposer's running consensus, each once it
-    is final (its revisions made: it has left its foot's window), in stance order."""
+    """Yield each stance with its final fit under the live decomposer's running consensus.
+
+    (stance, its fit or None) with the live decomposer's running consensus, each once it is
+    final (its revisions made: it has left its foot's window), in stance order.
+    """
     consensus = RunningConsensus(budget_pct=budget_pct)
     waiting: dict[int, list] = {}            # id(stance) -> [stance, fit], in stance order
     for s in stances:
@@ -144,8 +159,10 @@ def analyse_stream(blocks, *, config: SegmenterConfig | None = None, method: str
                    prior_budget_pct: float = PRIOR_BUDGET_PCT, modes: str = 'auto',
                    segmenter: StanceSegmenter | None = None, profile: dict | None = None,
                    on_priors=None) -> Iterator[StanceFit]:
-    """StanceFits of a stream of Blocks, in stance order, as they are fitted: memory does not
-    grow with the recording. Partial stances come unfitted.
+    """Yield the StanceFits of a stream of Blocks in stance order, as they are fitted.
+
+    StanceFits of a stream of Blocks, in stance order, as they are fitted: memory does not grow
+    with the recording. Partial stances come unfitted.
 
     prior: 'trial' (default) free fits, then each stance again with a prior toward its foot's
     consensus (the stances wait in a spool in between: beyond the first 2048, on disk);
@@ -155,7 +172,8 @@ def analyse_stream(blocks, *, config: SegmenterConfig | None = None, method: str
     once the first pass is done. modes: 'auto' (with or without the overdamped mode, by BIC)
     or '3'. workers > 1 fits in that many processes (0: one per core), with results identical
     to one. progress(found, fitted, total) is called as fits end (total: the fits to make, once
-    known, else None)."""
+    known, else None).
+    """
     if prior not in PRIOR_MODES:
         raise ValueError(f"prior must be one of {', '.join(PRIOR_MODES)}, got {prior!r}")
     workers = workers or os.cpu_count() or 1
@@ -174,7 +192,7 @@ def analyse_stream(blocks, *, config: SegmenterConfig | None = None, method: str
             yield s
 
     def job(second_pass: bool = False, **options):
-        """item -> fit job of a stance, or of (stance, FreeFit or None) with its foot's prior."""
+        """Make the fit job of an item: a stance, or (stance, FreeFit or None) with its prior."""
         def make(item):
             s, free = item if second_pass else (item, None)
             if not s.complete:

@@ -18,7 +18,7 @@ def _validity(values):
 
 
 def column(values, kind: str):
-    """A pyarrow Array of kind (one of KINDS) from a sequence of Python values or None."""
+    """Make a pyarrow Array of kind (one of KINDS) from Python values or None."""
     import pyarrow as pa
     n = len(values)
     present, bitmap = _validity(values)
@@ -40,8 +40,11 @@ def column(values, kind: str):
 
 
 def table(rows, kinds: dict[str, str]):
-    """A pyarrow Table with a column per key of kinds (name -> kind), in its order, from
-    rows (dicts; a missing key is a null)."""
+    """Make a pyarrow Table with a column per key of kinds, from rows.
+
+    A pyarrow Table with a column per key of kinds (name -> kind), in its order, from rows
+    (dicts; a missing key is a null).
+    """
     import pyarrow as pa
     return pa.Table.from_arrays([column([r.get(name) for r in rows], kind)
                                  for name, kind in kinds.items()], names=list(kinds))

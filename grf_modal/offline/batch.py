@@ -40,9 +40,12 @@ DUPLICATE = 'duplicate'                   # the same content as an earlier input
 
 
 def expand(inputs) -> list[str]:
-    """Recordings named by inputs: files, directories (searched recursively; a directory with
-    a metadata.yaml or .mcap files is one bag) and glob patterns, in order, each once. A name
-    that matches nothing is kept, to be reported as a failing recording."""
+    """Expand inputs into the recordings they name, in order, each once.
+
+    Recordings named by inputs: files, directories (searched recursively; a directory with a
+    metadata.yaml or .mcap files is one bag) and glob patterns, in order, each once. A name
+    that matches nothing is kept, to be reported as a failing recording.
+    """
     out: list[str] = []
 
     def add(p: Path):
@@ -88,14 +91,17 @@ MISSING = 'missing-'           # key prefix of a recording that cannot be read t
 
 
 def summary_of(source: str, status: str = 'ok', error: str = '', **values) -> dict:
-    """A recording's summary, every column of files.csv (zeros until measured)."""
+    """Return a recording's summary, every column of files.csv (zeros until measured)."""
     return {'source': source, 'file_key': '', 'status': status, 'error': error, 'stances': 0,
             'fitted': 0, 'seconds': 0.0, 'attempts': 1, 'warnings': '', **values}
 
 
 def file_key(path: str) -> tuple[str, str]:
-    """(content_key(path), ''), or for a recording that cannot be read (a key from its name,
-    why not)."""
+    """Return a recording's content key, or a key from its name and why it cannot be read.
+
+    (content_key(path), ''), or for a recording that cannot be read (a key from its name, why
+    not).
+    """
     try:
         return content_key(path), ''
     except OSError as exc:
@@ -103,10 +109,13 @@ def file_key(path: str) -> tuple[str, str]:
 
 
 def analyse_file(path: str, out: str, options: dict, attempt: int = 1) -> dict:
-    """Analyse one recording into out/stances/part-<key>.parquet and out/files/<key>.json
-    (each written to a temporary name, then renamed: complete or absent); its summary.
+    """Analyse one recording into the dataset at out; return its summary.
 
-    options: 'reader' (open_recording options) and analyse_stream's keywords."""
+    Analyse one recording into out/stances/part-<key>.parquet and out/files/<key>.json (each
+    written to a temporary name, then renamed: complete or absent); its summary.
+
+    options: 'reader' (open_recording options) and analyse_stream's keywords.
+    """
     import pyarrow.parquet as pq
     start = time.perf_counter()
     out_dir = Path(out)
@@ -148,9 +157,12 @@ def analyse_file(path: str, out: str, options: dict, attempt: int = 1) -> dict:
 
 
 def _warm(paths) -> None:
-    """Load the fit kernels and do the lazy imports of the tasks before they fork, so that
-    each forked process starts ready (each would otherwise load the kernels, import pyarrow,
-    ~0.1 s, and its recordings' reader), their objects kept out of the workers' collections."""
+    """Load the fit kernels and the tasks' lazy imports before the workers fork.
+
+    Load the fit kernels and do the lazy imports of the tasks before they fork, so that each
+    forked process starts ready (each would otherwise load the kernels, import pyarrow, ~0.1 s,
+    and its recordings' reader), their objects kept out of the workers' collections.
+    """
     import pyarrow as pa
     import pyarrow.parquet as pq
     from grf_modal.fit.fitting import warm_up
@@ -174,8 +186,11 @@ def _write_json(path: Path, obj) -> None:
 
 
 def _worker(conn):
-    """A forked worker: analyses every task (path, out, options, attempt) it receives, each
-    summary back through conn, until it receives None."""
+    """Analyse every task a forked worker receives, until it receives None.
+
+    A forked worker: analyses every task (path, out, options, attempt) it receives, each
+    summary back through conn, until it receives None.
+    """
     import signal
     signal.signal(signal.SIGINT, signal.SIG_IGN)       # Ctrl-C is the parent's to handle
     for task in iter(conn.recv, None):
@@ -183,9 +198,12 @@ def _worker(conn):
 
 
 def _local(paths, out, options, workers, done):
-    """Run the tasks in up to workers forked processes, each kept for the next task (a fork
-    per recording cost ~10 ms of its 120: the copied pages of the parent); a task whose
-    process dies is retried once, in a new process, then reported as worker_died."""
+    """Run the tasks in up to workers forked processes, each kept for the next task.
+
+    Run the tasks in up to workers forked processes, each kept for the next task (a fork per
+    recording cost ~10 ms of its 120: the copied pages of the parent); a task whose process
+    dies is retried once, in a new process, then reported as worker_died.
+    """
     import multiprocessing as mp
     from multiprocessing.connection import wait
     ctx = mp.get_context('fork')
@@ -249,9 +267,12 @@ def _dask(paths, out, options, address, done):
 
 def run_batch(inputs, out, *, options: dict, workers: int = 0, scheduler: str = '',
               resume: bool = False, progress=None) -> list[dict]:
-    """Analyse every recording of inputs into the dataset at out; the per-recording summaries
+    """Analyse every recording of inputs into the dataset at out.
+
+    Analyse every recording of inputs into the dataset at out; the per-recording summaries
     (also written to out/files.csv and out/files.parquet, after an error or Ctrl-C too).
-    progress(summary, n_done, n_total) after each (first with None, 0, n_total)."""
+    progress(summary, n_done, n_total) after each (first with None, 0, n_total).
+    """
     out_dir = Path(out)
     if (out_dir / 'files').exists() and not resume:
         raise GrfModalError(f'{out_dir} already holds a batch: pass --resume to continue it, '
@@ -305,8 +326,7 @@ def _path_hash(path: str) -> str:
 
 
 def write_file_table(out_dir: Path) -> list[dict]:
-    """out/files.csv and files.parquet from every recording's summary; the summaries, by
-    source."""
+    """out/files.csv and files.parquet from every recording's summary; the summaries, by source."""
     import csv
     import pyarrow.parquet as pq
     rows = sorted((json.loads(f.read_text()) for f in (out_dir / 'files').glob('*.json')),

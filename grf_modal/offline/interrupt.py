@@ -1,7 +1,10 @@
-"""Ctrl-C taken between stances, not inside a fit: a KeyboardInterrupt raised within a
-compiled solver or a MINPACK callback would surface as some other error. Inside
-``DeferredInterrupt()`` the first SIGINT only sets a flag, which ``check()`` (called after
-every fit and every row) turns into KeyboardInterrupt; a second SIGINT interrupts at once."""
+"""Ctrl-C taken between stances, not inside a fit.
+
+Ctrl-C taken between stances, not inside a fit: a KeyboardInterrupt raised within a compiled solver
+or a MINPACK callback would surface as some other error. Inside ``DeferredInterrupt()`` the first
+SIGINT only sets a flag, which ``check()`` (called after every fit and every row) turns into
+KeyboardInterrupt; a second SIGINT interrupts at once.
+"""
 from __future__ import annotations
 
 import signal
@@ -11,7 +14,7 @@ _requested = False
 
 
 def check() -> None:
-    """KeyboardInterrupt if Ctrl-C was pressed since it was deferred."""
+    """Raise KeyboardInterrupt if Ctrl-C was pressed since it was deferred."""
     global _requested
     if _requested:
         _requested = False

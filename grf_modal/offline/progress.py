@@ -1,14 +1,20 @@
-"""A progress bar on a terminal (tqdm on stderr), nothing otherwise: the share of the input
-read (or of the second pass fitted) and the stances found and fitted so far."""
+"""A progress bar on a terminal (tqdm on stderr), nothing otherwise.
+
+A progress bar on a terminal (tqdm on stderr), nothing otherwise: the share of the input read (or
+of the second pass fitted) and the stances found and fitted so far.
+"""
 from __future__ import annotations
 
 import sys
 
 
 class Progress:
-    """progress(found, fitted, total) for grf_modal.offline.analysis.analyse_stream;
+    """Progress of grf_modal.offline.analysis.analyse_stream: progress(found, fitted, total).
+
+    progress(found, fitted, total) for grf_modal.offline.analysis.analyse_stream;
     stream.fraction() measures the first pass, fitted / total the second (total given once
-    known)."""
+    known).
+    """
 
     def __init__(self, stream, passes: int = 1, label: str = ''):
         from tqdm import tqdm
@@ -29,5 +35,5 @@ class Progress:
 
 
 def progress_for(stream, passes: int = 1, label: str = '') -> Progress | None:
-    """A Progress when stderr is a terminal, else None."""
+    """Return a Progress when stderr is a terminal, else None."""
     return Progress(stream, passes, label) if sys.stderr.isatty() else None

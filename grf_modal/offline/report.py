@@ -1,6 +1,9 @@
-"""Offline report of a recording: per-stance CSV/JSON, a Table-6-like summary, the thesis'
-Fig. 27 panels for one stance, an overlay of all stances, parameters over stance index; and the
-LPM comparison of the thesis' Appendix A on any data."""
+"""Offline report of a recording: tables, summaries, figures and the LPM comparison.
+
+Offline report of a recording: per-stance CSV/JSON, a Table-6-like summary, the thesis' Fig. 27
+panels for one stance, an overlay of all stances, parameters over stance index; and the LPM
+comparison of the thesis' Appendix A on any data.
+"""
 from __future__ import annotations
 
 from array import array
@@ -56,8 +59,11 @@ def robust_cv(values) -> float | None:
 
 
 class Table:
-    """The numeric columns of per-stance rows (and whether each fit is ok), 8 bytes a value:
-    what the summaries and the parameter figure need of a day of stances."""
+    """The numeric columns of per-stance rows, 8 bytes a value.
+
+    The numeric columns of per-stance rows (and whether each fit is ok), 8 bytes a value: what
+    the summaries and the parameter figure need of a day of stances.
+    """
 
     def __init__(self):
         self._cols = {k: array('d') for k in NUMERIC}
@@ -82,10 +88,13 @@ class Table:
 
 
 def summary(table: Table, where=None) -> dict:
-    """mean, sd and robust CV (1.4826 MAD / |median|) over fitted stances (and where) of every
-    parameter, feature, the NRMSE and the identified LPM's values (over identifiable ones);
-    for these also the median relative standard error of one stance's value (median_rel_se)
-    and whether it exceeds UNDETERMINED_REL (undetermined: the modes do not tell it)."""
+    """Summarise every parameter and feature over the fitted stances.
+
+    mean, sd and robust CV (1.4826 MAD / |median|) over fitted stances (and where) of every
+    parameter, feature, the NRMSE and the identified LPM's values (over identifiable ones); for
+    these also the median relative standard error of one stance's value (median_rel_se) and
+    whether it exceeds UNDETERMINED_REL (undetermined: the modes do not tell it).
+    """
     keys = [*PARAM_NAMES, 'nrmse_pct', *FEATURE_NAMES, *ID_VALUES]
     fitted = table.ok if where is None else table.ok & where
     out = {}
@@ -105,8 +114,11 @@ def summary(table: Table, where=None) -> dict:
 
 
 def by_foot(table: Table) -> dict:
-    """Per-foot summaries (feet 1 and 2 of the segmenter's alternation) and the symmetry index
-    of every feature, 100 (foot 1 - foot 2) / mean of both (%; Robinson et al. 1987)."""
+    """Summarise per foot, with the symmetry index of every feature.
+
+    Per-foot summaries (feet 1 and 2 of the segmenter's alternation) and the symmetry index of
+    every feature, 100 (foot 1 - foot 2) / mean of both (%; Robinson et al. 1987).
+    """
     feet = {foot: summary(table, table['foot'] == foot) for foot in (1, 2)}
     asymmetry = {}
     for k in FEATURE_NAMES:
@@ -117,9 +129,12 @@ def by_foot(table: Table) -> dict:
 
 
 def mode_selection(table: Table) -> dict:
-    """Share of fitted stances that need no overdamped mode, and the Spearman correlation of
-    the BIC margin (favouring three modes) with the loading rate (thesis sec. 6.2: faster
-    loading, smoother impact-to-active transitions need no third mode)."""
+    """Summarise the choice of modes against the loading rate.
+
+    Share of fitted stances that need no overdamped mode, and the Spearman correlation of the
+    BIC margin (favouring three modes) with the loading rate (thesis sec. 6.2: faster loading,
+    smoother impact-to-active transitions need no third mode).
+    """
     fitted = table.ok & np.isfinite(table['bic_margin'])
     n = int(fitted.sum())
     out = {'two_mode_share': float(np.sum(table['modes_used'][fitted] == 2)) / n if n else None,
@@ -138,12 +153,14 @@ def write_report(path, out_dir, *, workers: int = 0, stance: int = -1,
                  config: SegmenterConfig | None = None, prior: str = 'trial',
                  prior_budget_pct: float = PRIOR_BUDGET_PCT,
                  modes: str = 'auto') -> list[Path]:
-    """Analyse the recording at path and write stances.csv, stances.json, summary.json and
+    """Analyse the recording at path and write its report into out_dir.
+
+    Analyse the recording at path and write stances.csv, stances.json, summary.json and
     features.png, fig27.png, overlay.png, parameters.png into out_dir (see _figures); returns
-    the paths. Rows are written
-    as the stances are fitted, the fitted stances wait in a spool (grf_modal.offline.spool: beyond
-    the first 2048, on disk) for the figures: memory does not grow with the recording. On an error
-    or Ctrl-C the tables hold the stances done so far."""
+    the paths. Rows are written as the stances are fitted, the fitted stances wait in a spool
+    (grf_modal.offline.spool: beyond the first 2048, on disk) for the figures: memory does not
+    grow with the recording. On an error or Ctrl-C the tables hold the stances done so far.
+    """
     stream = open_recording(path, **(options or {}))
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -191,8 +208,11 @@ def _add(r, csv_rows, json_rows, table, fitted) -> None:
 
 
 def _figures(fitted: Spool, table: Table, out: Path, chosen: int) -> list[Path]:
-    """features.png (what people compare, per foot over the trial), fig27.png (one stance's
-    modes), overlay.png (the stances and their fits), parameters.png (the raw parameters)."""
+    """Draw the report's figures.
+
+    features.png (what people compare, per foot over the trial), fig27.png (one stance's
+    modes), overlay.png (the stances and their fits), parameters.png (the raw parameters).
+    """
     import matplotlib
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
@@ -221,8 +241,11 @@ FEATURE_PANELS = (('contact_s', None, 1e3, 'ms'), ('impact_peak_N', None, 1.0, '
 
 
 def _per_foot(ax, x, foot, y, err):
-    """y (with its standard errors err, or None) against x, a colour per foot; the axis
-    spans the values (2nd to 98th percentile and a margin), not the widest error bar."""
+    """Plot y against x with a colour per foot.
+
+    y (with its standard errors err, or None) against x, a colour per foot; the axis spans the
+    values (2nd to 98th percentile and a margin), not the widest error bar.
+    """
     for f, color in ((1, 'C0'), (2, 'C1'), (0, '0.5')):
         on = foot == f
         if on.any():
@@ -237,9 +260,12 @@ def _per_foot(ax, x, foot, y, err):
 
 
 def _features(plt, fitted, table, chosen):
-    """Contact time, peaks, loading rate, f_n and zeta of the two underdamped modes, the
-    identified stiffnesses and mass ratio (with their standard errors) and the NRMSE, per
-    foot against touchdown time, in the units of the axis."""
+    """Plot what people compare, per foot against touchdown time.
+
+    Contact time, peaks, loading rate, f_n and zeta of the two underdamped modes, the
+    identified stiffnesses and mass ratio (with their standard errors) and the NRMSE, per foot
+    against touchdown time, in the units of the axis.
+    """
     has = np.isfinite(table['G1'])
     t, foot = table['touchdown_s'][has], table['foot'][has]
     fig, ax = plt.subplots(3, 4, figsize=(13, 8), sharex=True)
@@ -256,7 +282,7 @@ def _features(plt, fitted, table, chosen):
 
 
 def _fig27(plt, fitted, table, chosen):
-    """The thesis' Fig. 27 panels for the median stance (or the chosen one)."""
+    """Draw the thesis' Fig. 27 panels for the median stance (or the chosen one)."""
     has = np.isfinite(table['G1'])             # the stances in `fitted`: with parameters
     nrmse, index = table['nrmse_pct'][has], table['index'][has]
     if chosen < 0:
@@ -297,7 +323,7 @@ def _fig27(plt, fitted, table, chosen):
 
 
 def _overlay(plt, fitted, table, chosen):
-    """The stances (all, or OVERLAY_MAX evenly spaced) and their modal fits."""
+    """Draw the stances (all, or OVERLAY_MAX evenly spaced) and their modal fits."""
     fig, ax = plt.subplots(figsize=(8, 5))
     n = len(fitted)
     drawn = np.unique(np.linspace(0, n - 1, min(n, OVERLAY_MAX)).round().astype(int))
@@ -314,7 +340,7 @@ def _overlay(plt, fitted, table, chosen):
 
 
 def _parameters(plt, fitted, table, chosen):
-    """The 12 raw parameters of Eq. (126) with their standard errors, per foot, by stance."""
+    """Draw the 12 raw parameters of Eq. (126) with their standard errors, per foot."""
     has = np.isfinite(table['G1'])
     idx, foot = table['index'][has], table['foot'][has]
     units = {f.name: f.unit for f in STANCE}

@@ -1,6 +1,9 @@
-"""One stance and its fit as named values (the fields of grf_modal.io.schema.STANCE): the row of
-`grf-modal fit --json`, the CSV/Parquet tables, and (grf_modal.io.codec) the stance/modes
-message, all from one function."""
+"""One stance and its fit as named values: the rows, the tables and the message.
+
+One stance and its fit as named values (the fields of grf_modal.io.schema.STANCE): the row of
+`grf-modal fit --json`, the CSV/Parquet tables, and (grf_modal.io.codec) the stance/modes message,
+all from one function.
+"""
 from __future__ import annotations
 
 import numpy as np
@@ -18,12 +21,15 @@ STATUS_PARTIAL = 'partial'      # a stance cut by the recording's start or end: 
 
 
 def fit_row(s: Stance, f: FitResult | None, *, identify: bool = True) -> dict:
-    """The stance's row: every grf_modal.io.schema.STANCE field, in order (the features NaN
-    for a fit without parameters, the identified LPM only with identify).
+    """Return the stance's row: every grf_modal.io.schema.STANCE field, in order.
+
+    The stance's row: every grf_modal.io.schema.STANCE field, in order (the features NaN for a
+    fit without parameters, the identified LPM only with identify).
 
     The fitted force at a stamp t (s) is Eq. (126) at t - t0_s plus offset_N: t0_s is the
     window's first sample (the last one at or before touchdown), offset_N the flight baseline
-    the segmenter removed; nrmse_pct is over the samples from t0_s to t1_s."""
+    the segmenter removed; nrmse_pct is over the samples from t0_s to t1_s.
+    """
     row = {'index': s.index, 'foot': s.foot, 'touchdown_s': s.touchdown_s,
            'liftoff_s': s.liftoff_s, 't0_s': float(s.t[0]) if s.t.size else float('nan'),
            't1_s': float(s.t[-1]) if s.t.size else float('nan')}

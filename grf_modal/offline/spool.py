@@ -1,7 +1,10 @@
-"""Objects kept for a second look, in bounded memory: the first ones as they are, the rest in an
+"""Objects kept for a second look, in bounded memory.
+
+Objects kept for a second look, in bounded memory: the first ones as they are, the rest in an
 append-only temporary file of pickles, read back by position. A trial's stances (or their fits)
-wait here for a second pass or a figure; a day-long recording's spill to disk, where memory
-holds only their file offsets."""
+wait here for a second pass or a figure; a day-long recording's spill to disk, where memory holds
+only their file offsets.
+"""
 from __future__ import annotations
 
 import pickle
@@ -12,8 +15,10 @@ IN_MEMORY = 2048    # objects kept as they are (~2048 stances and free fits: ~15
 
 class Spool:
     """Append objects, then read them back by index or in order; the file goes with close().
-    The first in_memory objects are kept as they are (not copied: pickling each cost a
-    trial's second pass ~0.2 ms a stance), the later ones are pickled to the file."""
+
+    The first in_memory objects are kept as they are (not copied: pickling each cost a trial's
+    second pass ~0.2 ms a stance), the later ones are pickled to the file.
+    """
 
     def __init__(self, in_memory: int = IN_MEMORY):
         self._head: list = []

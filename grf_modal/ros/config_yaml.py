@@ -1,6 +1,9 @@
-"""config/<node>.yaml from each node's config dataclass (its fields' schema: description,
-unit, rule), so that the two never disagree (test_config.py checks the files;
-`python -m grf_modal.ros.config_yaml` rewrites them)."""
+"""Write config/<node>.yaml from each node's config dataclass.
+
+config/<node>.yaml from each node's config dataclass (its fields' schema: description, unit, rule),
+so that the two never disagree (test_config.py checks the files; `python -m
+grf_modal.ros.config_yaml` rewrites them).
+"""
 from __future__ import annotations
 
 from dataclasses import fields
@@ -26,7 +29,7 @@ def _value(v) -> str:
 
 
 def render(node: str) -> str:
-    """The parameter file of node: every field, its default and its description."""
+    """Render the parameter file of node: every field, its default and its description."""
     module = importlib.import_module(f'grf_modal.nodes.{node}')
     cls = getattr(module, NODES[node])
     defaults = cls()

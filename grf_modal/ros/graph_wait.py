@@ -1,5 +1,8 @@
-"""Exit 0 once every topic=N pair on the command line has >= N subscriptions in the graph
-(exit 1 after the deadline): how a test waits for discovery instead of sleeping."""
+"""Exit 0 once every topic=N pair has at least N subscriptions in the graph.
+
+Exit 0 once every topic=N pair on the command line has >= N subscriptions in the graph (exit 1
+after the deadline): how a test waits for discovery instead of sleeping.
+"""
 import sys
 import time
 

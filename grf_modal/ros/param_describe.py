@@ -1,4 +1,4 @@
-"""Print a running node's parameter descriptors (what `ros2 param describe` shows):
+"""Print a running node's parameter descriptors (what `ros2 param describe` shows).
 
     python -m grf_modal.ros.param_describe /segmenter touchdown liftoff
 

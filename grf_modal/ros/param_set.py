@@ -1,4 +1,4 @@
-"""Set one parameter of a running node (what `ros2 param set` does), printing the outcome:
+"""Set one parameter of a running node (what `ros2 param set` does), printing the outcome.
 
     python -m grf_modal.ros.param_set /segmenter touchdown 80.0
 
@@ -15,7 +15,7 @@ import yaml
 
 
 def parameter_value(text: str) -> ParameterValue:
-    """A ParameterValue from YAML text (80.0 -> double, 80 -> integer, abc -> string)."""
+    """Parse a ParameterValue from YAML text (80.0 -> double, 80 -> integer, abc -> string)."""
     v = yaml.safe_load(text)
     pv = ParameterValue()
     if isinstance(v, bool):
@@ -30,8 +30,11 @@ def parameter_value(text: str) -> ParameterValue:
 
 
 def call(node_name: str, srv_type, service: str, request):
-    """The response of a running node's parameter service (the ROS CLI's way), or None after
-    saying on stderr why there is none (no service, no answer within 10 s)."""
+    """Call a running node's parameter service; None after saying why there is no answer.
+
+    The response of a running node's parameter service (the ROS CLI's way), or None after
+    saying on stderr why there is none (no service, no answer within 10 s).
+    """
     rclpy.init()
     node = rclpy.create_node('grf_modal_param_client')
     try:

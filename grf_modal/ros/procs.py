@@ -1,5 +1,8 @@
-"""Launch-free process management: isolated ROS environments and node processes (used by the
-demo and the multi-process tests; no rclpy here)."""
+"""Launch-free process management: isolated ROS environments and node processes.
+
+Launch-free process management: isolated ROS environments and node processes (used by the demo and
+the multi-process tests; no rclpy here).
+"""
 from __future__ import annotations
 
 import fcntl
@@ -20,9 +23,12 @@ _held: dict[int, object] = {}          # domain -> its lease file, held open (lo
 
 
 def lease_domain() -> int:
-    """A ROS domain (1-100) no other graph on this machine holds: an exclusive lock on its
-    lease file, kept until release_domain() or the process's end (two test suites or a test
-    and a demo running at once never share a domain). Raises RuntimeError when all are held."""
+    """Lease a ROS domain (1-100) that no other graph on this machine holds.
+
+    A ROS domain (1-100) no other graph on this machine holds: an exclusive lock on its lease
+    file, kept until release_domain() or the process's end (two test suites or a test and a
+    demo running at once never share a domain). Raises RuntimeError when all are held.
+    """
     LEASES.mkdir(exist_ok=True)
     start = (os.getpid() * 7 + next(_ids)) % 100
     for k in range(100):
@@ -48,9 +54,12 @@ def release_domain(domain: int) -> None:
 
 
 def ros_env(tmp_path, domain_id: int | None = None) -> dict:
-    """Environment of one test's graph: its own domain (given, else leased: see
-    lease_domain), localhost discovery, UDP only (no /dev/shm segments left by killed
-    processes), logs under tmp_path."""
+    """Return the environment of one test's graph, isolated from every other.
+
+    Environment of one test's graph: its own domain (given, else leased: see lease_domain),
+    localhost discovery, UDP only (no /dev/shm segments left by killed processes), logs under
+    tmp_path.
+    """
     env = dict(os.environ)
     env.update({
         'ROS_DOMAIN_ID': str(domain_id or lease_domain()),
@@ -74,8 +83,11 @@ class Graph:
 
     def start(self, node: str, *params: str, name: str | None = None, script=None,
               args=(), ns: str = ''):
-        """Start grf_modal.nodes.<node> (or a script, with its args) with -p params, in
-        namespace ns if given; returns the process."""
+        """Start a node (or a script, with its args) and return its process.
+
+        Start grf_modal.nodes.<node> (or a script, with its args) with -p params, in
+        namespace ns if given; returns the process.
+        """
         name = name or node
         cmd = [sys.executable, str(script), *args] if script else [
             sys.executable, '-m', f'grf_modal.nodes.{node}']
@@ -120,8 +132,11 @@ class Graph:
         raise AssertionError(f'{name} did not log {text!r} in {timeout} s:\n{self.log(name)}')
 
     def wait_for_count(self, name: str, key: str, n: int, timeout: float = 15.0) -> None:
-        """Until process name has logged ``key=<count>`` with a count of at least n (as the
-        /diagnostics listener prints a node's counters)."""
+        """Wait until process name has logged ``key=<count>`` with a count of at least n.
+
+        Until process name has logged ``key=<count>`` with a count of at least n (as the
+        /diagnostics listener prints a node's counters).
+        """
         pattern = re.compile(rf'{re.escape(key)}=(\d+)')
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
@@ -133,8 +148,11 @@ class Graph:
         raise AssertionError(f'{name} did not log {key} >= {n} in {timeout} s:\n{self.log(name)}')
 
     def wait_for_matched(self, name: str, topic: str, n: int, timeout: float = 20.0) -> None:
-        """Until node name has logged that its publisher of topic matched at least n
-        subscriptions (GrfNode.matched_publisher logs every change of the count)."""
+        """Wait until node name has logged that its publisher of topic matched n subscriptions.
+
+        Until node name has logged that its publisher of topic matched at least n
+        subscriptions (GrfNode.matched_publisher logs every change of the count).
+        """
         pattern = re.compile(rf'{re.escape(topic)}: (\d+) subscriber\(s\) matched')
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:

@@ -1,6 +1,7 @@
-"""Online stance segmentation of a vertical GRF stream (one class, used sample by sample by the
-segmenter node and over whole arrays by the offline tools, with identical results; the method
-in full is docs/methods.md, "Stance events").
+"""Online stance segmentation of a vertical GRF stream.
+
+One class, used sample by sample by the segmenter node and over whole arrays by the offline
+tools, with identical results; the method in full is docs/methods.md, "Stance events".
 
 Events are defined by a force level. Touchdown and liftoff are the instants where the force
 crosses ``edge`` (default 20 N) above the local flight baseline, linearly interpolated between
@@ -82,7 +83,7 @@ class StanceSegmenter:
         self.reset()
 
     def reconfigure(self, config: SegmenterConfig) -> None:
-        """New settings for the next samples; the stream state is kept."""
+        """Apply new settings to the next samples; the stream state is kept."""
         self.config = config.validate()
         self._td, self._lo, self._edge = config.levels_N()
         self._set_levels()
@@ -132,8 +133,7 @@ class StanceSegmenter:
         return self._contact is not None
 
     def _period(self) -> int:
-        """Nominal sample period (ns): from rate_hz, else the median of the last 50 intervals
-        (re-estimated every 64 samples; a gap does not move it, a new rate does)."""
+        """Return the sample period (ns): rate_hz's, else the median of the last 50 intervals."""
         if self.rate_hz > 0:
             return to_ns(1.0 / self.rate_hz)
         if self._n % 64 == 1 or not self._period_cache:
@@ -173,11 +173,12 @@ class StanceSegmenter:
         return out
 
     def _run(self, block, i) -> int:
-        """Take the samples i.. of a feed that need none of _step's checks (valid, in order, no
-        gap, the period not due for re-estimation) and no decision (a flight that stays below
-        the touchdown level; a loaded contact judged above the liftoff level and not too
-        long) as one run, bit for bit as _step would take them one by one; return the index
-        of the first sample left to _step."""
+        """Take samples i.. that need no check and no decision in one run; the next index.
+
+        None of _step's checks (valid, in order, no gap, the period not due for re-estimation)
+        and no decision (a flight below the touchdown level; a loaded contact above the liftoff
+        level and not too long): bit for bit as _step would take them one by one.
+        """
         c = self._contact
         if self._warm is not None or c is not None and not (
                 c.loaded and not c.below and c.end < 0 and c.low < 0
@@ -273,8 +274,7 @@ class StanceSegmenter:
         return None
 
     def _warm_up(self, stamp, f):
-        """Collect the first warmup_s; then judge: loaded (a partial contact) or a flight
-        (baseline = median, noise = robust SD of the samples)."""
+        """Collect the first warmup_s, then judge: loaded (a partial contact) or a flight."""
         w = self._warm
         w.append((stamp, f))
         if stamp - w[0][0] < self._ns['warmup_s'] or len(w) < 8:
@@ -303,8 +303,7 @@ class StanceSegmenter:
                 self._contact.f.append(v)
 
     def _restart(self, stamp, f) -> Stance | None:
-        """The stamps jumped back (a looped replay, a restarted player): close the open
-        contact as partial, forget the stream, start again with this sample."""
+        """Start again after the stamps jumped back; the open contact is closed as partial."""
         self.counters['stream_restarts'] += 1
         open_contact = self.flush()
         self.reset()
@@ -312,23 +311,23 @@ class StanceSegmenter:
         return open_contact[0] if open_contact else done
 
     def _alpha(self, period: int) -> float:
-        """The flight baseline's moving-average weight of one sample at the period (ns;
-        computed again only when the period changes)."""
+        """Return the flight baseline's moving-average weight of one sample at period (ns)."""
         if period != self._alpha_at[0]:
             self._alpha_at = (period, 1.0 - math.exp(
                 -period / (self.config.baseline_tau_s * NS)))
         return self._alpha_at[1]
 
     def _settle_noise(self) -> None:
-        """Make the noise re-estimate that is due, if any. The flight records it every
-        NOISE_EVERY samples and makes it only where its value is used (a sample reaching a
-        configured level, a contact opening, a reader): the same values, ~6x fewer medians."""
+        """Make the noise re-estimate that is due, if any.
+
+        Due every NOISE_EVERY flight samples, it is made only where its value is used (a level
+        reached, a contact opening, a reader): the same values, ~6x fewer medians.
+        """
         if self._noise_due >= 0:
             self._update_noise(self._noise_due)
 
     def _update_noise(self, upto: int | None = None):
-        """Noise and its white part from the last noise_window deviations of the first upto
-        (default: all); no re-estimate is due after it."""
+        """Estimate the noise and its white part from the first upto deviations' last ones."""
         self._noise_due = -1
         d = self._deviations.values(upto)
         if d.size >= 8:
@@ -336,8 +335,7 @@ class StanceSegmenter:
             self._set_levels()
 
     def _set_levels(self) -> None:
-        """The (touchdown, liftoff) levels (N) at the current flight noise, kept in
-        self._levels until the noise or the settings change."""
+        """Set self._levels, the (touchdown, liftoff) levels (N) at the current flight noise."""
         noise, cfg = getattr(self, '_noise', math.nan), self.config
         if not cfg.adapt_to_noise or math.isnan(noise):
             self._levels = (self._td, self._lo)
@@ -354,9 +352,11 @@ class StanceSegmenter:
         return edge_half_width(self._noise, self._white, max_half, self._edge)
 
     def _in_flight(self, stamps, values, period) -> int:
-        """Flight samples in order (stamps ns, forces N): each enters the pretrigger history
-        and, once guard_s old, the baseline and noise. Returns how many were taken: all, or
-        those before the first that rises above the touchdown level (it opens a contact)."""
+        """Take flight samples (stamps ns, forces N) up to one above the touchdown level.
+
+        Each enters the pretrigger history and, once guard_s old, the baseline and noise.
+        Returns how many were taken: all, or those before the one that opens a contact.
+        """
         h, p, ns = self._history, self._pending, self._ns
         guard, min_flight = ns['guard_s'], ns['min_flight_s']
         settled = self._last_liftoff + guard
@@ -411,8 +411,7 @@ class StanceSegmenter:
         self._open_contact(list(h), len(h) - 1, partial=False)
 
     def _open_contact(self, h, trigger, partial):
-        """A contact from history h (stamp, force) whose sample `trigger` crossed the
-        touchdown level: touchdown is the last upward edge crossing before it."""
+        """Open a contact at sample `trigger` of history h; touchdown: the edge crossing before."""
         cfg = self.config
         self._settle_noise()
         if len(self._flight) >= 16:        # the whole flight's mean
@@ -522,15 +521,18 @@ class StanceSegmenter:
         return None
 
     def _tentative(self, c):
-        """on_tentative(the stance c is if its liftoff is confirmed); the state unchanged."""
+        """Call on_tentative with the stance c becomes if its liftoff is confirmed."""
         if c.t[c.end] - c.t[0] >= self._ns['min_contact_s']:     # (the period: this sample's)
             self.on_tentative(self._stance(c, c.flags, c.end, self._period(),
                                            self._next_foot(c, c.flags, peek=True)))
 
     def _baseline_stepped(self, c):
-        """The force has stayed below liftoff for min_flight_s without reaching the old
-        baseline: the plate offset stepped during the contact (a reconnected plate). The new
-        baseline is the median of the later half of that run; liftoff is refined to it."""
+        """Move the baseline where the plate offset stepped during the contact.
+
+        The force stayed below liftoff for min_flight_s without reaching the old baseline (a
+        reconnected plate). The new baseline is the median of the later half of that run;
+        liftoff is refined to it.
+        """
         run = np.asarray(c.f[c.low:])
         new = float(np.median(run[run.size // 2:]))
         at_edge = np.flatnonzero(run - new <= self._edge)
@@ -564,7 +566,7 @@ class StanceSegmenter:
         return stance
 
     def _stance(self, c, flags, end, period, foot) -> Stance:
-        """The Stance of contact c ending at sample end (period ns)."""
+        """Make the Stance of contact c ending at sample end (period ns)."""
         t_ns = np.array(c.t[:end + 1], dtype=np.int64)
         f = np.array(c.f[:end + 1])
         if flat_topped(f):
@@ -582,8 +584,7 @@ class StanceSegmenter:
                       flight_noise_N=c.noise, foot=foot)
 
     def _next_foot(self, c, flags, peek: bool = False) -> int:
-        """Feet by alternation (FootChain; peek: the chain left as it is); a plate configured
-        for one foot labels every stance with it."""
+        """Return the next stance's foot: alternating (peek: the chain kept), or configured."""
         if self.config.foot:
             return self.config.foot
         chain = self._feet.peek if peek else self._feet.next
