@@ -18,6 +18,7 @@ picks the decomposition that agrees with them where the data cannot tell.
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Iterator
 from dataclasses import dataclass
 from dataclasses import replace
 
@@ -106,6 +107,7 @@ class RunningConsensus:
         self._fits: dict[int, deque] = {}
         self._kept: dict[int, deque] = {}
         self._commits = 0
+        self._pending: Iterator = iter(())   # the last commit's revisions, made as iterated
 
     def reconfigure(self, window: int, min_stances: int, budget_pct: float) -> None:
         """Take new settings; the most recent fits are kept."""
@@ -137,7 +139,9 @@ class RunningConsensus:
         use_prior is False. Returns the fit and the revisions, (key, revised FitResult) of
         earlier stances of this foot (none without use_prior).
         """
-        return self.commit(self.propose(t, f, foot, use_prior=use_prior, **options), key)
+        result, revised = self.commit(self.propose(t, f, foot, use_prior=use_prior, **options),
+                                      key)
+        return result, list(revised)
 
     def propose(self, t, f, foot: int, *, use_prior: bool = True, **options) -> Proposal:
         """Give the fit fit() would make now, the consensus unchanged.
@@ -162,38 +166,55 @@ class RunningConsensus:
         return proposal.commits == self._commits
 
     def commit(self, proposal: Proposal, key=None
-               ) -> tuple[FitResult, list[tuple[object, FitResult]]]:
-        """Add the proposal's fit to the consensus; give (the fit, the revisions it brings)."""
+               ) -> tuple[FitResult, Iterator[tuple[object, FitResult]]]:
+        """Add the proposal's fit to the consensus; give the fit and the revisions it brings.
+
+        The stance's own refit, if the new consensus makes one, is in the fit. The revisions of
+        the earlier stances, (key, revised FitResult), are made as they are iterated, so that
+        the fit can be published first; the next commit completes any left.
+        """
         if not self.current(proposal):
             raise ValueError('the consensus changed since this fit was proposed')
+        for _ in self._pending:                   # the previous commit's revisions, all made
+            pass
         self._commits += 1
         p, result = proposal, proposal.result
         self.add(p.foot, result)             # (a failed fit is not added)
         if p.free is None or not (p.use_prior and p.foot and result.ok):
-            return result, []
+            self._pending = iter(())
+            return result, self._pending
         kept = self._kept.setdefault(p.foot, deque(maxlen=self.window))
         kept.append(_Kept(key, p.t, p.f, p.free, p.options, result, p.centre))
-        revised = self._revise(kept, self.prior(p.foot))
-        if revised and revised[-1][0] is key:      # this stance's own: its first fit
-            kept[-1].fit = result = replace(revised.pop()[1], revised=False)
-        return result, revised
+        prior = self.prior(p.foot)
+        own = _refit(kept[-1], prior)         # this stance's own: its first fit
+        if own is not None:
+            kept[-1].fit = result = replace(own, revised=False)
+        self._pending = self._revise(list(kept)[:-1], prior)
+        return result, self._pending
 
-    def _revise(self, kept: deque, prior: Prior | None) -> list[tuple[object, FitResult]]:
-        """Fit the kept stances outside prior's family toward it; give those it brings in.
-
-        A stance is tried again only once the centre has moved by RETRY_REL; returns (key,
-        fit) of each stance the refit brings into the family.
-        """
-        if prior is None:
-            return []
-        centre, out = prior.centre, []
+    @staticmethod
+    def _revise(kept: list, prior: Prior | None) -> Iterator[tuple[object, FitResult]]:
+        """Fit kept stances outside prior's family toward it; yield those it brings in."""
         for k in kept:
-            if _in_family(mode2_rad_s(k.fit.params), centre) or (
-                    k.tried is not None and abs(centre / k.tried - 1.0) <= RETRY_REL):
-                continue
-            k.tried = centre
-            refit = fit_stance(k.t, k.f, prior=prior, free=k.free, **k.options)
-            if refit.ok and _in_family(mode2_rad_s(refit.params), centre):
-                k.fit = replace(refit, revised=True)
-                out.append((k.key, k.fit))
-        return out
+            revised = _refit(k, prior)
+            if revised is not None:
+                k.fit = replace(revised, revised=True)
+                yield k.key, k.fit
+
+
+def _refit(k: _Kept, prior: Prior | None) -> FitResult | None:
+    """Fit kept stance k toward prior if it lies outside prior's family; the fit if it joins.
+
+    A stance is tried again only once the centre has moved by RETRY_REL since its last try.
+    """
+    if prior is None:
+        return None
+    centre = prior.centre
+    if _in_family(mode2_rad_s(k.fit.params), centre) or (
+            k.tried is not None and abs(centre / k.tried - 1.0) <= RETRY_REL):
+        return None
+    k.tried = centre
+    refit = fit_stance(k.t, k.f, prior=prior, free=k.free, **k.options)
+    if refit.ok and _in_family(mode2_rad_s(refit.params), centre):
+        return refit
+    return None
