@@ -5,21 +5,27 @@ case (its stances time-scaled to 150 -> 110 ms contacts and 2.5 -> 4 body weight
 vibration: grf_modal.synthetic.sprint_from_recording).
 
 The liftoff sample is the first sample at or after the interpolated liftoff (the window's last
-sample). Per run: the latency's p50, p99 and worst (the first stances included), the fit's
-wall time, the share of stances the decomposer fitted from stance/tentative (during the
-liftoff confirmation), and what is left for transport and queues: latency minus the
-confirmation, p50. --no-tentative runs the segmenter with publish_tentative:=false (the fit
-after the confirmation, as before), in the same invocation, for the ratio. Run it with another
-install's interpreter (a plain pip install: numba's JIT) to time that install.
+sample). Per run: the latency's p50, p99 and worst (the first stances included); its split:
+`window`, the liftoff sample to stance/window (the liftoff confirmation, the segmenter, one
+hop), and `after`, stance/window to stance/modes (the decomposer and one hop), each by the
+recorder's receive times; the fit's wall time; and `early`, the share of stances the decomposer
+fitted from stance/tentative (during the confirmation). --no-tentative runs the segmenter with
+publish_tentative:=false (the fit after the confirmation, as before), in the same invocation,
+for the ratio. Run it with another install's interpreter (a plain pip install: numba's JIT) to
+time that install.
 
     python bench/latency.py [--runs 3] [--cases trial,sprint] [--no-tentative]
 """
 import argparse
+import os
 from pathlib import Path
 import re
+import resource
 import signal
+import subprocess
 import sys
 import tempfile
+import time
 
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
@@ -39,19 +45,36 @@ DATA = Path(__file__).resolve().parents[1] / 'data' / 'dryft_treadmill' / \
     'dryft_treadmill_run_1000Hz.csv'
 
 
-def one_run(tmp: Path, csv: Path, last: int, tentative: bool):
+def one_run(tmp: Path, csv: Path, last: int, tentative: bool, py_spy: str = ''):
     tmp.mkdir(parents=True)
     g = Graph(tmp)
     bag = tmp / 'bag'
     try:
-        g.start('recorder', f'output:={bag}', 'topics:=["force_plate/wrench","stance/modes"]')
+        g.start('recorder', f'output:={bag}',
+                'topics:=["force_plate/wrench","stance/window","stance/modes"]')
         g.start('decomposer', 'publish_model:=false')
         g.start('segmenter', f'publish_tentative:={str(tentative).lower()}')
         wait_graph(g.env, {'/force_plate/wrench': 2, '/stance/window': 1, '/stance/modes': 1,
                            '/stance/tentative': 1})
         g.wait_for_log('decomposer', 'fit kernels ready', timeout=120)
+        before = {name: cpu_s(p.pid) for name, p in g.procs.items()}
+        children = resource.getrusage(resource.RUSAGE_CHILDREN)
+        start = time.monotonic()
         g.start('player', f'file:={csv}', 'wait_for_subscribers:=2')
+        spies = [subprocess.Popen([py_spy, 'record', '--nonblocking', '--format', 'raw', '-r',
+                                   '200', '-o', str(tmp / f'{name}.stacks'), '--pid',
+                                   str(p.pid)], stdout=subprocess.DEVNULL,
+                                  stderr=subprocess.DEVNULL)
+                 for name, p in g.procs.items()] if py_spy else []
         assert g.wait('player', timeout=180) == 0, g.log('player')
+        for spy in spies:
+            spy.send_signal(signal.SIGINT)
+            spy.wait(timeout=30)
+        wall = time.monotonic() - start
+        after = resource.getrusage(resource.RUSAGE_CHILDREN)
+        cpu = {name: (cpu_s(g.procs[name].pid) - s) / wall for name, s in before.items()}
+        cpu['player'] = (after.ru_utime + after.ru_stime - children.ru_utime
+                         - children.ru_stime) / wall
         g.wait_for_log('decomposer', f'stance {last}:', timeout=60)
         g.stop('decomposer')
         g.stop('recorder', sig=signal.SIGTERM)
@@ -59,7 +82,7 @@ def one_run(tmp: Path, csv: Path, last: int, tentative: bool):
         g.close()
     counters = re.findall(r'counters: (.*)', g.log('decomposer'))[-1]
     count = {k: float(v) for k, v in (x.split('=') for x in counters.split(', '))}
-    wrench_stamp, wrench_recv, modes = [], [], []
+    wrench_stamp, wrench_recv, modes, windows = [], [], [], {}
     for path in sorted(bag.glob('*.mcap')):
         with path.open('rb') as fh:
             reader = make_reader(fh, decoder_factories=[DecoderFactory()])
@@ -67,19 +90,50 @@ def one_run(tmp: Path, csv: Path, last: int, tentative: bool):
                 if channel.topic == '/force_plate/wrench':
                     wrench_stamp.append(msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec)
                     wrench_recv.append(message.log_time)
+                elif channel.topic == '/stance/window':
+                    f = {d.label: msg.data[d.stride] for d in msg.layout.dim}
+                    windows[f['liftoff_s']] = message.log_time
                 else:
                     f = {d.label: msg.data[d.stride] for d in msg.layout.dim}
                     if f.get('revised', 0.0) != 1.0:     # a revision is not a stance's latency
-                        modes.append((f['liftoff_s'], f['fit_ms'], message.log_time))
+                        modes.append((f['liftoff_s'], f['fit_ms'], message.log_time,
+                                      int(f['index'])))
     order = np.argsort(wrench_stamp)
     stamps, recv = np.asarray(wrench_stamp)[order], np.asarray(wrench_recv)[order]
-    lat, fit = [], []
-    for liftoff_s, fit_ms, recv_modes in modes:
+    lat, fit, window = [], [], []
+    for liftoff_s, fit_ms, recv_modes, _ in modes:
         i = int(np.searchsorted(stamps, round(liftoff_s * 1e9) - 1))   # first at/after liftoff
         lat.append((recv_modes - recv[i]) * 1e-6)
+        window.append((windows[liftoff_s] - recv[i]) * 1e-6)
         fit.append(fit_ms)
     early = count.get('fitted_before_confirmed', 0.0) / max(1.0, len(modes))
-    return np.array(lat), np.array(fit), early
+    lat = np.array(lat)
+    worst = [(modes[i][3], lat[i], window[i], fit[i]) for i in np.argsort(lat)[::-1][:3]]
+    return lat, np.array(fit), np.array(window), early, cpu, worst
+
+
+def hot_frames(path: Path, n: int = 8) -> list[str]:
+    """The n functions with the most samples in py-spy's raw stacks at path: own samples, and
+    with what they call (a share of all active samples)."""
+    own, total, active = {}, {}, 0
+    for line in path.read_text().splitlines():
+        stack, _, count = line.rpartition(' ')
+        frames = [re.sub(r' \(.*?/(site-packages|grf_modal)/', ' (', f)
+                  for f in stack.split(';')[1:]]         # [0] is the thread
+        active += int(count)
+        if frames:
+            own[frames[-1]] = own.get(frames[-1], 0) + int(count)
+        for f in set(frames):
+            total[f] = total.get(f, 0) + int(count)
+    top = sorted(total, key=lambda f: (-own.get(f, 0), -total[f]))[:n]
+    return [f'{100 * own.get(f, 0) / active:5.1f} % own, {100 * total[f] / active:5.1f} % with '
+            f'callees: {f}' for f in top]
+
+
+def cpu_s(pid: int) -> float:
+    """CPU time (user + system, s) a running process has used so far."""
+    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
 
 def trials(tmp: Path, names) -> dict:
@@ -102,22 +156,39 @@ def main():
     ap.add_argument('--cases', default='trial,sprint')
     ap.add_argument('--no-tentative', action='store_true',
                     help='also run without stance/tentative (the fit after confirmation)')
+    ap.add_argument('--py-spy', default='', metavar='PY_SPY',
+                    help="profile every process of each run with this py-spy executable and "
+                         "print each one's hottest functions")
     args = ap.parse_args()
     tmp = Path(tempfile.mkdtemp(prefix='grf_latency_'))
     confirm_ms = 1e3 * SegmenterConfig().liftoff_confirm_s
     print(f'liftoff sample -> stance/modes, 2 kHz, real time, 4 processes, kernels: '
           f'{search.SOURCE}; confirmation {confirm_ms:.0f} ms')
     print(f'{"case":7} {"tentative":>9} {"run":>3} {"stances":>7} {"p50 ms":>7} {"p99 ms":>7} '
-          f'{"max ms":>7} {"fit p50":>7} {"fit p99":>7} {"early":>6} {"transport p50":>13}')
+          f'{"max ms":>7} | {"window":>6} {"p99":>5} | {"after":>5} {"p99":>5} | '
+          f'{"fit":>5} {"p99":>5} | {"early":>5}')
+    cores = []
     for name, (csv, last) in trials(tmp, args.cases.split(',')).items():
         for tentative in (True, False) if args.no_tentative else (True,):
             for k in range(args.runs):
-                lat, fit, early = one_run(tmp / f'{name}_{tentative}_{k}', csv, last, tentative)
-                print(f'{name:7} {str(tentative):>9} {k:>3} {lat.size:>7} '
-                      f'{np.percentile(lat, 50):>7.1f} {np.percentile(lat, 99):>7.1f} '
-                      f'{lat.max():>7.1f} {np.percentile(fit, 50):>7.1f} '
-                      f'{np.percentile(fit, 99):>7.1f} {100 * early:>5.0f}% '
-                      f'{np.percentile(lat - confirm_ms, 50):>13.1f}', flush=True)
+                run = tmp / f'{name}_{tentative}_{k}'
+                lat, fit, window, early, cpu, worst = one_run(run, csv, last, tentative,
+                                                              args.py_spy)
+                cores.append(cpu)
+                p = lambda x, q: np.percentile(x, q)             # noqa: E731
+                print(f'{name:7} {str(tentative):>9} {k:>3} {lat.size:>7} {p(lat, 50):>7.1f} '
+                      f'{p(lat, 99):>7.1f} {lat.max():>7.1f} | {p(window, 50):>6.1f} '
+                      f'{p(window, 99):>5.1f} | {p(lat - window, 50):>5.1f} '
+                      f'{p(lat - window, 99):>5.1f} | {p(fit, 50):>5.1f} {p(fit, 99):>5.1f} | '
+                      f'{100 * early:>4.0f}%', flush=True)
+                print('  slowest: ' + '; '.join(
+                    f'stance {i} {ms:.1f} ms (window {w:.1f}, fit {f:.1f})'
+                    for i, ms, w, f in worst))
+                for stacks in sorted(run.glob('*.stacks')):
+                    print(f'  {stacks.stem} ({cpu[stacks.stem]:.2f} cores):')
+                    print('\n'.join(f'    {x}' for x in hot_frames(stacks)))
+    print('cores used while the player plays (1.0 = one core), mean of the runs: ' + ', '.join(
+        f'{name} {np.mean([c[name] for c in cores]):.2f}' for name in cores[0]))
     return 0
 
 
