@@ -123,6 +123,49 @@ def test_an_exception_in_a_callback_ends_the_node_with_exit_code_1(tmp_path):
     assert 'in _tick' in log and 'counters:' in log
 
 
+BROKEN_STREAM_NODE = """
+import sys
+from std_msgs.msg import Float64
+from grf_modal.nodes.node import GrfNode
+from grf_modal.nodes.node import run
+from grf_modal.nodes.qos import stream_qos
+
+
+class BrokenStream(GrfNode):
+    NAME = 'broken_stream'
+
+    def __init__(self):
+        super().__init__('broken_stream')
+        self.stream_subscription(Float64, 'numbers', self._on_batch, stream_qos(10))
+        self.pub = self.create_publisher(Float64, 'numbers', stream_qos(10))
+        self.create_timer(0.2, lambda: self.pub.publish(Float64(data=1.0)))
+
+    def _on_batch(self, batch):
+        raise RuntimeError(f'a bug in a stream callback ({len(batch)} message(s))')
+
+
+sys.exit(run(BrokenStream))
+"""
+
+
+def test_an_exception_in_the_stream_thread_ends_the_node_with_exit_code_1(tmp_path):
+    """A high-rate subscription is taken outside the executor (grf_modal.nodes.stream); when
+    its callback raises, the node logs the error with its traceback, closes in order and exits
+    1, as for a callback of the executor."""
+    script = tmp_path / 'broken_stream.py'
+    script.write_text(BROKEN_STREAM_NODE)
+    g = Graph(tmp_path)
+    try:
+        g.start('broken_stream', script=script)
+        assert g.wait('broken_stream', timeout=30) == 1, g.log('broken_stream')
+    finally:
+        g.close()
+    log = g.log('broken_stream')
+    assert 'stopped by an error in its stream thread: RuntimeError: a bug in a stream callback' \
+        in log
+    assert 'in _on_batch' in log and 'counters:' in log
+
+
 @pytest.mark.parametrize('node', ['player', 'simulator', 'bag_player'])
 def test_ctrl_c_while_waiting_for_subscribers_ends_at_once(tmp_path, node):
     """A node told to wait for a subscriber that never comes logs what it waits for and keeps

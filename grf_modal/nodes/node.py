@@ -18,6 +18,7 @@ from rclpy.signals import SignalHandlerOptions
 from grf_modal import heap
 from grf_modal.errors import ConfigError
 from grf_modal.nodes.diagnostics import Diagnostics
+from grf_modal.nodes.stream import StreamThread
 
 
 EXIT_CONFIG = 2
@@ -45,6 +46,25 @@ class GrfNode(Node):
         super().__init__(name)
         self.finished = Future()
         self.diagnostics = Diagnostics(self)
+        self.streams: StreamThread | None = None
+        self._on_stream_error = None             # set by run(), which starts the stream thread
+
+    def stream_subscription(self, msg_type, topic: str, on_batch, qos, raw: bool = True):
+        """Subscribe to a high-rate topic outside the executor (grf_modal.nodes.stream).
+
+        on_batch(messages) runs in the stream thread, with each batch of waiting messages.
+        """
+        if self.streams is None:
+            self.streams = StreamThread(self)
+            if self._on_stream_error is not None:      # made after run() started the node
+                self.streams.start(self._on_stream_error)
+        return self.streams.subscribe(msg_type, topic, on_batch, qos, raw=raw)
+
+    def start_streams(self, on_error) -> None:
+        """Start the stream thread, now or once made; on_error(text) if it fails."""
+        self._on_stream_error = on_error
+        if self.streams is not None:
+            self.streams.start(on_error)
 
     def on_config(self, config) -> None:
         """React to a run-time parameter change once it is accepted (a hook)."""
@@ -99,15 +119,16 @@ def run(node_cls, args=None) -> int:
     main() of every node: build it, spin it in a background thread, and wait in the main thread
     (where Python signal handlers run) for SIGINT/SIGTERM, node.finished or the end of the
     spinner. The spinner takes one wait at a time (at most SPIN_WAIT_S each) and ends once
-    asked to, so it is joined before executor.shutdown() (which destroys what a running wait
-    uses). close() then runs while the context is still valid (final stances, diagnostics, the
-    bag summary), and only then is rclpy shut down. A ConfigError at start-up ends with exit
-    code 2; an exception in a callback (or in the executor itself) is logged with its traceback
-    and ends the node at once, still closed in order, with exit code 1 (it never sits idle
-    until stopped). SIGUSR1 writes every thread's stack to stderr (Graph.stop asks for it
-    before it kills a node). Once built (its fit kernels warmed up), the node's objects are
-    frozen out of the collector (heap.freeze): a full collection then scans only what the
-    stream allocates.
+    asked to, so it is joined (and the node's stream thread, if it has one) before
+    executor.shutdown(), which destroys what a running wait uses. close() then runs while the
+    context is still valid (final stances, diagnostics, the bag summary), and only then is
+    rclpy shut down. A ConfigError at start-up ends with exit code 2; an exception in a
+    callback (of the executor or of the stream thread) is logged with its traceback and ends
+    the node at once, still closed in order, with exit code 1 (it never sits idle until
+    stopped). SIGUSR1 writes every thread's stack to stderr (Graph.stop asks for it before it
+    kills a node). Once built (its fit kernels warmed up), the node's objects are frozen out
+    of the collector (heap.freeze): a full collection then scans only what the stream
+    allocates.
     """
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     faulthandler.register(signal.SIGUSR1, all_threads=True)   # every thread's stack, to stderr
@@ -139,15 +160,21 @@ def run(node_cls, args=None) -> int:
         finally:
             stop.set()
 
+    def fail(reason: str) -> None:
+        failed.append(reason)
+        stop.set()
+
     spinner = threading.Thread(target=spin, daemon=True)
     spinner.start()
+    node.start_streams(fail)
     node.finished.add_done_callback(lambda _: stop.set())
     try:
         while not signalled and not stop.wait(0.1):
             pass
         stop.set()
         spinner.join(timeout=JOIN_S)
-        if spinner.is_alive():
+        streams_ended = node.streams is None or node.streams.stop(JOIN_S)
+        if spinner.is_alive() or not streams_ended:
             failed.append(f'a callback did not return within {JOIN_S:g} s of the stop (its '
                           'stack: SIGUSR1)')
     finally:

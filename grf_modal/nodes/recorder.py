@@ -1,8 +1,9 @@
 """recorder: write topics to a rosbag2 directory in MCAP storage (zstd chunks).
 
-Subscriptions are raw (the CDR bytes go to the file untouched), each topic's type is taken from
-the graph when it appears, chunks are closed and the file flushed every flush_period_s (a SIGKILL
-loses at most that), and SIGINT/SIGTERM close the bag cleanly (summary + metadata.yaml).
+Subscriptions are raw (the CDR bytes go to the file untouched) and taken in the node's stream
+thread (grf_modal.nodes.stream); each topic's type is taken from the graph when it appears;
+chunks are closed and the file flushed every flush_period_s (a SIGKILL loses at most that);
+SIGINT/SIGTERM close the bag cleanly (summary + metadata.yaml).
 
 Per-stance topics (stance/window, stance/modes, lpm/comparison) are subscribed twice: volatile
 (any publisher, a user's script too) and transient_local (so a publisher that appears later --
@@ -16,6 +17,7 @@ from collections import OrderedDict
 from dataclasses import dataclass
 from datetime import datetime
 import sys
+import threading
 
 from rclpy.qos import DurabilityPolicy
 
@@ -26,7 +28,6 @@ from grf_modal.nodes.parameters import declare_config
 from grf_modal.nodes.node import GrfNode
 from grf_modal.nodes.messages import message_class
 from grf_modal.nodes.qos import offered_qos
-from grf_modal.nodes.qos import queued
 from grf_modal.nodes.node import run
 from grf_modal.nodes.qos import stance_qos
 from grf_modal.params import check
@@ -80,7 +81,8 @@ class Recorder(GrfNode):
         self.subs = {}
         self.seen: dict[str, OrderedDict] = {}     # per-stance topic -> bytes written lately
         self.timer = self.create_timer(cfg.discovery_period_s, self._discover)
-        self.flusher = self.create_timer(cfg.flush_period_s, self.bag.flush)
+        self._lock = threading.Lock()          # the bag: the stream thread, the flush timer
+        self.flusher = self.create_timer(cfg.flush_period_s, self._flush)
         self.get_logger().info(f'recording {sorted(self.wanted)} to {out}')
         for name, given in self.wanted.items():
             if given in KNOWN_TYPES:
@@ -111,16 +113,17 @@ class Recorder(GrfNode):
         self.get_logger().info(f'recording {name} ({msgtype})')
 
     def _subscription(self, cls, name, qos):
-        holder = []
-        sub = self.create_subscription(
-            cls, name, lambda data: self._on_message(name, holder[0], data), qos, raw=True)
-        holder.append(sub)
-        return sub
+        return self.stream_subscription(cls, name, lambda batch: self._on_batch(name, batch),
+                                        qos)
 
-    def _on_message(self, topic, sub, data: bytes):
-        self._write(topic, data)
-        for more in queued(sub):
-            self._write(topic, more)
+    def _on_batch(self, topic, batch: list[bytes]):
+        with self._lock:
+            for data in batch:
+                self._write(topic, data)
+
+    def _flush(self):
+        with self._lock:
+            self.bag.flush()
 
     def _write(self, topic, data: bytes):
         seen = self.seen.get(topic)
@@ -136,7 +139,8 @@ class Recorder(GrfNode):
         return {f'messages[{k}]': v for k, v in self.bag.counts().items()}
 
     def close(self):
-        self.bag.close()
+        with self._lock:
+            self.bag.close()
         counts = ', '.join(f'{k}: {v}' for k, v in self.bag.counts().items())
         self.get_logger().info(f'closed {self.bag.path} ({counts})')
         super().close()

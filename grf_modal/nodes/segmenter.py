@@ -1,7 +1,9 @@
 """segmenter: online stance detection on force_plate/wrench; one stance/window per stance.
 
-The callback only feeds the core StanceSegmenter (a few microseconds per sample); a completed
-stance is encoded with grf_modal.io.codec and published at once. Rejected samples (NaN, stamps
+The wrench is taken in the node's stream thread (grf_modal.nodes.stream: outside the executor,
+whose wait on every entity of the node would cost more than the samples), which only feeds the
+core StanceSegmenter (a few microseconds per sample); a completed stance is encoded with
+grf_modal.io.codec and published at once. Rejected samples (NaN, stamps
 that do not increase, gaps) and contacts (short, long) are counted in /diagnostics.
 """
 from __future__ import annotations
@@ -10,6 +12,7 @@ from dataclasses import dataclass
 from dataclasses import fields
 import secrets
 import sys
+import threading
 
 from geometry_msgs.msg import WrenchStamped
 from std_msgs.msg import Float64MultiArray
@@ -21,7 +24,6 @@ from grf_modal.io.wrench_cdr import unpack_stamp_fz
 from grf_modal.nodes.messages import array_msg
 from grf_modal.nodes.parameters import declare_config
 from grf_modal.nodes.node import GrfNode
-from grf_modal.nodes.qos import queued
 from grf_modal.nodes.node import run
 from grf_modal.nodes.qos import stance_qos
 from grf_modal.nodes.qos import tentative_qos
@@ -62,24 +64,26 @@ class Segmenter(GrfNode):
         self.pub = self.matched_publisher(Float64MultiArray, 'stance/window', stance_qos())
         self.tentative_pub = self.create_publisher(Float64MultiArray, 'stance/tentative',
                                                    tentative_qos())
-        self.sub = self.create_subscription(WrenchStamped, 'force_plate/wrench', self._on_wrench,
-                                            stream_qos(self.config.qos_depth), raw=True)
+        self._lock = threading.Lock()           # the stream thread's feed, a parameter change
+        self.sub = self.stream_subscription(WrenchStamped, 'force_plate/wrench', self._on_wrench,
+                                            stream_qos(self.config.qos_depth))
         self._n_msgs, self._n_keys = 0, 0
         self.stream = secrets.randbits(48)         # this run's id in every window
         self.get_logger().info(f'segmenting force_plate/wrench: {self.config.core()}')
 
     def on_config(self, config):
-        self.seg.reconfigure(config.core())
-        self._tentatives(config)
+        with self._lock:
+            self.seg.reconfigure(config.core())
+            self._tentatives(config)
 
     def _tentatives(self, config):
         """Let the segmenter make tentative stances only while they are published."""
         self.seg.on_tentative = self._tentative if config.publish_tentative else None
 
-    def _on_wrench(self, data: bytes):
-        self._sample(data)
-        for more in queued(self.sub):
-            self._sample(more)
+    def _on_wrench(self, batch: list[bytes]):
+        with self._lock:
+            for data in batch:
+                self._sample(data)
 
     def _sample(self, data: bytes):
         try:
