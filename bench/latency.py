@@ -5,16 +5,20 @@ case (its stances time-scaled to 150 -> 110 ms contacts and 2.5 -> 4 body weight
 vibration: grf_modal.synthetic.sprint_from_recording).
 
 The liftoff sample is the first sample at or after the interpolated liftoff (the window's last
-sample). Per run: the latency's p50, p99 and worst (the first stances included); its split:
-`window`, the liftoff sample to stance/window (the liftoff confirmation, the segmenter, one
-hop), and `after`, stance/window to stance/modes (the decomposer and one hop), each by the
-recorder's receive times; the fit's wall time; and `early`, the share of stances the decomposer
-fitted from stance/tentative (during the confirmation). --no-tentative runs the segmenter with
-publish_tentative:=false (the fit after the confirmation, as before), in the same invocation,
-for the ratio. Run it with another install's interpreter (a plain pip install: numba's JIT) to
-time that install.
+sample). Per run: the latency's p50, p99 and worst (the first stances included), and its
+split: `confirm`, the liftoff confirmation in data time (from the liftoff sample to the sample
+at which the segmenter emits the stance, by the segmenter fed the same samples here: 5 ms, or
+more where the force lingers near the liftoff level), `beyond`, the latency less that (what the
+processes and DDS add), `window`, the liftoff sample to stance/window less the confirmation
+(the segmenter and one hop, by the recorder's receive times), `fit`, the fit's wall time, and
+`early`, the share of stances the decomposer fitted from stance/tentative (during the
+confirmation). Then the cores each process used while the player played (its CPU time over
+the wall time). --no-tentative runs the segmenter with publish_tentative:=false (the fit
+after the confirmation), in the same invocation, for the ratio; --py-spy profiles every
+process. Run it with another install's interpreter (a plain pip install: numba's JIT) to time
+that install.
 
-    python bench/latency.py [--runs 3] [--cases trial,sprint] [--no-tentative]
+    python bench/latency.py [--runs 3] [--cases trial,sprint] [--no-tentative] [--py-spy EXE]
 """
 import argparse
 import os
@@ -36,8 +40,9 @@ from grf_modal.io.csv_reader import read_csv
 from grf_modal.io.csv_reader import write_csv
 from grf_modal.ros.procs import Graph
 from grf_modal.ros.procs import wait_graph
-from grf_modal.segment import segment
 from grf_modal.segment import SegmenterConfig
+from grf_modal.segment import StanceSegmenter
+from grf_modal.stamps import to_ns
 from grf_modal.synthetic import resample
 from grf_modal.synthetic import sprint_from_recording
 
@@ -100,16 +105,14 @@ def one_run(tmp: Path, csv: Path, last: int, tentative: bool, py_spy: str = ''):
                                       int(f['index'])))
     order = np.argsort(wrench_stamp)
     stamps, recv = np.asarray(wrench_stamp)[order], np.asarray(wrench_recv)[order]
-    lat, fit, window = [], [], []
-    for liftoff_s, fit_ms, recv_modes, _ in modes:
+    rows = []
+    for liftoff_s, fit_ms, recv_modes, index in modes:
         i = int(np.searchsorted(stamps, round(liftoff_s * 1e9) - 1))   # first at/after liftoff
-        lat.append((recv_modes - recv[i]) * 1e-6)
-        window.append((windows[liftoff_s] - recv[i]) * 1e-6)
-        fit.append(fit_ms)
+        rows.append((index, (recv_modes - recv[i]) * 1e-6, (windows[liftoff_s] - recv[i]) * 1e-6,
+                     fit_ms))
     early = count.get('fitted_before_confirmed', 0.0) / max(1.0, len(modes))
-    lat = np.array(lat)
-    worst = [(modes[i][3], lat[i], window[i], fit[i]) for i in np.argsort(lat)[::-1][:3]]
-    return lat, np.array(fit), np.array(window), early, cpu, worst
+    index, lat, window, fit = (np.array(c) for c in zip(*rows))
+    return index.astype(int), lat, window, fit, early, cpu
 
 
 def hot_frames(path: Path, n: int = 8) -> list[str]:
@@ -137,7 +140,8 @@ def cpu_s(pid: int) -> float:
 
 
 def trials(tmp: Path, names) -> dict:
-    """name -> (2 kHz CSV, index of its last whole stance)."""
+    """name -> (2 kHz CSV, index of its last whole stance, index -> its confirmation in data
+    time: ms from the liftoff sample to the sample at which the segmenter emits the stance)."""
     rec = read_csv(DATA)
     made = {'trial': resample(rec.t, rec.fz, 2000.0),
             'sprint': sprint_from_recording(rec.t, rec.fz)[:2]}
@@ -146,7 +150,13 @@ def trials(tmp: Path, names) -> dict:
         t, f = made[name]
         csv = tmp / f'{name}_2000Hz.csv'
         write_csv(csv, t, f)
-        out[name] = (csv, max(s.index for s in segment(t, f) if s.complete))
+        seg, ns, confirmation = StanceSegmenter(SegmenterConfig()), [to_ns(x) for x in t], {}
+        for k in range(t.size):                        # sample by sample, as the node does
+            s = seg.push_ns(ns[k], float(f[k]))
+            if s is not None and s.complete:
+                i = int(np.searchsorted(ns, round(s.liftoff_s * 1e9) - 1))
+                confirmation[s.index] = (ns[k] - ns[i]) * 1e-6
+        out[name] = (csv, max(confirmation), confirmation)
     return out
 
 
@@ -163,27 +173,30 @@ def main():
     tmp = Path(tempfile.mkdtemp(prefix='grf_latency_'))
     confirm_ms = 1e3 * SegmenterConfig().liftoff_confirm_s
     print(f'liftoff sample -> stance/modes, 2 kHz, real time, 4 processes, kernels: '
-          f'{search.SOURCE}; confirmation {confirm_ms:.0f} ms')
+          f'{search.SOURCE}; liftoff_confirm_s {confirm_ms:.0f} ms')
     print(f'{"case":7} {"tentative":>9} {"run":>3} {"stances":>7} {"p50 ms":>7} {"p99 ms":>7} '
-          f'{"max ms":>7} | {"window":>6} {"p99":>5} | {"after":>5} {"p99":>5} | '
-          f'{"fit":>5} {"p99":>5} | {"early":>5}')
+          f'{"max ms":>7} | {"confirm":>7} {"max":>5} | {"beyond":>6} {"p99":>5} {"max":>5} | '
+          f'{"window":>6} {"p99":>5} | {"fit":>5} {"p99":>5} | {"early":>5}')
     cores = []
-    for name, (csv, last) in trials(tmp, args.cases.split(',')).items():
+    for name, (csv, last, confirmation) in trials(tmp, args.cases.split(',')).items():
         for tentative in (True, False) if args.no_tentative else (True,):
             for k in range(args.runs):
                 run = tmp / f'{name}_{tentative}_{k}'
-                lat, fit, window, early, cpu, worst = one_run(run, csv, last, tentative,
+                index, lat, window, fit, early, cpu = one_run(run, csv, last, tentative,
                                                               args.py_spy)
                 cores.append(cpu)
+                conf = np.array([confirmation[i] for i in index])
+                beyond = lat - conf
                 p = lambda x, q: np.percentile(x, q)             # noqa: E731
                 print(f'{name:7} {str(tentative):>9} {k:>3} {lat.size:>7} {p(lat, 50):>7.1f} '
-                      f'{p(lat, 99):>7.1f} {lat.max():>7.1f} | {p(window, 50):>6.1f} '
-                      f'{p(window, 99):>5.1f} | {p(lat - window, 50):>5.1f} '
-                      f'{p(lat - window, 99):>5.1f} | {p(fit, 50):>5.1f} {p(fit, 99):>5.1f} | '
+                      f'{p(lat, 99):>7.1f} {lat.max():>7.1f} | {p(conf, 99):>7.1f} '
+                      f'{conf.max():>5.1f} | {p(beyond, 50):>6.1f} {p(beyond, 99):>5.1f} '
+                      f'{beyond.max():>5.1f} | {p(window - conf, 50):>6.1f} '
+                      f'{p(window - conf, 99):>5.1f} | {p(fit, 50):>5.1f} {p(fit, 99):>5.1f} | '
                       f'{100 * early:>4.0f}%', flush=True)
                 print('  slowest: ' + '; '.join(
-                    f'stance {i} {ms:.1f} ms (window {w:.1f}, fit {f:.1f})'
-                    for i, ms, w, f in worst))
+                    f'stance {index[i]} {lat[i]:.1f} ms (confirmation {conf[i]:.1f}, fit '
+                    f'{fit[i]:.1f})' for i in np.argsort(lat)[::-1][:3]))
                 for stacks in sorted(run.glob('*.stacks')):
                     print(f'  {stacks.stem} ({cpu[stacks.stem]:.2f} cores):')
                     print('\n'.join(f'    {x}' for x in hot_frames(stacks)))
