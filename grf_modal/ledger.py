@@ -1,7 +1,6 @@
 """The stances a node has published, kept on disk (no rclpy here).
 
-The stances a node has published, kept on disk, so that a restarted node that receives a stream's
-history again publishes no stance twice (no rclpy here).
+A restarted node that receives a stream's history again then publishes no stance twice.
 """
 from __future__ import annotations
 
@@ -19,8 +18,8 @@ def default_path(node_name: str) -> Path:
 class Ledger:
     """Keys (stream id, stance index) seen, the last `keep` of them, kept in a text file.
 
-    Keys (stream id, stance index) seen, the last `keep` of them, appended to a text file (one
-    'stream index' line each) and read back at start; path None keeps them in memory.
+    One 'stream index' line each, appended and read back at start; path None keeps them in
+    memory.
     """
 
     def __init__(self, path: Path | None, keep: int = 1000):

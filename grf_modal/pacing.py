@@ -1,7 +1,6 @@
 """Release the items of a stream at their own times on the monotonic clock (no ROS).
 
-Release the items of a stream at their own times on the monotonic clock (no ROS): the pacing of the
-players and of the simulator's runner mode.
+The pacing of the players and of the simulator's runner mode.
 """
 from __future__ import annotations
 

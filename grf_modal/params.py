@@ -1,8 +1,8 @@
 """One schema per configuration: descriptors, validation and YAML from one dataclass.
 
-One schema per configuration: each dataclass field carries its description, unit, range or choices
-(``param``). From it come the ROS parameter descriptors (ranges that `ros2 param describe` lists),
-the range checks of ``validate()`` and the config/*.yaml files.
+Each dataclass field carries its description, unit, range or choices (``param``). From it come the
+ROS parameter descriptors (ranges that `ros2 param describe` lists), the range checks of
+``validate()`` and the config/*.yaml files.
 """
 from __future__ import annotations
 

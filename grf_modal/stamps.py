@@ -1,7 +1,7 @@
 """Stamps: data time (s, float) to and from header stamp (sec, nanosec), one rounding rule.
 
-Stamps: data time (s, float) <-> header stamp (sec, nanosec), one rounding rule everywhere, so an
-offline run over the same samples sees bit-identical times to the streaming graph.
+The same rule everywhere, so that an offline run over the same samples sees bit-identical times to
+the streaming graph.
 """
 from __future__ import annotations
 

@@ -69,10 +69,9 @@ FAMILY_REL = 0.3      # a fit is of a consensus' family if its f_n2 lies within 
 class Prior:
     """A Gaussian prior on the joint fit's angular frequencies w1 and w2 (rad/s).
 
-    A Gaussian prior on the joint fit's angular frequencies w1 and w2 (rad/s: they set the
-    decomposition's family), centred on a consensus (per-foot medians of earlier fits), entered
-    as augmented residuals w (theta - mu) of the variable-projection least squares; the decay
-    rates are left to the data.
+    w1 and w2 set the decomposition's family. The prior is centred on a consensus (per-foot
+    medians of earlier fits) and entered as augmented residuals w (theta - mu) of the
+    variable-projection least squares; the decay rates are left to the data.
 
     Widths: 15 % of the consensus. Weight, from the stance's residual level and the budget:
     with the free fit's rmse r over n samples and the peak P, the budget b (NRMSE points)
@@ -170,9 +169,9 @@ def _within_counts(x: NDArray[np.float64], rel: float) -> NDArray[np.int64]:
 class FreeFit:
     """The prior-free part of a joint fit, kept so that a refit with a prior does not redo it.
 
-    The prior-free part of a joint fit -- the stagewise fit, the free joint fit and the best
-    materially different runs -- kept so that refitting the stance with a prior (the trial
-    consensus' second pass) does not redo it; the result is the same as a fit from scratch.
+    It holds the stagewise fit, the free joint fit and the best materially different runs, so
+    that refitting the stance with a prior (the trial consensus' second pass) starts from them;
+    the result is the same as a fit from scratch.
     """
 
     active_start: int                  # index of the active region's start (the dip)
@@ -351,10 +350,9 @@ def _within_budget(t, f, ts, fs, prior: Prior | None, choose):
 def bic(rss: float, n: int, k: int, peak_N: float = 0.0) -> float:
     """Bayesian information criterion of a least-squares fit with k parameters.
 
-    Bayesian information criterion of a least-squares fit with k parameters (Gaussian
-    residuals): n ln(RSS / n) + k ln n, RSS floored at what rounding leaves of an exact fit, n
-    (1e-12 peak_N)^2 (two fits at rounding error then choose the one with fewer parameters,
-    whatever the CPU's last digits).
+    With Gaussian residuals: n ln(RSS / n) + k ln n, RSS floored at what rounding leaves of an
+    exact fit, n (1e-12 peak_N)^2 (two fits at rounding error then choose the one with fewer
+    parameters, whatever the CPU's last digits).
     """
     rss = max(rss, n * (RSS_FLOOR_REL * peak_N) ** 2)
     return n * np.log(rss / n) + k * np.log(n)
@@ -363,9 +361,9 @@ def bic(rss: float, n: int, k: int, peak_N: float = 0.0) -> float:
 def warm_up() -> float:
     """Load the compiled search by fitting a synthetic stance; return the seconds it took.
 
-    Load the compiled search (the ahead-of-time build: ~0.05 s; without it numba compiles it,
-    ~30 s the first time, then loads it from its cache, ~0.5 s) by fitting a synthetic stance
-    free and then with a prior; returns the seconds it took.
+    It fits a synthetic stance free and then with a prior. The ahead-of-time build loads in
+    ~0.05 s; without it numba compiles the search, ~30 s the first time, then loads it from its
+    cache, ~0.5 s.
     """
     start = time.perf_counter()
     t = np.arange(250) / 1000.0

@@ -1,8 +1,7 @@
 """Runner profiles: each foot's consensus of one trial, saved as JSON.
 
-Runner profiles: each foot's consensus of one trial, saved as JSON, so that a later trial (offline,
-or the live decomposer from its first stance) starts from the runner's modes instead of learning
-them again.
+A later trial (offline, or the live decomposer from its first stance) then starts from the runner's
+modes instead of learning them again.
 
 The file: {"format": "grf_modal.profile", "version": 1, "source": ..., "budget_pct": b,
 "feet": {"1": {"a1": ..., "w1": ..., "a2": ..., "w2": ..., "a3": ...}, "2": {...}}}, the

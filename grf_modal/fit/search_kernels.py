@@ -1,8 +1,8 @@
 """The modal fit's search, compiled with numba.
 
-The modal fit's search, compiled with numba (grf_modal.fit.fitting's method, without its ~1 ms a
-stance of Python around the kernels): screens of the projected cost choose the starts, the compiled
-multi-start LM of grf_modal.fit.varpro runs from them, a fresh run from the best has the last word.
+It is grf_modal.fit.fitting's method without its ~1 ms a stance of Python around the kernels:
+screens of the projected cost choose the starts, the compiled multi-start LM of
+grf_modal.fit.varpro runs from them, a fresh run from the best has the last word.
 
 * stagewise -- the thesis' method: mode 1 on the active region (from the dip at i0 to the end),
   then modes 2 and 3 jointly on the residual of the whole stance.

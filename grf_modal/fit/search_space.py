@@ -1,9 +1,8 @@
 """Where and how long the modal fit searches (numba-free).
 
-Where and how long the modal fit searches (numba-free, for grf_modal.fit.search_kernels and its
-callers): the physical bounds of the nonlinear parameters (1/s for a decay rate a, rad/s for an
-angular frequency w), the fixed axes of the screens that choose the starts, and the solver's
-budgets and tolerances.
+For grf_modal.fit.search_kernels and its callers: the physical bounds of the nonlinear parameters
+(1/s for a decay rate a, rad/s for an angular frequency w), the fixed axes of the screens that
+choose the starts, and the solver's budgets and tolerances.
 """
 from __future__ import annotations
 

@@ -1,9 +1,9 @@
 """Why a stance fit ended as it did: the statuses and the prior's reasons, in wire order.
 
-Why a stance fit ended as it did: the statuses of a FitResult and what its prior did, in their wire
-order (the status and prior_reason codes on stance/modes are the indices in STATUSES and
-PRIOR_REASONS), and the prior's default budget. Kept apart from the solver so that the codec, the
-CLI, the Python API and the nodes that only encode need not load it.
+The statuses of a FitResult and what its prior did, in their wire order (the status and
+prior_reason codes on stance/modes are the indices in STATUSES and PRIOR_REASONS), and the prior's
+default budget. Kept apart from the solver so that the codec, the CLI, the Python API and the nodes
+that only encode need not load it.
 """
 
 STATUS_OK = 'ok'

@@ -1,7 +1,7 @@
 """Standard errors of a fitted stance from the Jacobian at the optimum.
 
-Standard errors of a fitted stance: sigma^2 (J^T J)^-1 at the optimum, J the Jacobian of Eq. (126)
-with respect to its identifiable parameters, sigma^2 = RSS / (n - p).
+sigma^2 (J^T J)^-1 at the optimum, J the Jacobian of Eq. (126) with respect to its identifiable
+parameters, sigma^2 = RSS / (n - p).
 
 E1 and E2 enter the model only as their sum E, so 11 parameters are identifiable: the 10 of the
 modes and E. The standard error of E is reported as se_E1 (the joint fit estimates the sum and

@@ -1,7 +1,6 @@
 """Compiled variable projection for sums of damped oscillations, exponentials and a constant.
 
-Compiled variable projection for sums of damped oscillations, decaying exponentials and a constant
--- the building blocks of Eq. (126).
+The exponentials decay; these are the building blocks of Eq. (126).
 
 Model, for n_osc oscillating and n_exp exponential terms (oscillating terms first):
 
@@ -257,8 +256,8 @@ def _projected(phi, v, low, d):
 def _kaufman(t, phi, coef, low, d, n_osc, n_exp):
     """Kaufman's Jacobian of the projected residual, shape (p, n).
 
-    Kaufman's Jacobian of the projected residual r = y - phi^T coef w.r.t. theta, as (p, n):
-    -(I - P) V^T, transposed, with P the projection on the columns of phi^T.
+    The residual is r = y - phi^T coef, differentiated w.r.t. theta: -(I - P) V^T, transposed,
+    with P the projection on the columns of phi^T.
     """
     v = _derivatives(t, phi, coef, n_osc, n_exp)
     _, sol = _projected(phi, v, low, d)
@@ -332,8 +331,8 @@ def levenberg_marquardt(t, dt, y, n_osc, n_exp, theta0, lo, hi, max_nfev, ftol, 
                         mu_prior, w_prior):
     """Bounded VarPro least squares from theta0, with optional prior residuals.
 
-    Bounded VarPro least squares from theta0 (strictly inside [lo, hi]), with the prior
-    residuals w_prior (theta - mu_prior) appended (w_prior = 0: none).
+    theta0 lies strictly inside [lo, hi]; the prior residuals w_prior (theta - mu_prior) are
+    appended (w_prior = 0: none).
 
     Returns (theta, coef, cost, nfev, converged); cost is the augmented sum of squares (N^2).
     """

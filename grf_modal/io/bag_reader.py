@@ -67,13 +67,12 @@ def one_line(text: str, limit: int = 160) -> str:
 class RawBag:
     """The messages of a bag as (topic, msgtype, log_time_ns, cdr bytes), in log-time order.
 
-    The messages of a bag as (topic, msgtype, log_time_ns, cdr bytes), in log-time order, read
-    one by one (memory does not grow with the bag). Where rosbags cannot open the bag (no
-    metadata.yaml yet: a recorder still writing it or killed; a truncated file) or reads
-    nothing although the MCAP holds messages (a metadata.yaml that disagrees with the file),
-    the MCAP records are read directly up to the first broken one, of each file as long as it
-    was when RawBag was made (a recorder still writing it does not make the read endless);
-    warnings says so (one line, complete after the iteration).
+    They are read one by one (memory does not grow with the bag). Where rosbags cannot open the
+    bag (no metadata.yaml yet: a recorder still writing it or killed; a truncated file) or
+    reads nothing although the MCAP holds messages (a metadata.yaml that disagrees with the
+    file), the MCAP records are read directly up to the first broken one, of each file as long
+    as it was when RawBag was made (a recorder still writing it does not make the read
+    endless); warnings says so (one line, complete after the iteration).
     """
 
     def __init__(self, path, topics=None):

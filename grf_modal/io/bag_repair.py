@@ -1,8 +1,8 @@
 """Rebuild a bag whose recorder died, from its readable records.
 
-Rebuild a bag whose recorder died: rewrite each MCAP from its readable records (a stream read that
-stops at the first truncated or corrupt record) with a fresh summary, then write metadata.yaml from
-what was recovered. Messages are copied as read: memory stays bounded whatever the bag's length.
+Each MCAP is rewritten from its readable records (a stream read that stops at the first truncated
+or corrupt record) with a fresh summary, then metadata.yaml is written from what was recovered.
+Messages are copied as read: memory stays bounded whatever the bag's length.
 """
 from __future__ import annotations
 
@@ -46,10 +46,10 @@ class _Prefix:
 class McapRecords:
     """The messages readable from the start of an MCAP file, one by one.
 
-    The messages readable from the start of an MCAP file, one by one (a stream read that stops
-    at the first truncated or corrupt record). schemas and channels fill as their records come
-    (before their messages); truncated says, after the end, whether one was broken. limit: read
-    only that many bytes (the size of a file still being written, when first seen).
+    A stream read that stops at the first truncated or corrupt record. schemas and channels
+    fill as their records come (before their messages); truncated says, after the end, whether
+    one was broken. limit: read only that many bytes (the size of a file still being written,
+    when first seen).
     """
 
     def __init__(self, src: Path, limit: int | None = None):

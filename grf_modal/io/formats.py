@@ -1,8 +1,8 @@
 """The recording formats, one table: suffixes, reader and plate choice.
 
-The recording formats, one table: each format's suffixes, its reader and how one plate of a
-multi-plate recording is picked. open_recording, `grf-modal batch` (which files of a folder it
-takes) and the player's `plate` parameter follow from it; a new format is one row here.
+Each format has its suffixes, its reader and how one plate of a multi-plate recording is picked.
+open_recording, `grf-modal batch` (which files of a folder it takes) and the player's `plate`
+parameter follow from it; a new format is one row here.
 """
 from __future__ import annotations
 

@@ -1,7 +1,6 @@
 """One recording type for every reader: stamps (s) and vertical force (N, z up).
 
-One recording type for every reader: stamps (s) and vertical force (N, z up), whole (Recording) or
-in blocks of bounded size (RecordingStream).
+Whole (Recording) or in blocks of bounded size (RecordingStream).
 """
 from __future__ import annotations
 
@@ -76,9 +75,8 @@ class Block(NamedTuple):
 class RecordingStream:
     """A recording read in blocks, in memory bounded whatever its length.
 
-    A recording read in blocks, in memory bounded whatever its length: iterate it once for
-    Blocks in time order. warnings (one line each) fill as the reader skips something;
-    fraction() is the share of the input read so far (for a progress bar).
+    Iterate it once for Blocks in time order. warnings (one line each) fill as the reader skips
+    something; fraction() is the share of the input read so far (for a progress bar).
     """
 
     def __init__(self, source: str):
@@ -128,8 +126,8 @@ def open_recording(path, **options) -> RecordingStream:
 def plate_options(path, plate: str) -> dict:
     """Reader options that pick one plate of a multi-plate recording.
 
-    Reader options that pick one plate of a multi-plate recording: a CSV or .mot/.sto column
-    (fz_belt1, r_ground_force_vy), a C3D plate index (0-based) or a bag topic.
+    A CSV or .mot/.sto column (fz_belt1, r_ground_force_vy), a C3D plate index (0-based) or a
+    bag topic.
     """
     if not plate:
         return {}

@@ -126,8 +126,8 @@ def recording_rows(stream, rows: RowReader, label: str):
 class DroppedStamps:
     """Rows dropped because their time did not increase, by reason, with their lines.
 
-    Rows dropped because their time did not increase, by reason ('duplicate': equal to the last
-    kept one, 'backwards': before it), with their line ranges (the first 5 kept).
+    The reasons: 'duplicate' (equal to the last kept one) and 'backwards' (before it); the
+    first 5 line ranges are kept.
     """
 
     REASONS = {'duplicate': 'duplicate stamps', 'backwards': 'stamps that ran backwards'}

@@ -1,8 +1,7 @@
 """geometry_msgs/WrenchStamped as CDR bytes, packed and read with struct.
 
-geometry_msgs/WrenchStamped as CDR bytes (little endian, the encoding of ROS 2's DDS middlewares
-and of MCAP bags), packed and read with struct: a player publishes and a segmenter reads 2.5 kHz
-streams without building Python message objects (~2 us instead of ~50 us).
+Little endian, the encoding of ROS 2's DDS middlewares and of MCAP bags: a player publishes and a
+segmenter reads 2.5 kHz streams without building Python message objects (~2 us instead of ~50 us).
 
 Layout after the 4-byte encapsulation header: int32 sec, uint32 nanosec, uint32 length of the
 frame id (with its NUL), its bytes and NUL, padding to 8 bytes, then six float64: force x y z,

@@ -1,7 +1,6 @@
 """Alexander (1990) 2-DOF padded foot (thesis Eq. 6-8).
 
-Alexander (1990) 2-DOF padded foot (thesis Eq. 6-8; the thesis gives no equations of motion, so
-they are derived here).
+The thesis gives no equations of motion, so they are derived here.
 
 Body M rides on the leg spring K above the foot m; the foot stands on a pad: a spring k with a
 rate-independent damper that returns the fraction beta of the work done on it, modelled as a

@@ -38,8 +38,7 @@ def lpm3(k0: float, k01: float, k1: float, c0: float, c1: float, m1: float, *,
          name: str = 'lpm3') -> LinearLPM:
     """Derrick's two-mass model with the AZM (3-DOF, Eq. 106).
 
-    Derrick's two-mass model with the AZM (3-DOF, Eq. 106): masses [m0, m1, m3], m3 the rest of
-    m_total; k1 and c1 join m1 and m3.
+    Masses [m0, m1, m3], m3 the rest of m_total; k1 and c1 join m1 and m3.
     """
     m3 = m_total - M0 - m1
     if m3 <= 0:

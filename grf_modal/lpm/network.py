@@ -1,7 +1,7 @@
 """One machinery for every linear lumped parameter model.
 
-One machinery for every linear lumped parameter model: point masses joined by springs and dampers
-to each other or to the ground, the GRF being the force in the ground elements.
+Point masses joined by springs and dampers to each other or to the ground, the GRF being the force
+in the ground elements.
 
 Coordinates are displacements from touchdown, positive downwards (thesis convention), so
 gravity is the constant force m g on each mass. The solution is exact: the state-space modes
@@ -137,11 +137,10 @@ class LinearLPM:
 def contact_window(t, f):
     """Cut (t, f) at liftoff, where the ground force falls to zero.
 
-    Cut (t, f) at liftoff: the first sample, once f has exceeded 10 % of its maximum, where f
-    <= 0 (the ground can only push). A model that never lifts off (Nigg & Liu's body keeps
-    oscillating about body weight) is cut at its first local minimum below 30 % of its maximum
-    (the end of the active peak, not the dip after an impact peak), the thesis' comparison
-    window.
+    Liftoff is the first sample, once f has exceeded 10 % of its maximum, where f <= 0 (the
+    ground can only push). A model that never lifts off (Nigg & Liu's body keeps oscillating
+    about body weight) is cut at its first local minimum below 30 % of its maximum (the end of
+    the active peak, not the dip after an impact peak), the thesis' comparison window.
     """
     loaded = np.flatnonzero(f > 0.1 * np.max(f))
     if not loaded.size:

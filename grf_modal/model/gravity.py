@@ -1,7 +1,7 @@
 """The gravitational acceleration of every model and every weight (m/s^2).
 
-The gravitational acceleration of every model and of every weight (m/s^2, as in the thesis), in a
-module of its own so that the fitting path does not import the LPM catalogue.
+As in the thesis, in a module of its own so that the fitting path does not import the LPM
+catalogue.
 """
 
 GRAVITY = 9.81

@@ -1,7 +1,7 @@
 """The bodies behind the modes: a two-mass LPM identified from one stance's fit.
 
-The bodies behind the modes: a linear two-mass LPM identified from one stance's modal fit, the
-inverse of the thesis' chapter 4 (which goes from an LPM to its modes).
+A linear two-mass LPM from one stance's modal fit: the inverse of the thesis' chapter 4, which goes
+from an LPM to its modes.
 
 The model (x positive downwards, from touchdown): an upper mass m1 on a leg spring k1 over a
 lower mass m2, which meets the ground through a contact with a spring k2 and a damper c2.

@@ -1,7 +1,7 @@
 """bag_player: replay an MCAP bag into the graph with its original timing.
 
-bag_player: replay an MCAP bag (ours, or rosbag2's, split files included) into the graph with its
-original timing, a rate factor, loop, topic selection, a start offset and optional /clock.
+Ours, or rosbag2's, split files included; with a rate factor, loop, topic selection, a start offset
+and optional /clock.
 
 Messages are published as the serialized bytes stored in the bag (no decode/encode), on
 publishers of the recorded types; topics whose type is not installed are skipped and counted.

@@ -1,7 +1,7 @@
 """decomposer: fit the modal model to every stance/window and publish the modes.
 
-decomposer: fit the modal model to every stance/window; publish stance/modes and the fitted curve
-on model/wrench (at the stance's stamps, offset added back, to overlay the raw wrench).
+It publishes stance/modes and the fitted curve on model/wrench (at the stance's stamps, offset
+added back, to overlay the raw wrench).
 
 It subscribes before its fit kernels load (15 s on a first run, when numba compiles them):
 windows queue in the subscription's history meanwhile. stance/window and stance/modes are

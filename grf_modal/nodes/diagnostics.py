@@ -32,8 +32,8 @@ class Diagnostics:
     def watch(self, counters) -> None:
         """Log the rejections a science-core object counted in its own counters.
 
-        Log the rejections a science-core object counted in its own counters (keys
-        rejected_*, and stream_restarts) by the policy of _log; call it after feeding it.
+        The keys rejected_* and stream_restarts, by the policy of _log; call it after
+        feeding the object.
         """
         for key, n in counters.items():
             if key.startswith('rejected') or key == 'stream_restarts':

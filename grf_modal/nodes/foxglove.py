@@ -1,7 +1,6 @@
 """foxglove: a Foxglove WebSocket server for a live view of the graph.
 
-foxglove: a Foxglove WebSocket server (foxglove-sdk) for a live view of the graph, where a pip
-install of ROS has no foxglove_bridge.
+With foxglove-sdk, where a pip install of ROS has no foxglove_bridge.
 
 Each topic is forwarded as a channel with its ros2msg schema and the CDR bytes as received
 (raw subscriptions, no decoding: 2.5 kHz costs a copy, not a message object), so Foxglove's ROS

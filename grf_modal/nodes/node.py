@@ -36,8 +36,7 @@ JOIN_S = 5.0                    # how long a stop waits for a callback in progre
 class GrfNode(Node):
     """Base of every grf_modal node: a config, diagnostics and a finished Future.
 
-    Base of every grf_modal node: a config, diagnostics, and a Future that completes when the
-    node's job is done (players at the end of their data).
+    The Future completes when the node's job is done (players at the end of their data).
     """
 
     NAME = 'grf_modal'
@@ -87,9 +86,8 @@ class GrfNode(Node):
     def wait_acked(self, publishers, timeout_s: float) -> None:
         """Block until every subscriber acknowledged every message of these publishers.
 
-        Block until every subscriber acknowledged every message of these reliable
-        publishers (a writer that exits at once loses what is still in flight); a timeout
-        is counted and logged.
+        Reliable publishers only: a writer that exits at once loses what is still in
+        flight. A timeout is counted and logged.
         """
         for pub in publishers:
             if pub is not None and not pub.wait_for_all_acked(Duration(seconds=timeout_s)):

@@ -20,11 +20,10 @@ from grf_modal.params import rule_text
 def declare_config(node, cls):
     """Declare every field of config dataclass cls as a parameter.
 
-    Declare every field of config dataclass cls as a parameter, its descriptor from the field's
-    schema (grf_modal.params: description, unit, rule; a FloatingPointRange or IntegerRange
-    where it has bounds, so that `ros2 param describe` lists them), build and validate the
-    config; run-time sets are validated the same way and refused (old value kept) with the rule
-    in the reason.
+    Each descriptor comes from the field's schema (grf_modal.params: description, unit, rule; a
+    FloatingPointRange or IntegerRange where it has bounds, so that `ros2 param describe` lists
+    them); the config is built and validated, and run-time sets are validated the same way and
+    refused (old value kept) with the rule in the reason.
     """
     defaults = cls()
     for f in fields(cls):

@@ -40,13 +40,13 @@ def tentative_qos() -> QoSProfile:
 class StanceSubscription:
     """A per-stance topic subscribed transient_local, and volatile too when needed.
 
-    A per-stance topic subscribed reliable and transient_local (the recent stances of a
-    publisher started earlier), and volatile too from the moment a volatile publisher appears
-    (a user's script: it cannot match transient_local). A transient_local publisher matches
-    both subscriptions, so each of its messages arrives twice: the second arrival of a message,
-    by its bytes, through the other subscription is dropped (counted as duplicates_dropped); a
-    message repeated through one subscription is a real repeat and is passed on. The last 4 *
-    depth distinct messages are remembered.
+    Reliable and transient_local: the recent stances of a publisher started earlier; volatile
+    too from the moment a volatile publisher appears (a user's script: it cannot match
+    transient_local). A transient_local publisher matches both subscriptions, so each of its
+    messages arrives twice: the second arrival of a message, by its bytes, through the other
+    subscription is dropped (counted as duplicates_dropped); a message repeated through one
+    subscription is a real repeat and is passed on. The last 4 * depth distinct messages are
+    remembered.
     """
 
     def __init__(self, node, msg_type, topic: str, callback, depth: int = STANCE_DEPTH,

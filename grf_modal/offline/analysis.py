@@ -1,9 +1,9 @@
 """Offline analysis of a recording of any length, stance by stance as it is read.
 
-Offline analysis of a recording of any length: the online segmenter fed block by block, each stance
-fitted as it completes (optionally over several processes, with results identical to serial), by
-default in two passes: free fits, then every stance again with a prior toward its foot's consensus
-(grf_modal.fit.consensus). Memory is bounded whatever the length.
+The online segmenter is fed block by block and each stance fitted as it completes (optionally over
+several processes, with results identical to serial), by default in two passes: free fits, then
+every stance again with a prior toward its foot's consensus (grf_modal.fit.consensus). Memory is
+bounded whatever the length.
 """
 from __future__ import annotations
 

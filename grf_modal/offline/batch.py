@@ -111,8 +111,8 @@ def file_key(path: str) -> tuple[str, str]:
 def analyse_file(path: str, out: str, options: dict, attempt: int = 1) -> dict:
     """Analyse one recording into the dataset at out; return its summary.
 
-    Analyse one recording into out/stances/part-<key>.parquet and out/files/<key>.json (each
-    written to a temporary name, then renamed: complete or absent); its summary.
+    It writes out/stances/part-<key>.parquet and out/files/<key>.json, each to a temporary
+    name, then renamed: complete or absent.
 
     options: 'reader' (open_recording options) and analyse_stream's keywords.
     """
@@ -159,9 +159,9 @@ def analyse_file(path: str, out: str, options: dict, attempt: int = 1) -> dict:
 def _warm(paths) -> None:
     """Load the fit kernels and the tasks' lazy imports before the workers fork.
 
-    Load the fit kernels and do the lazy imports of the tasks before they fork, so that each
-    forked process starts ready (each would otherwise load the kernels, import pyarrow, ~0.1 s,
-    and its recordings' reader), their objects kept out of the workers' collections.
+    Each forked process then starts ready (each would otherwise load the kernels, import
+    pyarrow, ~0.1 s, and its recordings' reader), their objects kept out of the workers'
+    collections.
     """
     import pyarrow as pa
     import pyarrow.parquet as pq
@@ -200,9 +200,8 @@ def _worker(conn):
 def _local(paths, out, options, workers, done):
     """Run the tasks in up to workers forked processes, each kept for the next task.
 
-    Run the tasks in up to workers forked processes, each kept for the next task (a fork per
-    recording cost ~10 ms of its 120: the copied pages of the parent); a task whose process
-    dies is retried once, in a new process, then reported as worker_died.
+    A fork per recording cost ~10 ms of its 120 (the copied pages of the parent). A task whose
+    process dies is retried once, in a new process, then reported as worker_died.
     """
     import multiprocessing as mp
     from multiprocessing.connection import wait
@@ -269,9 +268,9 @@ def run_batch(inputs, out, *, options: dict, workers: int = 0, scheduler: str = 
               resume: bool = False, progress=None) -> list[dict]:
     """Analyse every recording of inputs into the dataset at out.
 
-    Analyse every recording of inputs into the dataset at out; the per-recording summaries
-    (also written to out/files.csv and out/files.parquet, after an error or Ctrl-C too).
-    progress(summary, n_done, n_total) after each (first with None, 0, n_total).
+    It returns the per-recording summaries, also written to out/files.csv and out/files.parquet
+    (after an error or Ctrl-C too); progress(summary, n_done, n_total) after each (first with
+    None, 0, n_total).
     """
     out_dir = Path(out)
     if (out_dir / 'files').exists() and not resume:

@@ -1,9 +1,9 @@
 """Ctrl-C taken between stances, not inside a fit.
 
-Ctrl-C taken between stances, not inside a fit: a KeyboardInterrupt raised within a compiled solver
-or a MINPACK callback would surface as some other error. Inside ``DeferredInterrupt()`` the first
-SIGINT only sets a flag, which ``check()`` (called after every fit and every row) turns into
-KeyboardInterrupt; a second SIGINT interrupts at once.
+A KeyboardInterrupt raised within a compiled solver or a MINPACK callback would surface as some
+other error. Inside ``DeferredInterrupt()`` the first SIGINT only sets a flag, which ``check()``
+(called after every fit and every row) turns into KeyboardInterrupt; a second SIGINT interrupts at
+once.
 """
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
 """A progress bar on a terminal (tqdm on stderr), nothing otherwise.
 
-A progress bar on a terminal (tqdm on stderr), nothing otherwise: the share of the input read (or
-of the second pass fitted) and the stances found and fitted so far.
+It shows the share of the input read (or of the second pass fitted) and the stances found and
+fitted so far.
 """
 from __future__ import annotations
 

@@ -1,8 +1,8 @@
 """Offline report of a recording: tables, summaries, figures and the LPM comparison.
 
-Offline report of a recording: per-stance CSV/JSON, a Table-6-like summary, the thesis' Fig. 27
-panels for one stance, an overlay of all stances, parameters over stance index; and the LPM
-comparison of the thesis' Appendix A on any data.
+Per-stance CSV/JSON, a Table-6-like summary, the thesis' Fig. 27 panels for one stance, an overlay
+of all stances, parameters over stance index; and the LPM comparison of the thesis' Appendix A on
+any data.
 """
 from __future__ import annotations
 
@@ -61,8 +61,8 @@ def robust_cv(values) -> float | None:
 class Table:
     """The numeric columns of per-stance rows, 8 bytes a value.
 
-    The numeric columns of per-stance rows (and whether each fit is ok), 8 bytes a value: what
-    the summaries and the parameter figure need of a day of stances.
+    They include whether each fit is ok: what the summaries and the parameter figure need of a
+    day of stances.
     """
 
     def __init__(self):
@@ -155,11 +155,11 @@ def write_report(path, out_dir, *, workers: int = 0, stance: int = -1,
                  modes: str = 'auto') -> list[Path]:
     """Analyse the recording at path and write its report into out_dir.
 
-    Analyse the recording at path and write stances.csv, stances.json, summary.json and
-    features.png, fig27.png, overlay.png, parameters.png into out_dir (see _figures); returns
-    the paths. Rows are written as the stances are fitted, the fitted stances wait in a spool
-    (grf_modal.offline.spool: beyond the first 2048, on disk) for the figures: memory does not
-    grow with the recording. On an error or Ctrl-C the tables hold the stances done so far.
+    It writes stances.csv, stances.json, summary.json and features.png, fig27.png, overlay.png,
+    parameters.png (see _figures) and returns the paths. Rows are written as the stances are
+    fitted, the fitted stances wait in a spool (grf_modal.offline.spool: beyond the first 2048,
+    on disk) for the figures: memory does not grow with the recording. On an error or Ctrl-C
+    the tables hold the stances done so far.
     """
     stream = open_recording(path, **(options or {}))
     out = Path(out_dir)

@@ -1,8 +1,7 @@
 """One stance and its fit as named values: the rows, the tables and the message.
 
-One stance and its fit as named values (the fields of grf_modal.io.schema.STANCE): the row of
-`grf-modal fit --json`, the CSV/Parquet tables, and (grf_modal.io.codec) the stance/modes message,
-all from one function.
+The fields of grf_modal.io.schema.STANCE: the row of `grf-modal fit --json`, the CSV/Parquet
+tables, and (grf_modal.io.codec) the stance/modes message, all from one function.
 """
 from __future__ import annotations
 

@@ -1,9 +1,8 @@
 """Objects kept for a second look, in bounded memory.
 
-Objects kept for a second look, in bounded memory: the first ones as they are, the rest in an
-append-only temporary file of pickles, read back by position. A trial's stances (or their fits)
-wait here for a second pass or a figure; a day-long recording's spill to disk, where memory holds
-only their file offsets.
+The first ones as they are, the rest in an append-only temporary file of pickles, read back by
+position. A trial's stances (or their fits) wait here for a second pass or a figure; a day-long
+recording's spill to disk, where memory holds only their file offsets.
 """
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
 """Exit 0 once every topic=N pair has at least N subscriptions in the graph.
 
-Exit 0 once every topic=N pair on the command line has >= N subscriptions in the graph (exit 1
-after the deadline): how a test waits for discovery instead of sleeping.
+The pairs are given on the command line; exit 1 after the deadline. This is how a test waits for
+discovery instead of sleeping.
 """
 import sys
 import time

@@ -1,7 +1,6 @@
 """Launch-free process management: isolated ROS environments and node processes.
 
-Launch-free process management: isolated ROS environments and node processes (used by the demo and
-the multi-process tests; no rclpy here).
+Used by the demo and the multi-process tests; no rclpy here.
 """
 from __future__ import annotations
 
