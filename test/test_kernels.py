@@ -38,12 +38,16 @@ def test_the_ahead_of_time_kernels_fit_real_stances_exactly_as_the_jit(treadmill
         assert np.array_equal(p_aot, p_jit) and e_aot == e_jit and n_aot == n_jit
 
 
-def test_a_build_from_another_source_is_not_used(tmp_path, monkeypatch):
+def test_a_build_from_another_source_or_for_another_cpu_is_not_used(tmp_path, monkeypatch):
     stale = tmp_path / 'stale.sha256'
-    stale.write_text('0' * 64 + '\n')
     monkeypatch.setattr(search, 'AOT_HASH', stale)
+    stale.write_text(search.build_stamp().replace(search.source_hash(), '0' * 64))
     assert search._load()[1] == 'jit'
-    stale.write_text(search.source_hash() + '\n')
+    stale.write_text(search.build_stamp().replace(search.cpu_signature(), 'f' * 16))
+    assert search._load()[1] == 'jit'
+    stale.write_text(search.source_hash() + '\n')              # a stamp without its CPU
+    assert search._load()[1] == 'jit'
+    stale.write_text(search.build_stamp())
     aot_module()
     assert search._load()[1] == 'aot'
 

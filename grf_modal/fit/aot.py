@@ -1,14 +1,16 @@
 """Build the fit kernels ahead of time for this machine's CPU.
 
-Build the fit kernels ahead of time: ``python -m grf_modal.fit.aot [--force]`` compiles
-grf_modal.fit.search_kernels's three entry points into grf_modal/fit/_search_aot (an extension
-module for this machine's CPU, as numba's JIT compiles them) and stores the source's SHA-256 beside
-it, so that grf_modal.fit.search uses the build only while it matches the source (an up-to-date
-build is kept unless --force). Needs numba and a C compiler at build time only; ~6 s, ~25 s when
-numba's own cache is cold.
+``python -m grf_modal.fit.aot [--force]`` (scripts/setup.sh) compiles
+grf_modal.fit.search_kernels's three entry points into grf_modal/fit/_search_aot, an extension
+module for this machine's CPU (as numba's JIT compiles them), with a stamp beside it (the
+source's SHA-256 and the CPU's signature): grf_modal.fit.search uses the build only while both
+match. An up-to-date build is kept unless --force. ``--into DIR`` builds into a wheel's build
+directory (setup.py). Needs numba and a C compiler at build time only; ~6 s, ~65 s when numba's
+own cache is cold.
 """
 from __future__ import annotations
 
+from pathlib import Path
 import sys
 import time
 
@@ -46,22 +48,26 @@ SIGNATURES = {
 }
 
 
-def build() -> float:
-    """Compile the extension and write its source hash; the seconds it took."""
+def build(out: Path = search.HERE) -> float:
+    """Compile the extension into out with its stamp (source and CPU); the seconds it took."""
     start = time.perf_counter()
     cc = CC('_search_aot')
-    cc.output_dir = str(search.HERE)
+    cc.output_dir = str(out)
     cc.target_cpu = 'host'
     for fn, signature in SIGNATURES.items():
         cc.export(fn.__name__, signature)(fn)
-    search.AOT_HASH.unlink(missing_ok=True)        # a half-written build is never used
+    stamp = Path(out) / search.AOT_HASH.name
+    stamp.unlink(missing_ok=True)                  # a half-written build is never used
     cc.compile()
-    search.AOT_HASH.write_text(search.source_hash() + '\n')
+    stamp.write_text(search.build_stamp())
     return time.perf_counter() - start
 
 
 if __name__ == '__main__':
-    if search.SOURCE == 'aot' and '--force' not in sys.argv:
+    if len(sys.argv) > 1 and sys.argv[1] == '--into':      # setup.py: into a wheel's build
+        print(f'grf_modal.fit.aot: fit kernels built ahead of time in '
+              f'{build(Path(sys.argv[2])):.1f} s', file=sys.stderr)
+    elif search.SOURCE == 'aot' and '--force' not in sys.argv:
         print(f'grf_modal.fit.aot: the ahead-of-time kernels are up to date ({search.HERE})',
               file=sys.stderr)
     else:

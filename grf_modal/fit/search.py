@@ -1,19 +1,21 @@
 """The compiled search of the fit, loaded the fastest way available.
 
 The search is grf_modal.fit.search_kernels, on grf_modal.fit.varpro. The ahead-of-time build
-(``_search_aot``, made by ``python -m grf_modal.fit.aot``, which scripts/setup.sh runs) is a
-plain extension module: importing it costs no numba, where numba's import, its LLVM start and
-the cached kernels take ~0.8 s of every process's start-up. It is
-used when it was built from the current source (its SHA-256 is stored beside it); otherwise,
-or when it does not load, numba compiles the search just in time (cached on disk after the
-first run). The two give the same results (tested). Arrays passed to the ahead-of-time build
-must be C-contiguous float64. Each entry point's results come back named (Stagewise, FreeFitOut,
-Refit); their order is the kernels' and grf_modal.fit.aot's signatures'.
+(``_search_aot``, made by ``python -m grf_modal.fit.aot``: scripts/setup.sh and a pip install
+where numba and a C compiler exist) is a plain extension module: importing it costs no numba,
+where numba's import, its LLVM start and the cached kernels take ~0.8 s of every process's
+start-up. It is used when it was built from the current source on this CPU (the source's
+SHA-256 and the CPU's signature are stored beside it); otherwise, or when it does not load,
+numba compiles the search just in time (cached on disk after the first run). The two give the
+same results (tested). Arrays passed to the ahead-of-time build must be C-contiguous float64.
+Each entry point's results come back named (Stagewise, FreeFitOut, Refit); their order is the
+kernels' and grf_modal.fit.aot's signatures'.
 """
 from __future__ import annotations
 
 import hashlib
 from pathlib import Path
+import platform
 from typing import NamedTuple
 
 import numpy as np
@@ -35,10 +37,30 @@ def source_hash() -> str:
     return h.hexdigest()
 
 
+def cpu_signature() -> str:
+    """Give a digest of what the build's instructions depend on: the CPU's model and flags.
+
+    The ahead-of-time build targets the CPU it was made on (as numba's JIT does): a wheel
+    carried to another CPU must not load it.
+    """
+    try:
+        lines = Path('/proc/cpuinfo').read_text().splitlines()
+    except OSError:
+        lines = [platform.machine(), platform.processor()]
+    keys = dict.fromkeys(x for x in lines if x.startswith(('model name', 'flags', 'Features',
+                                                          'CPU part', 'vendor_id')))
+    return hashlib.sha256('\n'.join(keys or lines).encode()).hexdigest()[:16]
+
+
+def build_stamp() -> str:
+    """Give what AOT_HASH holds for a build of the current source on this CPU."""
+    return f'{source_hash()}\ncpu {cpu_signature()}\n'
+
+
 def _load():
     """Give (the kernels module, 'aot' or 'jit')."""
     try:
-        if AOT_HASH.read_text().strip() == source_hash():
+        if AOT_HASH.read_text() == build_stamp():
             from grf_modal.fit import _search_aot
             return _search_aot, 'aot'
     except (OSError, ImportError):
