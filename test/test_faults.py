@@ -107,22 +107,6 @@ sys.exit(run(Broken))
 """
 
 
-def test_an_exception_in_a_callback_ends_the_node_with_exit_code_1(tmp_path):
-    """The executor stops when a callback raises; the node logs the error with its traceback,
-    closes in order (final counters) and exits 1, instead of sitting idle until stopped."""
-    script = tmp_path / 'broken.py'
-    script.write_text(BROKEN_NODE)
-    g = Graph(tmp_path)
-    try:
-        g.start('broken', script=script)
-        assert g.wait('broken', timeout=30) == 1, g.log('broken')
-    finally:
-        g.close()
-    log = g.log('broken')
-    assert 'stopped by an error in a callback: RuntimeError: a bug in a callback' in log
-    assert 'in _tick' in log and 'counters:' in log
-
-
 BROKEN_STREAM_NODE = """
 import sys
 from std_msgs.msg import Float64
@@ -148,22 +132,27 @@ sys.exit(run(BrokenStream))
 """
 
 
-def test_an_exception_in_the_stream_thread_ends_the_node_with_exit_code_1(tmp_path):
-    """A high-rate subscription is taken outside the executor (grf_modal.nodes.stream); when
-    its callback raises, the node logs the error with its traceback, closes in order and exits
-    1, as for a callback of the executor."""
-    script = tmp_path / 'broken_stream.py'
-    script.write_text(BROKEN_STREAM_NODE)
+@pytest.mark.parametrize('code,error,where', [
+    (BROKEN_NODE, 'in a callback: RuntimeError: a bug in a callback', 'in _tick'),
+    (BROKEN_STREAM_NODE, 'in its stream thread: RuntimeError: a bug in a stream callback',
+     'in _on_batch')], ids=['executor', 'stream_thread'])
+def test_an_exception_in_a_callback_ends_the_node_with_exit_code_1(tmp_path, code, error,
+                                                                   where):
+    """A callback of the executor, or of the stream thread (grf_modal.nodes.stream: a
+    high-rate subscription outside the executor), raises: the node logs the error with its
+    traceback, closes in order (final counters) and exits 1, instead of sitting idle until
+    stopped."""
+    script = tmp_path / 'broken.py'
+    script.write_text(code)
     g = Graph(tmp_path)
     try:
-        g.start('broken_stream', script=script)
-        assert g.wait('broken_stream', timeout=30) == 1, g.log('broken_stream')
+        g.start('broken', script=script)
+        assert g.wait('broken', timeout=30) == 1, g.log('broken')
     finally:
         g.close()
-    log = g.log('broken_stream')
-    assert 'stopped by an error in its stream thread: RuntimeError: a bug in a stream callback' \
-        in log
-    assert 'in _on_batch' in log and 'counters:' in log
+    log = g.log('broken')
+    assert f'stopped by an error {error}' in log
+    assert where in log and 'counters:' in log
 
 
 @pytest.mark.parametrize('node', ['player', 'simulator', 'bag_player'])

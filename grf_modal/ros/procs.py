@@ -121,47 +121,37 @@ class Graph:
             return proc.wait()
 
     def wait_for_log(self, name: str, text: str, timeout: float = 15.0) -> None:
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if text in self.log(name):
-                return
-            if self.procs[name].poll() is not None:
-                break
-            time.sleep(0.05)
-        raise AssertionError(f'{name} did not log {text!r} in {timeout} s:\n{self.log(name)}')
+        """Wait until process name has logged text."""
+        self._wait_for(name, lambda log: text in log, timeout, f'log {text!r}')
 
     def wait_for_count(self, name: str, key: str, n: int, timeout: float = 15.0) -> None:
         """Wait until process name has logged ``key=<count>`` with a count of at least n.
 
-        Until process name has logged ``key=<count>`` with a count of at least n (as the
-        /diagnostics listener prints a node's counters).
+        As the /diagnostics listener prints a node's counters.
         """
         pattern = re.compile(rf'{re.escape(key)}=(\d+)')
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if any(int(c) >= n for c in pattern.findall(self.log(name))):
-                return
-            if self.procs[name].poll() is not None:
-                break
-            time.sleep(0.05)
-        raise AssertionError(f'{name} did not log {key} >= {n} in {timeout} s:\n{self.log(name)}')
+        self._wait_for(name, lambda log: any(int(c) >= n for c in pattern.findall(log)),
+                       timeout, f'log {key} >= {n}')
 
     def wait_for_matched(self, name: str, topic: str, n: int, timeout: float = 20.0) -> None:
         """Wait until node name has logged that its publisher of topic matched n subscriptions.
 
-        Until node name has logged that its publisher of topic matched at least n
-        subscriptions (GrfNode.matched_publisher logs every change of the count).
+        GrfNode.matched_publisher logs every change of the count.
         """
         pattern = re.compile(rf'{re.escape(topic)}: (\d+) subscriber\(s\) matched')
+        self._wait_for(name, lambda log: any(int(c) >= n for c in pattern.findall(log)),
+                       timeout, f'log {topic}: >= {n} subscriber(s) matched')
+
+    def _wait_for(self, name: str, done, timeout: float, what: str) -> None:
+        """Poll process name's log until done(log), the process ends or timeout (s) passes."""
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
-            if any(int(c) >= n for c in pattern.findall(self.log(name))):
+            if done(self.log(name)):
                 return
             if self.procs[name].poll() is not None:
                 break
             time.sleep(0.05)
-        raise AssertionError(f'{name} did not log {topic}: >= {n} subscriber(s) matched in '
-                             f'{timeout} s:\n{self.log(name)}')
+        raise AssertionError(f'{name} did not {what} in {timeout} s:\n{self.log(name)}')
 
     def close(self):
         for name in list(self.procs):
