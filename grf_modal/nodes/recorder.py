@@ -136,7 +136,8 @@ class Recorder(GrfNode):
         self.bag.write(topic, data, self.get_clock().now().nanoseconds)
 
     def diagnostic_values(self):
-        return {f'messages[{k}]': v for k, v in self.bag.counts().items()}
+        with self._lock:
+            return {f'messages[{k}]': v for k, v in self.bag.counts().items()}
 
     def close(self):
         with self._lock:

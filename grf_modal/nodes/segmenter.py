@@ -64,7 +64,7 @@ class Segmenter(GrfNode):
         self.pub = self.matched_publisher(Float64MultiArray, 'stance/window', stance_qos())
         self.tentative_pub = self.create_publisher(Float64MultiArray, 'stance/tentative',
                                                    tentative_qos())
-        self._lock = threading.Lock()           # the stream thread's feed, a parameter change
+        self._lock = threading.Lock()     # the stream thread's feed; parameters, diagnostics
         self.sub = self.stream_subscription(WrenchStamped, 'force_plate/wrench', self._on_wrench,
                                             stream_qos(self.config.qos_depth))
         self._n_msgs, self._n_keys = 0, 0
@@ -113,8 +113,9 @@ class Segmenter(GrfNode):
             f'flight noise {stance.flight_noise_N:.1f} N, flags {flags}')
 
     def diagnostic_values(self):
-        return {**self.seg.counters, 'baseline_N': self.seg.baseline_N,
-                'flight_noise_N': self.seg.flight_noise_N}
+        with self._lock:                 # reading the noise settles it: never inside a batch
+            return {**self.seg.counters, 'baseline_N': self.seg.baseline_N,
+                    'flight_noise_N': self.seg.flight_noise_N}
 
     def close(self):
         for stance in self.seg.flush():
