@@ -1,5 +1,6 @@
 """The shipped example recordings are what scripts/make_examples.py makes, and the README's and
 docs/offline.md's offline commands run as written on a fresh clone's files."""
+import importlib.util
 import os
 from pathlib import Path
 import re
@@ -51,3 +52,44 @@ def test_the_docs_offline_commands_run_as_written(tmp_path, doc, heading):
     out = subprocess.run([sys.executable, '-c', code], cwd=tmp_path, env=env,
                          capture_output=True, text=True, timeout=300)
     assert out.returncode == 0, out.stderr[-2000:]
+
+
+def _bench_docs():
+    spec = importlib.util.spec_from_file_location('bench_docs', ROOT / 'scripts' / 'bench_docs.py')
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_generated_blocks_are_pasted_by_the_script_at_a_commit_of_this_repository():
+    """Every generated block of the README and docs/ names a command the script knows and the
+    commit it ran at; in a full clone that commit is in this repository's history."""
+    docs = _bench_docs()
+    shallow = subprocess.run(['git', 'rev-parse', '--is-shallow-repository'], cwd=ROOT,
+                             capture_output=True, text=True).stdout.strip() != 'false'
+    installs = {name: 'python' for name in ('jit', 'pip')}
+    blocks = [(p.name, m) for p in [ROOT / 'README.md', *(ROOT / 'docs').glob('*.md')]
+              for m in docs.BLOCK.finditer(p.read_text())]
+    assert len(blocks) >= 5
+    for name, m in blocks:
+        docs.command(m['what'], installs)                      # a known command, or SystemExit
+        commit = re.match(r'At ([0-9a-f]{7,40})( with local changes)?:\n\n```text\n', m['body'])
+        assert commit and m['body'].endswith('```\n'), (name, m['what'])
+        if not shallow:
+            assert subprocess.run(['git', 'cat-file', '-e', f'{commit[1]}^{{commit}}'],
+                                  cwd=ROOT).returncode == 0, (name, m['what'], commit[1])
+
+
+def test_the_script_rewrites_a_block_with_its_commands_output_and_nothing_else(
+        tmp_path, monkeypatch):
+    docs = _bench_docs()
+    monkeypatch.setattr(docs, 'command', lambda what, installs: (
+        [sys.executable, '-c', f'print("output of {what}")'], str.rstrip))
+    doc = tmp_path / 'doc.md'
+    doc.write_text('# Title\n\nprose\n<!-- generated: bench/x.py --n 3 -->\nold\n'
+                   '<!-- end generated -->\nmore prose\n')
+    assert docs.rewrite(doc, None, {}) == 1
+    text = doc.read_text()
+    assert text.startswith('# Title\n\nprose\n<!-- generated: bench/x.py --n 3 -->\nAt ')
+    assert text.endswith(':\n\n```text\noutput of bench/x.py --n 3\n```\n'
+                         '<!-- end generated -->\nmore prose\n')
