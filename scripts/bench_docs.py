@@ -63,7 +63,11 @@ def _install(installs: dict, name: str, what: str) -> str:
 
 
 def render(what: str, installs: dict) -> str:
-    """Give the block's new body: the commit, then the command's output as a text block."""
+    """Give the block's new body: the commit, then the command's output as a text block.
+
+    "with local changes" says the code differed from the commit (the docs, which this script
+    rewrites, do not count).
+    """
     cmd, excerpt = command(what, installs)
     print(f'bench_docs: {what}', file=sys.stderr, flush=True)
     out = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True)
@@ -71,8 +75,8 @@ def render(what: str, installs: dict) -> str:
         raise SystemExit(f'bench_docs: "{what}" failed ({out.returncode}):\n{out.stderr}')
     commit = subprocess.run(['git', 'rev-parse', '--short', 'HEAD'], cwd=ROOT,
                             capture_output=True, text=True).stdout.strip()
-    dirty = subprocess.run(['git', 'status', '--porcelain', '--untracked-files=no'], cwd=ROOT,
-                           capture_output=True, text=True).stdout.strip()
+    dirty = subprocess.run(['git', 'status', '--porcelain', '--untracked-files=no', '--', '.',
+                            ':!*.md'], cwd=ROOT, capture_output=True, text=True).stdout.strip()
     at = f'{commit} with local changes' if dirty else commit
     return f'At {at}:\n\n```text\n{excerpt(out.stdout)}\n```\n'
 
