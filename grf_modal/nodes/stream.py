@@ -19,6 +19,8 @@ from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.guard_condition import GuardCondition
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
+from grf_modal.nodes.qos import queued
+
 WAIT_NS = 100_000_000           # the longest wait (0.1 s): how soon a stop is seen at worst
 BATCH_MAX = 1000                # messages handed over at once, at most
 
@@ -84,21 +86,9 @@ class StreamThread:
                 ready = wait_set.get_ready_entities('subscription')
                 for sub, on_batch in subs:
                     if sub.handle.pointer in ready:
-                        batch = _take(sub)
+                        batch = list(queued(sub, BATCH_MAX))
                         if batch:
                             on_batch(batch)
         except BaseException as exc:     # the node can no longer do its job
             on_error(f'stopped by an error in its stream thread: {type(exc).__name__}: {exc}\n'
                      f'{"".join(traceback.format_tb(exc.__traceback__))}')
-
-
-def _take(sub) -> list:
-    """Take the messages waiting in subscription sub, up to BATCH_MAX."""
-    out = []
-    with sub.handle:
-        for _ in range(BATCH_MAX):
-            info = sub.handle.take_message(sub.msg_type, sub.raw)
-            if info is None:
-                break
-            out.append(info[0])
-    return out
