@@ -1,6 +1,8 @@
 """Bags without ROS: our writer read back by mcap and rosbags, rosbag2's own bags, truncation,
 garbage and repair."""
 import shutil
+import threading
+import time
 
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
@@ -16,6 +18,7 @@ from grf_modal.io.bag_reader import RawBag
 from grf_modal.io.bag_reader import read_wrench_bag
 from grf_modal.io.bag_repair import repair_bag
 from grf_modal.io.bag_writer import BagWriter
+from grf_modal.io.bag_writer import BagWriterThread
 from grf_modal.ros.procs import ROOT
 
 STORE = get_typestore(Stores.ROS2_JAZZY)
@@ -120,6 +123,82 @@ def test_rosbag2_bag_with_foreign_types_lists_them():
     msgs = list(iter_raw(ROSBAG2 / 'convert_b'))
     assert {m[1] for m in msgs} == {'test_msgs/msg/Strings', 'test_msgs/msg/Empty'}
     assert len(msgs) == 75
+
+
+class StalledDisk(BagWriter):
+    """A BagWriter whose first write blocks until released (a disk that stalls)."""
+
+    def __post_init__(self):
+        super().__post_init__()
+        self.release = threading.Event()
+        self.stalled = threading.Event()
+
+    def write(self, topic, data, log_time_ns):
+        self.stalled.set()
+        assert self.release.wait(30), 'the test never released the disk'
+        super().write(topic, data, log_time_ns)
+
+
+def stalled_thread(path, max_queued=100_000):
+    bag = StalledDisk(path, flush_period_s=1e9)
+    writer = BagWriterThread(bag, max_queued=max_queued)
+    writer.add_topic('/force_plate/wrench', 'geometry_msgs/msg/WrenchStamped')
+    errors = []
+    writer.start(errors.append)
+    return bag, writer, errors
+
+
+def test_a_stalled_disk_holds_the_writer_thread_and_loses_nothing(tmp_path):
+    """While the disk stalls, put() returns at once (the caller is the thread that takes the
+    messages from the middleware); once released, every message is in the bag, in order."""
+    bag, writer, errors = stalled_thread(tmp_path / 's')
+    assert writer.put('/force_plate/wrench', [(cdr_wrench(0), 1)])
+    assert bag.stalled.wait(10)
+    for i in range(1, 5000, 10):            # batches of 10, as the stream thread hands them
+        assert writer.put('/force_plate/wrench',
+                          [(cdr_wrench(j), 1_000_000 * j + 1) for j in range(i, i + 10)])
+    assert not bag.release.is_set()         # every put returned while the disk stalled
+    bag.release.set()
+    assert writer.close(10) and errors == []
+    assert read_wrench_bag(tmp_path / 's').fz.tolist() == [float(i) for i in range(5001)]
+
+
+def test_more_than_max_queued_waiting_for_the_disk_are_dropped_and_counted(tmp_path):
+    bag, writer, errors = stalled_thread(tmp_path / 'q', max_queued=100)
+    assert writer.put('/force_plate/wrench', [(cdr_wrench(0), 1)])
+    assert bag.stalled.wait(10)             # the first message is being written
+    batches = [[(cdr_wrench(j), 1_000_000 * j + 1) for j in range(i, i + 30)]
+               for i in range(1, 151, 30)]
+    assert [writer.put('/force_plate/wrench', b) for b in batches] == [True] * 3 + [False] * 2
+    assert writer.dropped == 60
+    bag.release.set()
+    assert writer.close(10) and errors == []
+    assert writer.counts() == {'/force_plate/wrench': 91}
+
+
+def test_an_error_while_writing_is_reported_and_the_bag_still_closes(tmp_path):
+    bag, writer, errors = stalled_thread(tmp_path / 'e')
+    bag.release.set()
+    assert writer.put('/force_plate/wrench', [(cdr_wrench(0), 1)])
+    assert writer.put('/unregistered', [(b'x', 2)])
+    assert writer.close(10)
+    assert len(errors) == 1 and 'in its bag writer: KeyError' in errors[0]
+    assert read_wrench_bag(tmp_path / 'e').fz.tolist() == [0.0]
+
+
+def test_an_idle_writer_thread_flushes_what_it_wrote(tmp_path):
+    """No further message comes: the thread still flushes within flush_period_s, so a kill
+    loses at most that."""
+    writer = BagWriterThread(BagWriter(tmp_path / 'i', flush_period_s=0.05))
+    writer.add_topic('/force_plate/wrench', 'geometry_msgs/msg/WrenchStamped')
+    errors = []
+    writer.start(errors.append)
+    writer.put('/force_plate/wrench', [(cdr_wrench(i), 1_000_000 * i + 1) for i in range(20)])
+    deadline = time.monotonic() + 10
+    while len(read_raw(tmp_path / 'i')[0]) < 20 and time.monotonic() < deadline:
+        time.sleep(0.02)
+    assert len(read_raw(tmp_path / 'i')[0]) == 20
+    assert writer.close(10) and errors == []
 
 
 def test_empty_bag(tmp_path):

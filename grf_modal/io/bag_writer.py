@@ -5,13 +5,18 @@ the index only on close, so a SIGKILL after seconds of recording leaves an empty
 chunk is closed and the file flushed every ``flush_period_s`` (zstd chunk compression, the mode
 Foxglove and PlotJuggler read), so a killed recorder loses at most that much; ``repair_bag``
 rebuilds the summary and metadata.yaml of such a bag. Messages are the CDR bytes as received.
+``BagWriterThread`` writes them in a thread of its own, so a disk that stalls holds the writer
+and not the thread that takes the messages from the middleware.
 """
 from __future__ import annotations
 
 from dataclasses import dataclass
 from dataclasses import field
 from pathlib import Path
+import queue
+import threading
 import time
+import traceback
 
 from mcap.writer import CompressionType
 from mcap.writer import Writer
@@ -140,3 +145,82 @@ class BagWriter:
               'count': self._count}],
             [{'name': t.name, 'type': t.msgtype, 'count': t.count, 'qos': t.qos}
              for t in self.topics.values()], compression='')
+
+
+class BagWriterThread:
+    """Write a BagWriter's messages in a thread of its own, in the order they were put.
+
+    put() only queues, so the caller (the recorder's stream thread) never waits for the disk;
+    the thread writes what is queued and flushes at least every flush_period_s, idle or not.
+    At most max_queued messages wait (a disk stalled that long): more are refused, counted in
+    ``dropped``. A SIGKILL loses what is queued and the unflushed chunk.
+    """
+
+    def __init__(self, bag: BagWriter, max_queued: int = 100_000):
+        self.bag = bag
+        self.path = bag.path
+        self.max_queued = max_queued
+        self.dropped = 0                     # messages refused: max_queued were waiting
+        self._queued = 0                     # messages put and not yet written
+        self._queue: queue.SimpleQueue = queue.SimpleQueue()
+        self._count_lock = threading.Lock()  # _queued: put() and the thread
+        self._lock = threading.Lock()        # the bag: the thread, add_topic, counts, close
+        self._thread: threading.Thread | None = None
+
+    def start(self, on_error) -> None:
+        """Start the thread; on_error(text) if writing raises (the thread then ends)."""
+        self._thread = threading.Thread(target=self._run, args=(on_error,), daemon=True,
+                                        name='bag_writer')
+        self._thread.start()
+
+    def add_topic(self, name: str, msgtype: str, qos: str = '') -> None:
+        """Register a topic (BagWriter.add_topic) before putting messages of it."""
+        with self._lock:
+            self.bag.add_topic(name, msgtype, qos)
+
+    def put(self, topic: str, messages: list[tuple[bytes, int]]) -> bool:
+        """Queue (CDR bytes, log time in ns) messages of topic; False if refused (queue full)."""
+        with self._count_lock:
+            if self._queued + len(messages) > self.max_queued:
+                self.dropped += len(messages)
+                return False
+            self._queued += len(messages)
+        self._queue.put((topic, messages))
+        return True
+
+    def counts(self) -> dict[str, int]:
+        """Return the messages written per topic."""
+        with self._lock:
+            return self.bag.counts()
+
+    def close(self, timeout_s: float) -> bool:
+        """Write what is queued, then the summary; False if the thread did not end in time."""
+        if self._thread is not None:
+            self._queue.put(None)
+            self._thread.join(timeout_s)
+            if self._thread.is_alive():
+                return False
+        with self._lock:
+            self.bag.close()
+        return True
+
+    def _run(self, on_error) -> None:
+        try:
+            while True:
+                try:
+                    item = self._queue.get(timeout=self.bag.flush_period_s)
+                except queue.Empty:
+                    with self._lock:
+                        self.bag.flush()
+                    continue
+                if item is None:
+                    return
+                topic, messages = item
+                with self._lock:
+                    for data, log_time_ns in messages:
+                        self.bag.write(topic, data, log_time_ns)
+                with self._count_lock:
+                    self._queued -= len(messages)
+        except BaseException as exc:     # the bag can no longer be written
+            on_error(f'stopped by an error in its bag writer: {type(exc).__name__}: {exc}\n'
+                     f'{"".join(traceback.format_tb(exc.__traceback__))}')

@@ -1,9 +1,11 @@
 """recorder: write topics to a rosbag2 directory in MCAP storage (zstd chunks).
 
 Subscriptions are raw (the CDR bytes go to the file untouched) and taken in the node's stream
-thread (grf_modal.nodes.stream); each topic's type is taken from the graph when it appears;
-chunks are closed and the file flushed every flush_period_s (a SIGKILL loses at most that);
-SIGINT/SIGTERM close the bag cleanly (summary + metadata.yaml).
+thread (grf_modal.nodes.stream), which hands them to a writer thread (BagWriterThread): a disk
+that stalls delays the file, not the taking, so the subscriptions' history does not overflow.
+Each topic's type is taken from the graph when it appears; chunks are closed and the file
+flushed every flush_period_s (a SIGKILL loses at most that); SIGINT/SIGTERM close the bag
+cleanly (summary + metadata.yaml).
 
 Per-stance topics (stance/window, stance/modes, lpm/comparison) are subscribed twice: volatile
 (any publisher, a user's script too) and transient_local (so a publisher that appears later --
@@ -17,15 +19,16 @@ from collections import OrderedDict
 from dataclasses import dataclass
 from datetime import datetime
 import sys
-import threading
 
 from rclpy.qos import DurabilityPolicy
 
 from grf_modal.errors import BagError
 from grf_modal.errors import ConfigError
 from grf_modal.io.bag_writer import BagWriter
+from grf_modal.io.bag_writer import BagWriterThread
 from grf_modal.nodes.parameters import declare_config
 from grf_modal.nodes.node import GrfNode
+from grf_modal.nodes.node import JOIN_S
 from grf_modal.nodes.messages import message_class
 from grf_modal.nodes.qos import offered_qos
 from grf_modal.nodes.node import run
@@ -56,6 +59,8 @@ class RecorderConfig:
                                   'loss bound on kill', 's', gt=0, max=1)
     qos_depth: int = param(1000, 'history depth of each subscription (>= 1000 for 2.5 kHz)',
                            min=1)
+    max_queued: int = param(100_000, 'messages waiting for the disk at most (20 s at 5 kHz); '
+                            'more are dropped and counted', min=1)
     discovery_period_s: float = param(0.2, 'how often to look for the recorded topics in the '
                                       'graph', 's', gt=0)
 
@@ -74,15 +79,14 @@ class Recorder(GrfNode):
         self.config = cfg = declare_config(self, RecorderConfig)
         out = cfg.output or datetime.now().strftime('grf_modal_%Y%m%d_%H%M%S')
         try:
-            self.bag = BagWriter(out, flush_period_s=cfg.flush_period_s)
+            self.bag = BagWriterThread(BagWriter(out, flush_period_s=cfg.flush_period_s),
+                                       max_queued=cfg.max_queued)
         except (BagError, OSError) as exc:
             raise ConfigError(f'output: {exc}') from None
         self.wanted = {self.resolve_topic_name(t): t for t in cfg.topics}
         self.subs = {}
         self.seen: dict[str, OrderedDict] = {}     # per-stance topic -> bytes written lately
         self.timer = self.create_timer(cfg.discovery_period_s, self._discover)
-        self._lock = threading.Lock()          # the bag: the stream thread, the flush timer
-        self.flusher = self.create_timer(cfg.flush_period_s, self._flush)
         self.get_logger().info(f'recording {sorted(self.wanted)} to {out}')
         for name, given in self.wanted.items():
             if given in KNOWN_TYPES:
@@ -117,34 +121,40 @@ class Recorder(GrfNode):
                                         qos)
 
     def _on_batch(self, topic, batch: list[bytes]):
-        with self._lock:
-            for data in batch:
-                self._write(topic, data)
-
-    def _flush(self):
-        with self._lock:
-            self.bag.flush()
-
-    def _write(self, topic, data: bytes):
+        clock = self.get_clock()
         seen = self.seen.get(topic)
         if seen is not None:
-            if data in seen:                # the same message through the other subscription
-                return
-            seen[data] = None
-            if len(seen) > SEEN_MAX:
-                seen.popitem(last=False)
-        self.bag.write(topic, data, self.get_clock().now().nanoseconds)
+            batch = [data for data in batch if self._first_time(seen, data)]
+        if not self.bag.put(topic, [(data, clock.now().nanoseconds) for data in batch]):
+            self.get_logger().error(
+                f'{topic}: {len(batch)} message(s) dropped: {self.config.max_queued} wait for '
+                'the disk (counted in /diagnostics)', throttle_duration_sec=1.0)
+
+    @staticmethod
+    def _first_time(seen: OrderedDict, data: bytes) -> bool:
+        if data in seen:                    # the same message through the other subscription
+            return False
+        seen[data] = None
+        if len(seen) > SEEN_MAX:
+            seen.popitem(last=False)
+        return True
+
+    def start_streams(self, on_error) -> None:
+        self.bag.start(on_error)
+        super().start_streams(on_error)
 
     def diagnostic_values(self):
-        with self._lock:
-            return {f'messages[{k}]': v for k, v in self.bag.counts().items()}
+        return {**{f'messages[{k}]': v for k, v in self.bag.counts().items()},
+                'rejected_writer_queue_full': self.bag.dropped}
 
     def close(self):
-        with self._lock:
-            self.bag.close()
-        counts = ', '.join(f'{k}: {v}' for k, v in self.bag.counts().items())
-        self.get_logger().info(f'closed {self.bag.path} ({counts})')
-        super().close()
+        if self.bag.close(JOIN_S):
+            counts = ', '.join(f'{k}: {v}' for k, v in self.bag.counts().items())
+            self.get_logger().info(f'closed {self.bag.path} ({counts})')
+            super().close()
+        else:                              # its thread still holds the bag: no counts to read
+            self.get_logger().error(f'the bag writer did not end within {JOIN_S:g} s: '
+                                    f'{self.bag.path} needs grf-modal bag-repair')
 
 
 def main(args=None):
