@@ -2,16 +2,20 @@
 
 1. the highest sample rate the runner -> segmenter link sustains with zero loss, against a
    plain rclpy subscriber with a trivial callback (the baseline) in the same run;
-2. recorder loss at 2.5 and 5 kHz (--recorder-rates), in the same run.
+2. recorder loss at 2.5 and 5 kHz (--recorder-rates), in the same run; with --disk-load,
+   while another process writes GiB after GiB through the page cache (as a pip install or a
+   copy does), which stalls every writer of that disk now and then.
 
 (The latency from a liftoff to its stance/modes message is bench/latency.py.)
 
-    python bench/stream.py [--rates 1000,2500,5000]
+    python bench/stream.py [--rates 1000,2500,5000] [--disk-load]
 """
 import argparse
+import contextlib
 from pathlib import Path
 import re
 import signal
+import subprocess
 import sys
 import tempfile
 import time
@@ -56,14 +60,29 @@ def loss(tmp, rate_hz, node):
     return 1.0 - got / sent, achieved
 
 
-def recorder_loss(tmp, rate_hz=2500):
-    g = Graph(tmp / f'recorder_{rate_hz}')
+@contextlib.contextmanager
+def disk_load(tmp: Path):
+    """Write 6 GiB files (beyond the kernel's dirty-page limit: writers are throttled) through the page cache, one after another, until the block ends."""
+    script = (f'while true; do dd if=/dev/zero of={tmp}/hog bs=1M count=6144 status=none; '
+              f'rm -f {tmp}/hog; done')
+    hog = subprocess.Popen(['bash', '-c', script], start_new_session=True)
+    try:
+        yield
+    finally:
+        hog.terminate()
+        hog.wait()
+        subprocess.run(['bash', '-c', f'pkill -g {hog.pid}; rm -f {tmp}/hog'], check=False)
+
+
+def recorder_loss(tmp, rate_hz=2500, load=False):
+    g = Graph(tmp / f'recorder_{rate_hz}_{"load" if load else "idle"}')
     g.tmp.mkdir(parents=True, exist_ok=True)
     bag = g.tmp / 'bag'
     try:
         g.start('recorder', f'output:={bag}', 'topics:=["force_plate/wrench"]')
         wait_graph(g.env, {'/force_plate/wrench': 1})
-        sent, _ = runner(g, rate_hz, n_steps=20)
+        with disk_load(g.tmp) if load else contextlib.nullcontext():
+            sent, _ = runner(g, rate_hz, n_steps=20)
         time.sleep(1.0)
         g.stop('recorder', sig=signal.SIGTERM)
         got = counter(g.log('recorder'), 'messages[/force_plate/wrench]')
@@ -76,8 +95,10 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--rates', default='1000,2500,4000,5000,6500')
     ap.add_argument('--recorder-rates', default='2500,5000')
+    ap.add_argument('--disk-load', action='store_true',
+                    help='measure the recorder also while another process fills the disk')
     args = ap.parse_args()
-    rates = [int(r) for r in args.rates.split(',')]
+    rates = [int(r) for r in args.rates.split(',') if r]
     tmp = Path(tempfile.mkdtemp(prefix='grf_bench_'))
     print('1. loss across processes (runner -> receiver), 10 stances per rate')
     print(f'{"rate Hz":>8} {"sent at Hz":>10} {"trivial rclpy sub":>18} {"segmenter":>10}')
@@ -95,9 +116,10 @@ def main():
     print(f'   highest zero-loss rate: segmenter {best["segmenter"]} Hz, trivial subscriber '
           f'{best["trivial"]} Hz (ratio {ratio:.2f})')
     for r in (int(x) for x in args.recorder_rates.split(',') if x):
-        sent, got = recorder_loss(tmp, r)
-        print(f'2. recorder at {r} Hz: {int(got)} of {int(sent)} recorded, loss '
-              f'{100 * (1 - got / sent):.3f} %', flush=True)
+        for load in (False, True) if args.disk_load else (False,):
+            sent, got = recorder_loss(tmp, r, load)
+            print(f'2. recorder at {r} Hz{" under disk load" if load else ""}: {int(got)} of '
+                  f'{int(sent)} recorded, loss {100 * (1 - got / sent):.3f} %', flush=True)
     return 0
 
 
