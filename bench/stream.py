@@ -62,7 +62,10 @@ def loss(tmp, rate_hz, node):
 
 @contextlib.contextmanager
 def disk_load(tmp: Path):
-    """Write 6 GiB files (beyond the kernel's dirty-page limit: writers are throttled) through the page cache, one after another, until the block ends."""
+    """Write 6 GiB files through the page cache, one after another, until the block ends.
+
+    6 GiB is beyond the kernel's dirty-page limit here: that disk's writers are throttled.
+    """
     script = (f'while true; do dd if=/dev/zero of={tmp}/hog bs=1M count=6144 status=none; '
               f'rm -f {tmp}/hog; done')
     hog = subprocess.Popen(['bash', '-c', script], start_new_session=True)

@@ -10,10 +10,10 @@ and not the thread that takes the messages from the middleware.
 """
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass
 from dataclasses import field
 from pathlib import Path
-import queue
 import threading
 import time
 import traceback
@@ -121,6 +121,10 @@ class BagWriter:
         self._count += 1
         self._start = log_time_ns if self._start is None else min(self._start, log_time_ns)
         self._end = max(self._end, log_time_ns)
+        self.flush_if_due()
+
+    def flush_if_due(self) -> None:
+        """Flush if flush_period_s has passed since the last flush."""
         if time.monotonic() - self._last_flush >= self.flush_period_s:
             self.flush()
 
@@ -150,11 +154,14 @@ class BagWriter:
 class BagWriterThread:
     """Write a BagWriter's messages in a thread of its own, in the order they were put.
 
-    put() only queues, so the caller (the recorder's stream thread) never waits for the disk;
-    the thread writes what is queued and flushes at least every flush_period_s, idle or not.
-    At most max_queued messages wait (a disk stalled that long): more are refused, counted in
-    ``dropped``. A SIGKILL loses what is queued and the unflushed chunk.
+    put() only queues, so the caller (the recorder's stream thread) never waits for the disk.
+    The thread wakes every DRAIN_S, writes everything queued and flushes when flush_period_s
+    has passed, idle or not (waking per message would cost a thread switch per batch). At most
+    max_queued messages wait (a disk stalled that long): more are refused, counted in
+    ``dropped``. A SIGKILL loses what is queued (<= DRAIN_S) and the unflushed chunk.
     """
+
+    DRAIN_S = 0.02
 
     def __init__(self, bag: BagWriter, max_queued: int = 100_000):
         self.bag = bag
@@ -162,9 +169,10 @@ class BagWriterThread:
         self.max_queued = max_queued
         self.dropped = 0                     # messages refused: max_queued were waiting
         self._queued = 0                     # messages put and not yet written
-        self._queue: queue.SimpleQueue = queue.SimpleQueue()
-        self._count_lock = threading.Lock()  # _queued: put() and the thread
+        self._queue: deque = deque()         # (topic, messages); append/popleft are atomic
+        self._count_lock = threading.Lock()  # _queued and dropped: put() and the thread
         self._lock = threading.Lock()        # the bag: the thread, add_topic, counts, close
+        self._stop = threading.Event()
         self._thread: threading.Thread | None = None
 
     def start(self, on_error) -> None:
@@ -185,7 +193,7 @@ class BagWriterThread:
                 self.dropped += len(messages)
                 return False
             self._queued += len(messages)
-        self._queue.put((topic, messages))
+        self._queue.append((topic, messages))
         return True
 
     def counts(self) -> dict[str, int]:
@@ -195,8 +203,8 @@ class BagWriterThread:
 
     def close(self, timeout_s: float) -> bool:
         """Write what is queued, then the summary; False if the thread did not end in time."""
+        self._stop.set()
         if self._thread is not None:
-            self._queue.put(None)
             self._thread.join(timeout_s)
             if self._thread.is_alive():
                 return False
@@ -206,21 +214,19 @@ class BagWriterThread:
 
     def _run(self, on_error) -> None:
         try:
-            while True:
-                try:
-                    item = self._queue.get(timeout=self.bag.flush_period_s)
-                except queue.Empty:
-                    with self._lock:
-                        self.bag.flush()
-                    continue
-                if item is None:
-                    return
-                topic, messages = item
-                with self._lock:
-                    for data, log_time_ns in messages:
-                        self.bag.write(topic, data, log_time_ns)
-                with self._count_lock:
-                    self._queued -= len(messages)
+            while not self._stop.wait(self.DRAIN_S):
+                self._drain()
+            self._drain()
         except BaseException as exc:     # the bag can no longer be written
             on_error(f'stopped by an error in its bag writer: {type(exc).__name__}: {exc}\n'
                      f'{"".join(traceback.format_tb(exc.__traceback__))}')
+
+    def _drain(self) -> None:
+        with self._lock:
+            while self._queue:
+                topic, messages = self._queue.popleft()
+                for data, log_time_ns in messages:
+                    self.bag.write(topic, data, log_time_ns)
+                with self._count_lock:
+                    self._queued -= len(messages)
+            self.bag.flush_if_due()
