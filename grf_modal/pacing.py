@@ -28,6 +28,14 @@ class StreamPacer:
         self._t0 = time.monotonic() + start_delay_s
         self.released = 0
 
+    def hold(self, seconds: float) -> None:
+        """Delay the rest of the stream by seconds: the caller was held that long.
+
+        What was due before the hold stays due; what follows keeps its spacing instead of
+        coming at once to catch up.
+        """
+        self._t0 += seconds
+
     def due(self):
         """Return the items due now, in order (advances as they are taken)."""
         now = time.monotonic() - self._t0

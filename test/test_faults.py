@@ -389,6 +389,33 @@ def test_bag_player_delivers_a_burst_at_one_log_time_whole(tmp_path):
     assert counts == expected and sum(counts.values()) == 6074
 
 
+def test_a_burst_does_not_slow_down_the_rest_of_the_replay(tmp_path):
+    """1000 samples at one log time, then 3 s at 1 kHz, replayed in real time: the burst waits
+    once for acknowledgements (Fast DDS acknowledges at its 3 s heartbeat) and the replay's
+    clock stands still meanwhile. Were the samples after it due at once to catch up, every
+    500 of them would wait again (7 waits here, 63 s for 10 s of data)."""
+    from grf_modal.io.bag_writer import BagWriter
+    from grf_modal.io.wrench_cdr import pack
+    bag = BagWriter(tmp_path / 'burst')
+    bag.add_topic('/force_plate/wrench', 'geometry_msgs/msg/WrenchStamped')
+    for i in range(4000):
+        bag.write('/force_plate/wrench', pack(i * 1_000_000, 0.0, 'force_plate'),
+                  1_000_000_000 + max(0, i - 999) * 1_000_000)
+    bag.close()
+    g = Graph(tmp_path)
+    try:
+        g.start('segmenter')
+        wait_graph(g.env, {'/force_plate/wrench': 1})
+        g.start('bag_player', f'bag:={tmp_path / "burst"}', 'wait_for_subscribers:=1')
+        assert g.wait('bag_player', timeout=120) == 0, g.log('bag_player')
+        assert g.stop('segmenter') == 0
+        assert 'samples=4000' in g.log('segmenter')
+    finally:
+        g.close()
+    waits = int(re.search(r'burst_ack_waits=(\d+)', g.log('bag_player')).group(1))
+    assert 1 <= waits <= 3
+
+
 def test_segmenter_started_mid_stream_resynchronises(tmp_path):
     g = Graph(tmp_path)
     try:

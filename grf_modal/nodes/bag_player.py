@@ -117,9 +117,15 @@ class BagPlayer(GrfNode):
             pub = self.pubs[topic]
             # A burst (many messages at one log time) must not outrun the history: past half
             # of it, wait until every subscriber acknowledged (rosbag2's --wait-for-all-acked).
+            # The replay's clock stands still meanwhile (up to Fast DDS's 3 s heartbeat): were
+            # the messages after the burst due at once to catch up, each tick would be a burst
+            # again and the replay would crawl at half a history per heartbeat.
             unacked[topic] = unacked.get(topic, 0) + 1
             if unacked[topic] > self.config.qos_depth // 2:
+                held = time.monotonic()
+                self.diagnostics.count('burst_ack_waits')
                 self.wait_acked([pub], self.config.ack_timeout_s)
+                self.pacer.hold(time.monotonic() - held)
                 unacked[topic] = 1
             pub.publish(data)
             self.diagnostics.count(f'messages_out[{topic}]')

@@ -4,8 +4,8 @@ Subscriptions are raw (the CDR bytes go to the file untouched) and taken in the 
 thread (grf_modal.nodes.stream), which hands them to a writer thread (BagWriterThread): a disk
 that stalls delays the file, not the taking, so the subscriptions' history does not overflow.
 Each topic's type is taken from the graph when it appears; chunks are closed and the file
-flushed every flush_period_s (a SIGKILL loses at most that and the writer's 20 ms); SIGINT/SIGTERM close the bag
-cleanly (summary + metadata.yaml).
+flushed every flush_period_s (a SIGKILL loses at most that and the writer's 20 ms);
+SIGINT/SIGTERM close the bag cleanly (summary + metadata.yaml).
 
 Per-stance topics (stance/window, stance/modes, lpm/comparison) are subscribed twice: volatile
 (any publisher, a user's script too) and transient_local (so a publisher that appears later --
