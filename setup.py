@@ -80,7 +80,7 @@ setup(
     extras_require={
         'ros': ['ros-jazzy-rclpy', 'ros-jazzy-common-interfaces',
                 'ros-jazzy-rmw-fastrtps-cpp'],
-        'test': ['pytest', 'flake8', 'pydocstyle', 'websockets', 'colcon-core', 'colcon-ros',
+        'test': ['pytest', 'pytest-xdist', 'flake8', 'pydocstyle', 'websockets', 'colcon-core', 'colcon-ros',
                  'colcon-python-setup-py',
                  'ros-jazzy-ament-package'],
     },

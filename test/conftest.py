@@ -1,4 +1,9 @@
-"""Shared fixtures: the bundled real recording."""
+"""Shared fixtures (the bundled real recording), and the DDS tests kept in one worker.
+
+Under pytest-xdist (``./test.sh``: one worker per core) the modules that start ROS graphs run
+one after another in a single worker, beside the others: two graphs at 2 kHz never share
+the cores, and a module's fixtures (a recorded live bag) are made once.
+"""
 from pathlib import Path
 
 import pytest
@@ -13,3 +18,12 @@ DATA_CSV = ROOT / 'data' / 'dryft_treadmill' / 'dryft_treadmill_run_1000Hz.csv'
 def treadmill():
     """The bundled 1000 Hz treadmill running recording (~94 full stances)."""
     return read_csv(DATA_CSV)
+
+
+DDS_MODULES = {'test_graph', 'test_faults', 'test_foxglove', 'test_codec', 'test_colcon'}
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        if item.module.__name__.rsplit('.', 1)[-1] in DDS_MODULES:
+            item.add_marker(pytest.mark.xdist_group('dds'))

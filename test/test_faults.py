@@ -417,24 +417,30 @@ def test_a_burst_does_not_slow_down_the_rest_of_the_replay(tmp_path):
 
 
 def test_segmenter_started_mid_stream_resynchronises(tmp_path):
+    """A segmenter that joins a running stream (the runner's 1 kHz stances, touchdown at
+    0.2 + k x 0.5 s) finds every stance after it joined whole: 385 samples, its 20 N crossings
+    on the runner's schedule to within half a sample. The stream runs until the segmenter has
+    logged four stances, however long its start takes."""
     g = Graph(tmp_path)
     try:
         g.start('listener', script=ROOT / 'test' / 'data' / 'diagnostics_listener.py')
         wait_graph(g.env, {'/diagnostics': 1})
-        g.start('simulator', 'mode:=runner', 'n_steps:=12', 'step_frequency_hz:=2.0')
+        g.start('simulator', 'mode:=runner', 'n_steps:=120', 'step_frequency_hz:=2.0')
         g.wait_for_count('listener', 'samples_out', 1000)     # join a running stream late
         g.start('segmenter')
-        assert g.wait('simulator', timeout=60) == 0
+        g.wait_for_log('segmenter', '[segmenter]: stance 3:', timeout=50)
+        assert g.stop('simulator') == 0
         assert g.stop('segmenter') == 0
         lines = [x for x in g.log('segmenter').splitlines() if '[segmenter]: stance ' in x]
-        full = [x for x in lines if 'partial' not in x]
-        # every full stance after joining is whole (the runner's 385-sample stance), up to the
-        # runner's last one (touchdown 0.2 + 11 x 0.5 s)
-        assert len(full) >= 3
-        assert all('385 samples' in x for x in full)
-        assert '5.7001-6.0839 s' in full[-1]           # the 20 N crossings
     finally:
         g.close()
+    full = [x for x in lines if 'partial' not in x]
+    assert len(full) >= 3
+    assert all('385 samples' in x for x in full)
+    for line in full:
+        t0, t1 = map(float, re.search(r'stance \d+: ([\d.]+)-([\d.]+) s,', line).groups())
+        k = round((t0 - 0.2001) / 0.5)
+        assert k >= 2 and abs(t0 - (0.2001 + 0.5 * k)) < 5e-4 and abs(t1 - t0 - 0.3838) < 5e-4
 
 
 def test_bag_player_replays_a_bag_the_recorder_is_still_writing(tmp_path):
