@@ -1,6 +1,8 @@
 """Exceptions of grf_modal, one class per concern (the core raises, nodes and CLI report)."""
 from __future__ import annotations
 
+import traceback
+
 
 class GrfModalError(Exception):
     """Base class of every grf_modal error."""
@@ -20,3 +22,9 @@ class BagError(GrfModalError):
 
 class CodecError(GrfModalError, ValueError):
     """A Float64MultiArray whose layout does not match the expected one."""
+
+
+def stopped_by(where: str, exc: BaseException) -> str:
+    """Return why a thread stopped: 'stopped by an error <where>: <type>: <exc>' + traceback."""
+    return (f'stopped by an error {where}: {type(exc).__name__}: {exc}\n'
+            f'{"".join(traceback.format_tb(exc.__traceback__))}')

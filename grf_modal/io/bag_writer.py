@@ -16,7 +16,6 @@ from dataclasses import field
 from pathlib import Path
 import threading
 import time
-import traceback
 
 from mcap.writer import CompressionType
 from mcap.writer import Writer
@@ -25,6 +24,7 @@ from rosbags.typesys import Stores
 import yaml
 
 from grf_modal.errors import BagError
+from grf_modal.errors import stopped_by
 
 METADATA = 'metadata.yaml'
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
@@ -218,8 +218,7 @@ class BagWriterThread:
                 self._drain()
             self._drain()
         except BaseException as exc:     # the bag can no longer be written
-            on_error(f'stopped by an error in its bag writer: {type(exc).__name__}: {exc}\n'
-                     f'{"".join(traceback.format_tb(exc.__traceback__))}')
+            on_error(stopped_by('in its bag writer', exc))
 
     def _drain(self) -> None:
         with self._lock:

@@ -5,7 +5,6 @@ import faulthandler
 import signal
 import sys
 import threading
-import traceback
 
 import rclpy
 from rclpy.duration import Duration
@@ -17,6 +16,7 @@ from rclpy.signals import SignalHandlerOptions
 
 from grf_modal import heap
 from grf_modal.errors import ConfigError
+from grf_modal.errors import stopped_by
 from grf_modal.nodes.diagnostics import Diagnostics
 from grf_modal.nodes.stream import StreamThread
 
@@ -153,8 +153,7 @@ def run(node_cls, args=None) -> int:
             while not stop.is_set():
                 executor.spin_once(timeout_sec=SPIN_WAIT_S)
         except BaseException as exc:     # a callback raised: the node can no longer do its job
-            failed.append(f'stopped by an error in a callback: {type(exc).__name__}: {exc}\n'
-                          f'{"".join(traceback.format_tb(exc.__traceback__))}')
+            failed.append(stopped_by('in a callback', exc))
         finally:
             stop.set()
 

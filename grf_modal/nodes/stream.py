@@ -12,13 +12,13 @@ as one batch. Topics are resolved by the parent node (its namespace and remappin
 from __future__ import annotations
 
 import threading
-import traceback
 
 import rclpy
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.guard_condition import GuardCondition
 from rclpy.impl.implementation_singleton import rclpy_implementation as _rclpy
 
+from grf_modal.errors import stopped_by
 from grf_modal.nodes.qos import queued
 
 WAIT_NS = 100_000_000           # the longest wait (0.1 s): how soon a stop is seen at worst
@@ -90,5 +90,4 @@ class StreamThread:
                         if batch:
                             on_batch(batch)
         except BaseException as exc:     # the node can no longer do its job
-            on_error(f'stopped by an error in its stream thread: {type(exc).__name__}: {exc}\n'
-                     f'{"".join(traceback.format_tb(exc.__traceback__))}')
+            on_error(stopped_by('in its stream thread', exc))
