@@ -12,6 +12,7 @@
 """
 import argparse
 import contextlib
+import os
 from pathlib import Path
 import re
 import signal
@@ -72,9 +73,9 @@ def disk_load(tmp: Path):
     try:
         yield
     finally:
-        hog.terminate()
+        os.killpg(hog.pid, signal.SIGTERM)           # the loop and its dd
         hog.wait()
-        subprocess.run(['bash', '-c', f'pkill -g {hog.pid}; rm -f {tmp}/hog'], check=False)
+        (tmp / 'hog').unlink(missing_ok=True)
 
 
 def recorder_loss(tmp, rate_hz=2500, load=False):
