@@ -167,6 +167,12 @@ def identify(params: ModalParams, modes_used: int = 0) -> TwoMassLPM:
     NotIdentifiable
         With the reason, where no positive masses, stiffnesses and damping reproduce them.
     """
+    model, poles, beta = _lumped(params, modes_used)
+    return _with_touchdown_state(model, poles, beta)
+
+
+def _lumped(params: ModalParams, modes_used: int):
+    """(the LPM without its touchdown state, the fit's poles, their output amplitudes)."""
     three = modes_used == 3 or (modes_used == 0 and params.G3 != 0.0)
     poles, beta, static = _modal_terms(params, three)
     _require(np.all(np.isfinite(poles)) and np.isfinite(static), 'the fit is not finite')
@@ -206,7 +212,7 @@ def identify(params: ModalParams, modes_used: int = 0) -> TwoMassLPM:
     m2 = bm / (1.0 + ratio)
     model = TwoMassLPM('zener' if three else 'kelvin_voigt', m1=ratio * m2, m2=m2,
                        **{k: v * m2 for k, v in per_m2.items()})
-    return _with_touchdown_state(model, poles, beta)
+    return model, poles, beta
 
 
 def _with_touchdown_state(model: TwoMassLPM, poles, beta) -> TwoMassLPM:
@@ -239,8 +245,8 @@ def standard_errors(params: ModalParams, modes_used: int, model: TwoMassLPM, cov
 
     id_se_<value> of the values of model, identified from params, propagated from the fit's
     covariance cov of the parameters names (delta method: forward differences of identify in
-    the poles and the static force); NaN without a covariance, or where a perturbed fit is not
-    identifiable.
+    the poles and the static force; the values do not depend on the touchdown state, which is
+    not solved for); NaN without a covariance, or where a perturbed fit is not identifiable.
     """
     out = dict.fromkeys(SE_NAMES, float('nan'))
     if cov is None:
@@ -253,7 +259,7 @@ def standard_errors(params: ModalParams, modes_used: int, model: TwoMassLPM, cov
         value = getattr(params, name)
         step = STEP_REL * max(abs(value), 1.0)
         try:
-            moved = identify(replace(params, **{name: value + step}), modes_used)
+            moved = _lumped(replace(params, **{name: value + step}), modes_used)[0]
         except NotIdentifiable:
             return out
         jac[:, j] = (np.array(list(moved.values().values())) - base) / step
