@@ -31,7 +31,7 @@ def read(path, **options):
 
 def analyse(path, *, prior: str = 'trial', method: str = 'joint', modes: str = 'auto',
             prior_budget_pct: float = PRIOR_BUDGET_PCT, workers: int = 1, config=None,
-            **options):
+            plate_modes_hz: tuple[float, ...] = (), **options):
     """Segment a recording and fit the modal model to every stance.
 
     Parameters
@@ -51,6 +51,8 @@ def analyse(path, *, prior: str = 'trial', method: str = 'joint', modes: str = '
         Processes for the fits (0: one per core); the results do not depend on it.
     config : grf_modal.segment.SegmenterConfig, optional
         The segmenter's levels (N); its defaults otherwise.
+    plate_modes_hz : tuple of float
+        The plate's known resonances (Hz): runner poles within 5 % are flagged instrument.
     **options
         Reader options (see ``read``).
 
@@ -60,8 +62,10 @@ def analyse(path, *, prior: str = 'trial', method: str = 'joint', modes: str = '
         One row per stance, the columns of ``grf-modal fit --json`` (declared in
         grf_modal.io.schema, listed in docs/messages.md: index, foot, touchdown_s, liftoff_s,
         t0_s, t1_s, the 12 parameters and their standard errors, nrmse_pct, ..., the
-        features and the identified body); NaN where a stance has no value (a partial stance
-        is not fitted).
+        features and the identified body, the runner fields); NaN where a stance has no
+        value (a partial stance is not fitted). ``attrs['runner']``: each foot's runner model
+        (the JSON object of ``grf-modal fit --json``'s ``runner``), ``attrs['body_mass_kg']``:
+        the mean vertical force over whole strides / g.
     """
     import pandas as pd
 
@@ -70,9 +74,13 @@ def analyse(path, *, prior: str = 'trial', method: str = 'joint', modes: str = '
     from grf_modal.io.recording import Recording
     from grf_modal.offline.analysis import analyse_stream
     from grf_modal.io.schema import ROW_COLUMNS
+    from grf_modal.offline.runners import TrialRunner
     blocks = [Block(path.t, path.fz)] if isinstance(path, Recording) else \
         open_recording(path, **options)
+    runner = TrialRunner(plate_modes_hz=plate_modes_hz)
     rows = [r.row() for r in analyse_stream(blocks, config=config, method=method,
                                             workers=workers, prior=prior, modes=modes,
-                                            prior_budget_pct=prior_budget_pct)]
-    return pd.DataFrame(rows, columns=list(ROW_COLUMNS))
+                                            prior_budget_pct=prior_budget_pct, runner=runner)]
+    table = pd.DataFrame(rows, columns=list(ROW_COLUMNS))
+    table.attrs.update(runner.tail())
+    return table

@@ -26,9 +26,13 @@ import sys
 
 import numpy as np
 
-from grf_modal.offline import interrupt
+from grf_modal.cli_options import add_analysis_options
+from grf_modal.cli_options import add_reader_options
+from grf_modal.cli_options import add_segmenter_options
+from grf_modal.cli_options import reader_options
+from grf_modal.cli_options import segmenter_config
 from grf_modal.errors import GrfModalError
-from grf_modal.fit.status import PRIOR_BUDGET_PCT
+from grf_modal.offline import interrupt
 from grf_modal.offline.interrupt import DeferredInterrupt
 
 EXIT_BAD_INPUT = 2
@@ -37,89 +41,6 @@ EXIT_INTERRUPTED = 130           # 128 + SIGINT, as a shell reports it
 
 def _finite(v):
     return v if not (isinstance(v, float) and not math.isfinite(v)) else None
-
-
-def reader_options(args) -> dict:
-    """Return the reader options given on the command line (--column, --units, --plate, ...)."""
-    names = ('column', 'units', 'plate', 'vertical_sign')
-    out = {n: getattr(args, n) for n in names if getattr(args, n, None) is not None}
-    if getattr(args, 'strict', False):
-        out['strict'] = True
-    return out
-
-
-def add_reader_options(p) -> None:
-    p.add_argument('--column', help='.csv, .mot/.sto: the vertical force column of one plate '
-                   '(fz_belt1, r_ground_force_vy; default: fz_N, or the plates summed)')
-    p.add_argument('--units', choices=('N', 'kN'), help='.c3d: force units of the channel')
-    p.add_argument('--plate', type=int, help='.c3d: plate index (0-based; default: sum all)')
-    p.add_argument('--vertical-sign', type=int, choices=(1, -1),
-                   help='.c3d: +1 if loading reads positive, -1 if negative')
-    p.add_argument('--strict', action='store_true',
-                   help='.csv: refuse a file with a bad row (default: skip it and say so)')
-
-
-def add_segmenter_options(p) -> None:
-    p.add_argument('--touchdown', type=float, help='rise above the baseline that opens a '
-                   'contact (N, or body weights with --body-weight; default 60 N)')
-    p.add_argument('--liftoff', type=float, help='fall below this ends a contact (N, or body '
-                   'weights; default 30 N)')
-    p.add_argument('--edge', type=float, help='touchdown and liftoff are the crossings of this '
-                   'level above the flight baseline (N, or body weights; default 20 N)')
-    p.add_argument('--body-weight', type=float,
-                   help='body weight (N): --touchdown and --liftoff are then multiples of it')
-    p.add_argument('--foot', type=int, choices=(1, 2),
-                   help='every stance is this foot (a plate or belt under one foot, as the '
-                   "segmenter node's foot:=); default: feet by alternation")
-
-
-def segmenter_config(args):
-    """Make a SegmenterConfig from the command line (its defaults where no option is given)."""
-    from grf_modal.segment import SegmenterConfig
-    changes = {k: getattr(args, k) for k in ('touchdown', 'liftoff', 'edge', 'foot')
-               if getattr(args, k, None) is not None}
-    if getattr(args, 'body_weight', None) is not None:
-        if not args.body_weight > 0:
-            raise GrfModalError(f'--body-weight must be > 0 (N), got {args.body_weight}')
-        changes.update(threshold_unit='BW', body_weight_N=args.body_weight)
-        if not {'touchdown', 'liftoff'} <= set(changes):
-            raise GrfModalError('--body-weight needs --touchdown and --liftoff in body weights')
-        changes.setdefault('edge', SegmenterConfig.edge / args.body_weight)
-    return SegmenterConfig(**changes).validate()
-
-
-def _positive(text: str) -> float:
-    """Parse a number > 0 (argparse type)."""
-    value = float(text)
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f'must be > 0, got {text}')
-    return value
-
-
-def _prior_option(p) -> None:
-    p.add_argument('--prior', choices=('trial', 'running', 'none'), default='trial',
-                   help="repeatable fit: 'trial' refits each stance with a weak prior toward "
-                   "its foot's consensus over the trial (default), 'running' as the live "
-                   "decomposer does (the last 20 stances of the foot), 'none' the free fit")
-    p.add_argument('--prior-budget', type=_positive, default=PRIOR_BUDGET_PCT, metavar='POINTS',
-                   help="the most NRMSE (points) the prior may cost a stance against its free "
-                   f"fit (default {PRIOR_BUDGET_PCT:g})")
-    p.add_argument('--profile', metavar='JSON', help="a runner profile (--save-profile): "
-                   "every stance fitted with its foot's saved consensus, in one pass")
-    p.add_argument('--save-profile', metavar='JSON', help="with --prior trial: write each "
-                   "foot's consensus as a runner profile")
-    p.add_argument('--modes', choices=('auto', '3'), default='auto',
-                   help="'auto': each stance with or without the overdamped mode, whichever "
-                   "has the lower BIC (default); '3': always three modes")
-
-
-def add_analysis_options(p, *, method: bool = True) -> None:
-    """Add the options of every command that segments and fits a recording."""
-    if method:
-        p.add_argument('--method', choices=('joint', 'stagewise'), default='joint')
-    _prior_option(p)
-    add_reader_options(p)
-    add_segmenter_options(p)
 
 
 def open_input(args):
@@ -161,13 +82,13 @@ class Output:
         sys.stdout.flush()
 
 
-def stream_rows(rows, output_for, *, empty_error=None, keep=None):
+def stream_rows(rows, output_for, *, empty_error=None, keep=None, tail=None):
     """Write each accepted row through one output, ending it on Ctrl-C or an error.
 
     Write each row of rows through output_for() (made at the first row that keep(row) accepts:
     rows before it wait, so a run with none writes nothing and raises empty_error()). Ctrl-C is
     taken between stances; on it or an error the output is closed validly, saying so, and the
-    exception re-raised.
+    exception re-raised; at the end the output closes with tail()'s items.
     """
     from grf_modal.io.results import ended_by
     out, waiting = None, []
@@ -197,7 +118,7 @@ def stream_rows(rows, output_for, *, empty_error=None, keep=None):
         if empty_error is not None:
             raise empty_error()
         opened()
-    out.close()
+    out.close(**(tail() if tail is not None else {}))
 
 
 def write_rows(stream, bar, rows, output_for, **options) -> None:
@@ -227,6 +148,7 @@ def analysis(args, **options):
     from grf_modal.offline.progress import progress_for
     from grf_modal.fit.profile import load_profile
     from grf_modal.fit.profile import save_profile
+    from grf_modal.offline.runners import TrialRunner
     if args.save_profile and (args.prior != 'trial' or args.profile):
         raise GrfModalError('--save-profile needs --prior trial (and no --profile)')
     profile = load_profile(args.profile, args.prior_budget) if args.profile else None
@@ -234,11 +156,12 @@ def analysis(args, **options):
     bar = progress_for(stream, passes=2 if args.prior == 'trial' and not profile else 1)
     on_priors = (lambda priors: save_profile(args.save_profile, priors, args.path)) \
         if args.save_profile else None
+    runner = None if args.no_runner else TrialRunner(plate_modes_hz=args.plate_modes_hz)
     results = analyse_stream(stream, config=segmenter_config(args),
                              workers=workers(args.workers), prior=args.prior, modes=args.modes,
                              prior_budget_pct=args.prior_budget, progress=bar,
-                             profile=profile, on_priors=on_priors, **options)
-    return stream, bar, results
+                             profile=profile, on_priors=on_priors, runner=runner, **options)
+    return stream, bar, results, runner
 
 
 SEGMENT_COLUMNS = [('index', 'index', '{:>5}'), ('foot', 'foot', '{:>4}'),
@@ -296,7 +219,7 @@ def cmd_segment(args) -> int:
 
 
 def cmd_fit(args) -> int:
-    stream, bar, results = analysis(args, method=args.method)
+    stream, bar, results, runner = analysis(args, method=args.method)
     # A table to read; the 12 raw parameters are in --json (and the report's stances.csv).
     head = {'source': str(args.path), 'method': args.method, 'prior': args.prior}
 
@@ -307,7 +230,10 @@ def cmd_fit(args) -> int:
             yield row if args.json else {**row, 'contact_ms': contact_ms}
 
     write_rows(stream, bar, rows(), lambda: Output(args.json, head, FIT_COLUMNS),
-               empty_error=lambda: no_stance(args), keep=lambda row: row['status'] != 'partial')
+               empty_error=lambda: no_stance(args), keep=lambda row: row['status'] != 'partial',
+               tail=lambda: runner.tail() if runner is not None else {})
+    if not args.json and runner is not None:
+        print('\n' + '\n'.join(runner.lines()))
     return 0
 
 
@@ -331,7 +257,7 @@ def cmd_identify(args) -> int:
     from grf_modal.model.identification import identify
     from grf_modal.model.identification import NotIdentifiable
     from grf_modal.model.modal_model import nrmse_pct
-    stream, bar, results = analysis(args)
+    stream, bar, results, _ = analysis(args)
 
     def rows():
         for r in results:
@@ -364,7 +290,8 @@ def cmd_batch(args) -> int:
     from grf_modal.offline.batch import STATUS_FILE_ERROR
     n_workers = workers(args.workers)
     options = {'reader': reader_options(args), 'config': segmenter_config(args),
-               'method': args.method, 'prior': args.prior, 'modes': args.modes}
+               'method': args.method, 'prior': args.prior, 'modes': args.modes,
+               'plate_modes_hz': args.plate_modes_hz, 'runner': not args.no_runner}
     bar, start, new = None, time.perf_counter(), []
 
     def progress(summary, n_done, n_total):
@@ -487,7 +414,7 @@ def cmd_report(args) -> int:
     paths = write_report(args.path, args.out, workers=workers(args.workers), stance=args.stance,
                          method=args.method, options=reader_options(args),
                          config=segmenter_config(args), prior=args.prior, modes=args.modes,
-                         prior_budget_pct=args.prior_budget)
+                         prior_budget_pct=args.prior_budget, plate_modes_hz=args.plate_modes_hz)
     for p in paths:
         print(p)
     return 0

@@ -257,3 +257,42 @@ def split_belt(t, fz, *, noise_N: float = 2.0, seed: int = 0):
         on = (t >= s.t[0] - 0.01) & (t <= s.t[-1] + 0.01)
         belts[s.foot][on] = fz[on]
     return t, belts[1], belts[2]
+
+
+RUNNER_KINDS = {    # contact s, flight s, peak N, shared poles (f_n Hz, zeta)
+    'jog': (0.23, 0.10, 1700.0, ((21.0, 0.15), (36.0, 0.03))),
+    'sprint': (0.12, 0.13, 3000.0, ((28.0, 0.12), (55.0, 0.06))),
+}
+
+
+def runner_trial(kind: str = 'jog', *, n_steps: int = 40, rate_hz: float = 1000.0,
+                 n_shared: int = 2, amplitude_N=(220.0, 70.0), noise_pct: float = 0.5,
+                 seed: int = 0):
+    """Make a trial of known runner poles (RUNNER_KINDS: jog-like or sprint-like stances).
+
+    Stance k: Eq. 126's mode 1, G1 e^{a1 t} sin(pi t / tc), its contact time tc (+-4 %) and
+    decay a1 (-4..0 1/s) drawn per stance, plus the kind's first n_shared shared poles with
+    per-stance amplitudes and phases: foot k's dominant pole (the first for foot 1, the last for
+    foot 2) near amplitude_N[0], the other near amplitude_N[1]; flights of zero force; white
+    noise of noise_pct % of the peak throughout. Returns (t s, fz N, the true shared poles as
+    (f_n, zeta) rows).
+    """
+    contact, flight, peak, poles = RUNNER_KINDS[kind]
+    poles = poles[:n_shared]
+    rng = np.random.default_rng(seed)
+    shapes = []
+    for k in range(n_steps):
+        tc = contact * rng.uniform(0.96, 1.04)
+        t = np.arange(1, int(tc * rate_hz)) / rate_hz
+        a1 = rng.uniform(-4.0, 0.0)
+        f = np.exp(a1 * t) * np.sin(np.pi * t / tc)
+        f *= peak / f.max()
+        dominant = 0 if k % 2 == 0 else len(poles) - 1
+        for j, (fn, z) in enumerate(poles):
+            amp = amplitude_N[0 if j == dominant else 1] * rng.uniform(0.7, 1.3)
+            wn = 2 * np.pi * fn
+            phase = rng.uniform(-0.3, 0.3)
+            f += amp * np.exp(-z * wn * t) * np.sin(wn * np.sqrt(1 - z * z) * t + phase)
+        shapes.append(np.maximum(f, 0.0))
+    t_out, f_out = _sprint_stream(shapes, rate_hz, flight, 0.0, noise_pct * peak / 100.0, seed)
+    return t_out, f_out, np.array(poles, dtype=float).reshape(-1, 2)

@@ -44,12 +44,16 @@ def test_fit_json_has_every_stance_with_the_parameter_keys(tmp_path):
 def test_fit_prints_a_row_per_stance_of_the_bundled_data(treadmill):
     out = run('fit', treadmill.source)
     assert out.returncode == 0
-    lines = out.stdout.strip().splitlines()
+    table, runner = out.stdout.strip().split('\n\n')
+    lines = table.splitlines()
     assert lines[0].split() == ['index', 'foot', 'touchdown_s', 'contact_ms', 'impact_N',
                                 'active_N', 'fn1_hz', 'fn2_hz', 'zeta2', 'modes', 'nrmse_pct',
                                 'fit_ms', 'status']
     assert len(lines) - 1 == 96                  # 94 full + 2 partial (flagged, not fitted)
     assert sum(' partial' in line for line in lines) == 2
+    assert runner.startswith('body mass from the whole strides: ')
+    assert [line.split(' (')[0] for line in runner.splitlines()[1:]] == ['runner, foot 1',
+                                                                         'runner, foot 2']
 
 
 def test_segment_lists_every_stance_with_flags_and_counters(treadmill):

@@ -29,7 +29,7 @@ LAYERS = {
     1: ('params', 'model'),
     2: ('fit', 'segment', 'reference'),
     3: ('io', 'lpm'),
-    4: ('offline', 'synthetic', 'ros'),
+    4: ('offline', 'synthetic', 'ros', 'cli_options'),
     5: ('nodes', 'cli', 'api', 'demo'),
 }
 

@@ -19,6 +19,7 @@ from grf_modal.fit.status import PRIOR_REASONS
 from grf_modal.fit.status import STATUSES
 from grf_modal.model.identification import VALUE_NAMES as ID_VALUES
 from grf_modal.model.modal_model import PARAM_NAMES
+from grf_modal.model.runner import MAX_ORDER as RUNNER_ORDER
 from grf_modal.segment.stance import FLAG_NAMES
 
 KINDS = ('float', 'int', 'bool', 'str', 'code', 'flags')
@@ -77,6 +78,20 @@ def _standard_errors() -> list[Field]:
             for n in PARAM_NAMES]
 
 
+def _runner() -> list[Field]:
+    k = range(1, RUNNER_ORDER + 1)
+    return [*(Field(f'runner_fn{i}_hz', 'Hz', 'float', f"the runner model's pole {i}: natural "
+                    "frequency (the foot's where shared, the stance's own where it varies; "
+                    'NaN beyond its order)') for i in k),
+            *(Field(f'runner_zeta{i}', '', 'float', f"the runner model's pole {i}: damping ratio")
+              for i in k),
+            Field('runner_a_od', '1/s', 'float', "the runner model's overdamped rate (NaN: none)"),
+            Field('runner_nrmse_pct', '%', 'float', 'the runner model (its poles, amplitudes by '
+                  'least squares on t0_s..t1_s, offset_N removed) against the measured samples'),
+            Field('mode2_pole', '', 'int', "the runner pole (1-based, lowest f_n first) nearest "
+                  "to the thesis fit's mode 2 (0: no runner model)")]
+
+
 # Fields a stance's window and its row share, declared once.
 INDEX = Field('index', '', 'int', "the segmenter's stance number", required=True)
 FOOT = Field('foot', '', 'int', '0 unknown (a partial stance), 1 or 2 by alternation')
@@ -132,6 +147,7 @@ STANCE = (
       for n in ID_VALUES),
     Field('id_reason', '', 'str', "why the body is not identifiable ('' when it is)",
           modes=False),
+    *_runner(),
 )
 WINDOW = (
     Field('stream', '', 'int', "the segmenter run's random id (an integer < 2**53)"),

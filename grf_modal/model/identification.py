@@ -172,7 +172,7 @@ def identify(params: ModalParams, modes_used: int = 0) -> TwoMassLPM:
 
 
 def _lumped(params: ModalParams, modes_used: int):
-    """(the LPM without its touchdown state, the fit's poles, their output amplitudes)."""
+    """Give (the LPM without its touchdown state, the fit's poles, their output amplitudes)."""
     three = modes_used == 3 or (modes_used == 0 and params.G3 != 0.0)
     poles, beta, static = _modal_terms(params, three)
     _require(np.all(np.isfinite(poles)) and np.isfinite(static), 'the fit is not finite')

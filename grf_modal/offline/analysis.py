@@ -13,6 +13,7 @@ from concurrent.futures import ProcessPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass
 from dataclasses import field
+from dataclasses import replace
 from multiprocessing import get_context
 import os
 import signal
@@ -30,6 +31,7 @@ from grf_modal.fit.fitting import warm_up
 from grf_modal.io.recording import Block
 from grf_modal.io.recording import Recording
 from grf_modal.offline.rows import fit_row
+from grf_modal.offline.runners import TrialRunner
 from grf_modal.offline.spool import Spool
 from grf_modal.segment import SegmenterConfig
 from grf_modal.segment import Stance
@@ -41,12 +43,12 @@ class StanceFit:
     stance: Stance
     fit: FitResult | None      # None for a partial stance (not fitted as if whole)
     fitted_row: dict | None = field(default=None, repr=False, compare=False)  # by the fitter
+    runner: dict | None = field(default=None, repr=False, compare=False)   # its runner fields
 
     def row(self) -> dict:
         """Return the stance's named values (grf_modal.offline.rows.fit_row)."""
-        if self.fitted_row is not None:
-            return self.fitted_row
-        return fit_row(self.stance, self.fit)
+        row = self.fitted_row if self.fitted_row is not None else fit_row(self.stance, self.fit)
+        return {**row, **self.runner} if self.runner else row
 
 
 CHUNK = 4              # stances per task sent to a worker process
@@ -158,7 +160,7 @@ def analyse_stream(blocks, *, config: SegmenterConfig | None = None, method: str
                    workers: int = 1, progress=None, prior: str = 'trial',
                    prior_budget_pct: float = PRIOR_BUDGET_PCT, modes: str = 'auto',
                    segmenter: StanceSegmenter | None = None, profile: dict | None = None,
-                   on_priors=None) -> Iterator[StanceFit]:
+                   on_priors=None, runner: TrialRunner | None = None) -> Iterator[StanceFit]:
     """Yield the StanceFits of a stream of Blocks in stance order, as they are fitted.
 
     StanceFits of a stream of Blocks, in stance order, as they are fitted: memory does not grow
@@ -178,6 +180,7 @@ def analyse_stream(blocks, *, config: SegmenterConfig | None = None, method: str
         raise ValueError(f"prior must be one of {', '.join(PRIOR_MODES)}, got {prior!r}")
     workers = workers or os.cpu_count() or 1
     seg = segmenter or StanceSegmenter(config or SegmenterConfig())
+    runner = runner or TrialRunner(on=False)
     stances = stances_of(blocks, seg)
     count = Counter()
 
@@ -210,7 +213,9 @@ def analyse_stream(blocks, *, config: SegmenterConfig | None = None, method: str
         for s, fit in _running_fits(found(stances), prior_budget_pct, method, modes):
             count['fitted'] += fit is not None
             report()
+            runner.add(s, fit)
             yield StanceFit(s, fit)
+        runner.estimate()
         return
     with _pool(workers) as pool:
         if profile is not None or prior == 'none' or method != 'joint':     # one pass
@@ -219,16 +224,20 @@ def analyse_stream(blocks, *, config: SegmenterConfig | None = None, method: str
             for (s, _), result in _in_order(items, job(second_pass=True), pool, workers):
                 done = fitted(s, result)
                 report()
+                runner.add(s, done.fit)
                 yield done
+            runner.estimate()
             return
         trial = TrialConsensus()
         with Spool() as spool:     # each stance and its free fit, waiting for the second pass
             for s, result in _in_order(found(stances), job(free_only=True), pool, workers):
                 fit = fitted(s, result).fit
                 trial.add(s.foot, fit)
+                runner.add(s, fit)
                 spool.append((s, fit.free_fit if fit is not None else None))
                 report()
             priors = trial.priors(prior_budget_pct)
+            runner.estimate()
             if on_priors is not None:
                 on_priors(priors)
             total = 2 * count['fitted']
@@ -236,7 +245,7 @@ def analyse_stream(blocks, *, config: SegmenterConfig | None = None, method: str
             for (s, _), result in _in_order(iter(spool), second, pool, workers):
                 done = fitted(s, result)
                 report(total)
-                yield done
+                yield replace(done, runner=runner.row(s, done.fit)) if runner.on else done
 
 
 def analyse(rec: Recording, **options) -> list[StanceFit]:

@@ -26,6 +26,7 @@ import time
 from grf_modal import heap
 from grf_modal.offline.arrow import table
 from grf_modal.offline.analysis import analyse_stream
+from grf_modal.offline.runners import TrialRunner
 from grf_modal.errors import GrfModalError
 from grf_modal.io.formats import SUFFIXES
 from grf_modal.io.recording import open_recording
@@ -88,6 +89,12 @@ def _kinds() -> dict[str, str]:
 
 _KIND = {str: 'string', int: 'int64', float: 'float64'}    # of a summary's values
 MISSING = 'missing-'           # key prefix of a recording that cannot be read to be hashed
+RUNNER_OPTIONS = ('reader', 'plate_modes_hz', 'runner')   # options not analyse_stream's
+RUNNER_KINDS = {'source': 'string', 'foot': 'int64', 'pole': 'int64', 'fn_hz': 'float64',
+                'zeta': 'float64', 'se_fn_hz': 'float64', 'se_zeta': 'float64',
+                'varies': 'bool', 'pole_source': 'string', 'order': 'int64',
+                'overdamped': 'bool', 'n_stances': 'int64', 'nrmse_pct_median': 'float64',
+                'body_mass_kg': 'float64'}
 
 
 def summary_of(source: str, status: str = 'ok', error: str = '', **values) -> dict:
@@ -132,8 +139,10 @@ def analyse_file(path: str, out: str, options: dict, attempt: int = 1) -> dict:
         if summary['status'] == 'ok':
             try:
                 stream = open_recording(path, **options.get('reader', {}))
-                analysis = {k: v for k, v in options.items() if k != 'reader'}
-                for r in analyse_stream(stream, **analysis):
+                analysis = {k: v for k, v in options.items() if k not in RUNNER_OPTIONS}
+                runner = TrialRunner(plate_modes_hz=options.get('plate_modes_hz', ()),
+                                     on=options.get('runner', True))
+                for r in analyse_stream(stream, runner=runner, **analysis):
                     rows.append({**base, **r.row()})
                     summary['stances'] += r.stance.complete
                     summary['fitted'] += r.fit is not None and r.fit.ok
@@ -141,6 +150,8 @@ def analyse_file(path: str, out: str, options: dict, attempt: int = 1) -> dict:
                         writer.write_table(table(rows, kinds))
                         rows.clear()
                 summary['warnings'] = ' | '.join(stream.warnings)
+                if runner.on:
+                    summary.update(runner.tail())
                 if not summary['stances']:
                     summary.update(status='no_stance', error=f'{path}: no complete stance')
             except (GrfModalError, ValueError, OSError) as exc:
@@ -337,4 +348,21 @@ def write_file_table(out_dir: Path) -> list[dict]:
         w.writerows(rows)
     pq.write_table(table(rows, {k: _KIND[type(v)] for k, v in summary_of('').items()}),
                    out_dir / 'files.parquet')
+    pq.write_table(table(runner_rows(rows), RUNNER_KINDS), out_dir / 'runner.parquet')
     return rows
+
+
+def runner_rows(summaries) -> list[dict]:
+    """Return the runner table: a row per recording, foot and runner pole (RUNNER_KINDS)."""
+    out = []
+    for s in summaries:
+        for foot, m in sorted((s.get('runner') or {}).items()):
+            for k, p in enumerate((m or {}).get('poles', ()), start=1):
+                out.append({'source': s['source'], 'foot': int(foot), 'pole': k,
+                            **{n: p[n] for n in ('fn_hz', 'zeta', 'se_fn_hz', 'se_zeta',
+                                                 'varies')},
+                            'pole_source': p['source'], 'order': m['order'],
+                            'overdamped': m['overdamped'], 'n_stances': m['n_stances'],
+                            'nrmse_pct_median': m['nrmse_pct_median'],
+                            'body_mass_kg': s.get('body_mass_kg', float('nan'))})
+    return out

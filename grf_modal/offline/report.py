@@ -16,6 +16,7 @@ import numpy as np
 
 from grf_modal.offline import interrupt
 from grf_modal.offline.analysis import analyse_stream
+from grf_modal.offline.runners import TrialRunner
 from grf_modal.offline.analysis import StanceFit
 from grf_modal.fit.fitting import fit_stance
 from grf_modal.fit.status import PRIOR_BUDGET_PCT
@@ -48,7 +49,8 @@ ID_VALUES = tuple(f'id_{n}' for n in VALUE_NAMES)      # the identified two-mass
 ID_SE = tuple(f'id_se_{n}' for n in VALUE_NAMES)         # and their standard errors
 UNDETERMINED_REL = 0.25   # an identified value whose median relative error exceeds this
 NUMERIC = (*PARAM_NAMES, *SE_NAMES, 'nrmse_pct', *FEATURE_NAMES, *ID_VALUES, *ID_SE,
-           'bic_margin', 'modes_used', 'foot', 'index', 'touchdown_s')
+           'bic_margin', 'modes_used', 'foot', 'index', 'touchdown_s', 'mode2_pole',
+           'runner_nrmse_pct')
 
 
 def robust_cv(values) -> float | None:
@@ -128,6 +130,23 @@ def by_foot(table: Table) -> dict:
     return {'feet': {str(f): s for f, s in feet.items()}, 'asymmetry_pct': asymmetry}
 
 
+def by_mode2_pole(table: Table) -> dict:
+    """Summarise the thesis parameters per foot and per runner pole its mode 2 holds.
+
+    foot -> mode2_pole -> the summary of those stances (never mean +- sd over mixed
+    components) with their share of the foot's fitted stances.
+    """
+    out = {}
+    for foot in (1, 2):
+        mine = table.ok & (table['foot'] == foot)
+        n = int(mine.sum())
+        poles = sorted({int(k) for k in table['mode2_pole'][mine]})
+        out[str(foot)] = {str(k): {'share': float(np.sum(table['mode2_pole'][mine] == k)) / n,
+                                   **summary(table, mine & (table['mode2_pole'] == k))}
+                          for k in poles}
+    return out
+
+
 def mode_selection(table: Table) -> dict:
     """Summarise the choice of modes against the loading rate.
 
@@ -152,7 +171,7 @@ def write_report(path, out_dir, *, workers: int = 0, stance: int = -1,
                  method: str = 'joint', options: dict | None = None,
                  config: SegmenterConfig | None = None, prior: str = 'trial',
                  prior_budget_pct: float = PRIOR_BUDGET_PCT,
-                 modes: str = 'auto') -> list[Path]:
+                 modes: str = 'auto', plate_modes_hz: tuple[float, ...] = ()) -> list[Path]:
     """Analyse the recording at path and write its report into out_dir.
 
     It writes stances.csv, stances.json, summary.json and features.png, fig27.png, overlay.png,
@@ -165,9 +184,10 @@ def write_report(path, out_dir, *, workers: int = 0, stance: int = -1,
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     bar = progress_for(stream, passes=2 if prior == 'trial' else 1)
+    runner = TrialRunner(plate_modes_hz=plate_modes_hz)
     results = analyse_stream(stream, config=config, method=method, workers=workers,
                              progress=bar, prior=prior, modes=modes,
-                             prior_budget_pct=prior_budget_pct)
+                             prior_budget_pct=prior_budget_pct, runner=runner)
     paths = [out / 'stances.csv', out / 'stances.json', out / 'summary.json']
     table, fitted = Table(), Spool()
     tail: dict = {}
@@ -188,8 +208,10 @@ def write_report(path, out_dir, *, workers: int = 0, stance: int = -1,
                 bar.close()
             for warning in stream.warnings:
                 print(f'warning: {warning}', file=sys.stderr)
-        paths[2].write_text(json.dumps({'source': str(path), 'stances': len(table),
+        paths[2].write_text(json.dumps({'source': str(path), **runner.tail(),
+                                        'stances': len(table),
                                         'fitted': int(table.ok.sum()),
+                                        'by_mode2_pole': by_mode2_pole(table),
                                         'summary': summary(table), **by_foot(table),
                                         **mode_selection(table)}, indent=1))
         paths += _figures(fitted, table, out, stance)

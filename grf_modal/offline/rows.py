@@ -15,6 +15,10 @@ from grf_modal.segment import flag_names
 from grf_modal.segment import Stance
 from grf_modal.fit.uncertainty import identifiable
 from grf_modal.fit.uncertainty import SE_NAMES
+from grf_modal.model import runner as runner_model
+
+RUNNER_NAMES = tuple(n for n in (f'runner_{x}{i}{u}' for x, u in (('fn', '_hz'), ('zeta', ''))
+                                 for i in range(1, runner_model.MAX_ORDER + 1)))
 
 STATUS_PARTIAL = 'partial'      # a stance cut by the recording's start or end: not fitted
 
@@ -53,4 +57,26 @@ def fit_row(s: Stance, f: FitResult | None, *, identify: bool = True) -> dict:
         row.update(features(f.params, s.liftoff_s - s.touchdown_s))
     if f is not None and identify:
         row.update(identified_row(f.params, f.modes_used, f.cov, identifiable(f.modes_used)))
+    row.update(runner_row(None, None, s, f))
+    return row
+
+
+def runner_row(model, values, s: Stance, f: FitResult | None) -> dict:
+    """Return the stance's runner fields (grf_modal.io.schema: runner_*, mode2_pole).
+
+    model: its foot's runner model (None: NaN and mode2_pole 0); values: the stance's own
+    (poles [(a, w)], a_od, NRMSE %) under it (grf_modal.model.runner.stance_values).
+    """
+    row = dict.fromkeys(RUNNER_NAMES, float('nan'))
+    row.update(runner_a_od=float('nan'), runner_nrmse_pct=float('nan'), mode2_pole=0)
+    if model is None or values is None:
+        return row
+    poles, a_od, nrmse = values
+    for i, (a, w) in enumerate(poles, start=1):
+        fn, z = runner_model.natural(a, w)
+        row[f'runner_fn{i}_hz'], row[f'runner_zeta{i}'] = float(fn), float(z)
+    row['runner_a_od'] = float(a_od)
+    row['runner_nrmse_pct'] = float(nrmse)
+    if f is not None and f.params is not None:
+        row['mode2_pole'] = runner_model.nearest_pole(model, f.params.a2, f.params.w2)
     return row

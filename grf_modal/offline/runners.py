@@ -1,0 +1,133 @@
+"""A trial's runner models: the stances collected per foot, the models, each stance's fields.
+
+The runner model (grf_modal.model.runner) needs every stance of a foot at once; the offline
+analysis collects them as the first pass fits them (at most MAX_STANCES a foot: memory stays
+bounded however long the recording), estimates each foot's model, and then gives every
+stance its runner fields (grf_modal.offline.rows.runner_row). The body mass comes from the
+same stances: the mean vertical force over whole strides / g (impulse-momentum).
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from grf_modal.fit.fitting import FitResult
+from grf_modal.model import runner
+from grf_modal.model.gravity import GRAVITY
+from grf_modal.offline.rows import runner_row
+from grf_modal.segment import Stance
+
+MAX_STANCES = 400          # a foot's stances the runner model is estimated from (the first)
+
+
+def _body(s: Stance, fit: FitResult) -> runner.StanceBody:
+    p = fit.params
+    a_od = p.a3 if fit.modes_used == 3 and p.G3 != 0.0 else float('nan')
+    return runner.StanceBody(s.t - s.t[0], s.fz, p.a1, p.w1, a_od)
+
+
+class TrialRunner:
+    """The stances of a trial, per foot, and their runner models once estimated."""
+
+    def __init__(self, *, plate_modes_hz: tuple[float, ...] = (), on: bool = True):
+        self.on = on                  # off: takes nothing, estimates nothing
+        self.plate_modes_hz = tuple(plate_modes_hz)
+        self.bodies: dict[int, list] = {}           # foot -> StanceBody
+        self.place: dict[tuple, tuple] = {}          # (stream, index) -> (foot, i)
+        self.models: dict[int, runner.RunnerModel | None] = {}
+        self._strides = _Strides()
+
+    def add(self, s: Stance, fit: FitResult | None) -> None:
+        """Take a stance in stance order (partial or unfitted ones count for the strides)."""
+        if not self.on:
+            return
+        self._strides.add(s)
+        if fit is None or fit.params is None or not s.complete:
+            return
+        bodies = self.bodies.setdefault(s.foot, [])
+        if len(bodies) < MAX_STANCES:
+            self.place[(s.stream, s.index)] = (s.foot, len(bodies))
+            bodies.append(_body(s, fit))
+
+    def estimate(self) -> dict[int, runner.RunnerModel | None]:
+        """Estimate every foot's model (None for a foot of fewer than 3 stances)."""
+        if not self.on:
+            return {}
+        models = {foot: runner.estimate(b, plate_modes_hz=self.plate_modes_hz)
+                  for foot, b in sorted(self.bodies.items())}
+        self.models = runner.flag_instrument(models)
+        return self.models
+
+    def row(self, s: Stance, fit: FitResult | None) -> dict:
+        """Give the stance's runner fields under its foot's model."""
+        model = self.models.get(s.foot)
+        if model is None or fit is None or fit.params is None or not s.complete:
+            return runner_row(None, None, s, fit)
+        foot_i = self.place.get((s.stream, s.index))
+        i = foot_i[1] if foot_i is not None and foot_i[0] == s.foot else None
+        start = None
+        if i is None:
+            b = _body(s, fit)
+            start = (b.a1, b.w1, b.a_od)
+        values = runner.stance_values(model, i, s.t - s.t[0], s.fz, start)
+        return runner_row(model, values, s, fit)
+
+    @property
+    def body_mass_kg(self) -> float:
+        """Give the mean vertical force over the trial's whole strides / g (kg; NaN: none)."""
+        return self._strides.body_mass_kg()
+
+    def summary(self) -> dict:
+        """Give the JSON object of the runner models: foot -> RunnerModel.as_dict() (or None)."""
+        return {str(foot): (m.as_dict() if m is not None else None)
+                for foot, m in self.models.items()}
+
+    def tail(self) -> dict:
+        """Give the JSON tail of a fit: each foot's runner model, the trial's body mass (kg)."""
+        return {'runner': self.summary(), 'body_mass_kg': self.body_mass_kg}
+
+    def lines(self) -> list[str]:
+        """Give the body mass and each foot's runner poles as lines of text."""
+        out = [f'body mass from the whole strides: {self.body_mass_kg:.1f} kg']
+        for foot, m in self.models.items():
+            if m is None:
+                out.append(f'runner, foot {foot}: fewer than 3 stances')
+                continue
+            poles = ', '.join(f'{p.fn_hz:.2f}+-{p.se_fn_hz:.2f} Hz zeta {p.zeta:.3f}'
+                              f'{" (varies)" if p.varies else ""}'
+                              f'{" [instrument]" if p.source == "instrument" else ""}'
+                              for p in m.poles)
+            out.append(f'runner, foot {foot} ({m.n_stances} stances, order {m.order}, NRMSE '
+                       f'median {m.nrmse_pct_median:.2f} %): {poles}')
+        return out
+
+
+class _Strides:
+    """Whole strides of consecutive complete stances: their impulse (N s) and duration (s)."""
+
+    def __init__(self):
+        self.impulse, self.duration = 0.0, 0.0
+        self.run: list[tuple[float, float]] = []       # (touchdown s, impulse N s)
+        self.last_index = None
+
+    def add(self, s: Stance) -> None:
+        follows = self.last_index is not None and s.index == self.last_index + 1
+        self.last_index = s.index
+        if not s.complete or not follows:
+            self._close()
+        if s.complete:
+            self.run.append((s.touchdown_s, float(np.trapezoid(s.fz, s.t))))
+
+    def _close(self) -> None:
+        """Count the open run's whole strides: touchdown k to touchdown k + 2 j."""
+        strides = (len(self.run) - 1) // 2
+        if strides > 0:
+            self.impulse += sum(i for _, i in self.run[:2 * strides])
+            self.duration += self.run[2 * strides][0] - self.run[0][0]
+        self.run = []
+
+    def body_mass_kg(self) -> float:
+        run, impulse, duration = list(self.run), self.impulse, self.duration
+        self._close()
+        mass = self.impulse / (self.duration * GRAVITY) if self.duration > 0 else float('nan')
+        self.run, self.impulse, self.duration = run, impulse, duration
+        return float(mass)

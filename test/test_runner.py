@@ -1,0 +1,125 @@
+"""The runner model: the poles a foot's stances share, on simulated and real trials."""
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from grf_modal.io.recording import Block
+from grf_modal.io.recording import default_recording_path
+from grf_modal.io.recording import read_recording
+from grf_modal.model.gravity import GRAVITY
+from grf_modal.offline.analysis import analyse_stream
+from grf_modal.offline.runners import TrialRunner
+from grf_modal.synthetic import runner_trial
+
+DATA = str(default_recording_path())
+
+
+@pytest.fixture(scope='module')
+def bundled():
+    """`grf-modal fit --json` of the bundled real trial."""
+    out = subprocess.run([sys.executable, '-m', 'grf_modal.cli', 'fit', '--json', DATA],
+                         capture_output=True, text=True, timeout=300, check=True)
+    return json.loads(out.stdout)
+
+
+def _runner_of(t, f):
+    runner = TrialRunner()
+    results = list(analyse_stream([Block(t, f)], runner=runner))
+    return runner, results
+
+
+def test_a_simulated_trial_gives_back_its_order_and_shared_poles():
+    """Two shared poles (21 Hz zeta 0.15, 36 Hz zeta 0.03), one dominant per foot, 0.25 %
+    noise at 1 kHz: each foot's model has pole 1 per stance and both shared poles, within 2 %
+    of their f_n and 0.02 of their damping."""
+    t, f, truth = runner_trial('jog', rate_hz=1000.0, n_shared=2, noise_pct=0.25, seed=0)
+    runner, _ = _runner_of(t, f)
+    for foot in (1, 2):
+        m = runner.models[foot]
+        assert m.order == 3 and m.poles[0].varies
+        shared = [p for p in m.poles if not p.varies]
+        for p, (fn, zeta) in zip(shared, truth):
+            assert abs(p.fn_hz / fn - 1) <= 0.02 and abs(p.zeta - zeta) <= 0.02
+
+
+def test_a_trial_without_shared_components_adds_none_beyond_the_true_one():
+    """One shared pole at 21 Hz: the order stops at 2 (pole 1 and that pole)."""
+    t, f, truth = runner_trial('jog', rate_hz=1000.0, n_shared=1, noise_pct=0.25, seed=1)
+    runner, _ = _runner_of(t, f)
+    assert [runner.models[foot].order for foot in (1, 2)] == [2, 2]
+
+
+def test_the_bundled_trial_has_poles_near_21_and_36_hz_under_both_feet(bundled):
+    """Both feet: a shared pole within 15 % of 21 Hz and one within 15 % of 36 Hz, their
+    standard errors at most 3 % of f_n; the lightly damped 36 Hz one common to both feet is
+    flagged instrument."""
+    for foot in ('1', '2'):
+        poles = [p for p in bundled['runner'][foot]['poles'] if not p['varies']]
+        for target in (21.0, 36.0):
+            p = min(poles, key=lambda q: abs(q['fn_hz'] - target))
+            assert abs(p['fn_hz'] / target - 1) <= 0.15
+            assert p['se_fn_hz'] <= 0.03 * p['fn_hz']
+        assert min(poles, key=lambda q: abs(q['fn_hz'] - 36.0))['source'] == 'instrument'
+
+
+def test_the_runner_model_fits_the_bundled_stances_better_than_the_thesis_fit(bundled):
+    """Median NRMSE per foot at most 1.8 %, below the three-mode fit's."""
+    for foot in (1, 2):
+        rows = [r for r in bundled['stances'] if r['foot'] == foot and r['status'] == 'ok']
+        runner = np.median([r['runner_nrmse_pct'] for r in rows])
+        assert runner <= 1.8 and runner < np.median([r['nrmse_pct'] for r in rows])
+
+
+def test_anyones_least_squares_reproduces_runner_nrmse_from_the_published_poles(bundled):
+    """Each row's runner poles and overdamped rate, used on the raw samples t0_s..t1_s with
+    offset_N removed, give its runner_nrmse_pct within 0.02 points."""
+    rec = read_recording(DATA)
+    worst = 0.0
+    for r in bundled['stances']:
+        if r['status'] != 'ok':
+            continue
+        on = (rec.t >= r['t0_s']) & (rec.t <= r['t1_s'])
+        t, f = rec.t[on] - r['t0_s'], rec.fz[on] - r['offset_N']
+        cols = []
+        for k in range(1, 6):
+            fn, zeta = r[f'runner_fn{k}_hz'], r[f'runner_zeta{k}']
+            if fn is None:
+                break
+            wn = 2 * np.pi * fn
+            env = np.exp(-zeta * wn * t)
+            wd = wn * np.sqrt(1 - zeta ** 2)
+            cols += [env * np.sin(wd * t), env * np.cos(wd * t)]
+        if r['runner_a_od'] is not None:
+            cols.append(np.exp(r['runner_a_od'] * t))
+        cols.append(np.ones_like(t))
+        X = np.column_stack(cols)
+        fit = X @ np.linalg.lstsq(X, f, rcond=None)[0]
+        nrmse = 100 * np.sqrt(np.mean((f - fit) ** 2)) / f.max()
+        worst = max(worst, abs(nrmse - r['runner_nrmse_pct']))
+    assert worst <= 0.02
+
+
+def test_mode2_pole_names_the_runner_pole_nearest_to_the_thesis_mode_2(bundled):
+    """mode2_pole is the 1-based runner pole nearest in f_n to each fit's mode 2."""
+    for r in bundled['stances']:
+        if r['status'] != 'ok':
+            continue
+        fn2 = np.hypot(r['a2'], r['w2']) / (2 * np.pi)
+        poles = [p['fn_hz'] for p in bundled['runner'][str(r['foot'])]['poles']]
+        assert r['mode2_pole'] == 1 + int(np.argmin(np.abs(np.array(poles) - fn2)))
+
+
+def test_the_body_mass_is_the_mean_force_over_whole_strides(bundled):
+    """Within 2 % of the raw force's mean over the span of whole strides (first touchdown to
+    the touchdown an even number of steps later), each stance's baseline removed, over g."""
+    rec = read_recording(DATA)
+    rows = [r for r in bundled['stances'] if r['status'] == 'ok']
+    span = rows[:1 + 2 * ((len(rows) - 1) // 2)]
+    assert all(b['index'] == a['index'] + 1 for a, b in zip(span, span[1:]))
+    on = (rec.t >= span[0]['touchdown_s']) & (rec.t < span[-1]['touchdown_s'])
+    base = np.interp(rec.t[on], [r['touchdown_s'] for r in span], [r['offset_N'] for r in span])
+    mean_force = np.mean(rec.fz[on] - base)
+    assert abs(bundled['body_mass_kg'] / (mean_force / GRAVITY) - 1) <= 0.02
