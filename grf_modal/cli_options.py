@@ -87,8 +87,7 @@ def _prior_option(p) -> None:
 
 
 def _hz_list(text: str) -> tuple[float, ...]:
-    values = tuple(_positive(x) for x in text.split(',') if x.strip())
-    return values
+    return tuple(_positive(x) for x in text.split(',') if x.strip())
 
 
 def add_analysis_options(p, *, method: bool = True) -> None:

@@ -45,7 +45,7 @@ def test_a_simulated_trial_gives_back_its_order_and_shared_poles():
             assert abs(p.fn_hz / fn - 1) <= 0.02 and abs(p.zeta - zeta) <= 0.02
 
 
-def test_a_trial_without_shared_components_adds_none_beyond_the_true_one():
+def test_a_trial_of_one_shared_pole_stops_at_order_2():
     """One shared pole at 21 Hz: the order stops at 2 (pole 1 and that pole)."""
     t, f, truth = runner_trial('jog', rate_hz=1000.0, n_shared=1, noise_pct=0.25, seed=1)
     runner, _ = _runner_of(t, f)

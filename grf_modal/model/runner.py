@@ -6,20 +6,22 @@ records are a foot's stances. Each stance i (t from its window's first sample, s
     f_i(t) = sum_k e^{a_k t} (A_ik sin w_k t + B_ik cos w_k t) + C_i e^{a_od,i t} + D_i
 
 where pole 1 (the body's slow mode, which follows the contact time) and the overdamped rate
-vary from stance to stance (taken from each stance's thesis fit, Eq. 126), and the poles
-k = 2..order are shared by every stance of the foot, their amplitudes free per stance.
+vary from stance to stance (started from each stance's thesis fit, Eq. 126, and refitted), and
+the poles k = 2..order are shared by every stance of the foot, their amplitudes free per
+stance. The numerics are grf_modal.model.shared_poles'.
 
-The estimate, all of it linear algebra but the polish:
+The estimate:
 
-1. each stance's body part (its own mode 1, overdamped mode and offset, amplitudes by least
-   squares) is removed; what is left holds the shared components;
+1. each stance's body part (its own pole 1, overdamped mode and offset, amplitudes by least
+   squares) is refitted alone and removed; what is left holds the shared components;
 2. a least-squares complex exponential (LSCE) over all stances at once -- one linear
    prediction shared by every record, stacked -- gives candidate poles at each model order;
-   the poles that recur across orders (a stabilization diagram) are the candidates;
-3. poles are added one at a time, the one that lowers the trial's residual most, each set
-   polished by Gauss-Newton on the shared poles (variable projection: amplitudes linear), while
-   the trial's BIC falls (n ln(RSS/n) + k ln n over all samples of all stances, k counting
-   every amplitude of every stance);
+   the poles that recur across orders (a stabilization diagram) join a grid of candidates;
+3. poles are added one at a time, the candidate that lowers the trial's residual most, each
+   set polished by Levenberg-Marquardt on the shared poles (variable projection: amplitudes
+   linear) in turn with each stance's pole 1, while the trial's BIC falls (n ln(RSS/n) + k ln n
+   over all samples of all stances, k counting every amplitude of every stance) and no
+   polished pole sits at a bound;
 4. whether pole 1 varies per stance, and whether the overdamped term stays, are decided by the
    same BIC;
 5. standard errors of the shared poles are cluster-robust (a sandwich over stances: the
@@ -43,7 +45,6 @@ from grf_modal.model.shared_poles import natural
 MAX_ORDER = 5                 # underdamped poles, pole 1 included
 INSTRUMENT_ZETA = 0.05        # below it, a pole common to both feet may be the instrument's
 PLATE_MODE_REL = 0.05         # a pole within 5 % of a declared plate mode is the instrument's
-SOURCES = ('body', 'instrument')
 BOUND_ZETA = 1e-3            # a shared pole polished to below this is pinned at a = 0: not a mode
 
 

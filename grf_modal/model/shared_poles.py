@@ -222,8 +222,8 @@ def scan(b: Batch, fx: Fixed, shared, candidates) -> int:
         basis = np.concatenate([fx.q, q1], axis=-1)
     m = basis.shape[-1]
     c = np.asarray(candidates)
-    grid = np.arange(n) * float(np.median(b.t[:, 1] - b.t[:, 0]))
-    e = np.exp(np.outer(grid, c[:, 0] + 1j * c[:, 1]))                  # (n, C)
+    stamps = np.arange(n) * float(np.median(b.t[:, 1] - b.t[:, 0]))
+    e = np.exp(np.outer(stamps, c[:, 0] + 1j * c[:, 1]))                # (n, C)
     x = np.stack([e.imag, e.real], axis=-1).reshape(n, -1)             # (n, 2 C)
     p = (basis.transpose(0, 2, 1).reshape(N * m, n) @ x).reshape(N, m, -1, 2)
     g = (r @ x).reshape(N, -1, 2)                                       # x'r (r is orthogonal
@@ -333,13 +333,12 @@ def refine_own(b: Batch, own, a_od, shared, iterations: int = 6):
     c0 = cost(r)
     for _ in range(iterations):
         coef = np.linalg.solve(rr, qf)[..., 0]
-        tt = b.t
         s_, c_ = X[..., 0], X[..., 1]
         d = np.empty(b.t.shape + (k,))
-        d[..., 0] = tt * (s_ * coef[:, None, 0] + c_ * coef[:, None, 1])
-        d[..., 1] = tt * (c_ * coef[:, None, 0] - s_ * coef[:, None, 1])
+        d[..., 0] = b.t * (s_ * coef[:, None, 0] + c_ * coef[:, None, 1])
+        d[..., 1] = b.t * (c_ * coef[:, None, 0] - s_ * coef[:, None, 1])
         if k == 3:
-            d[..., 2] = tt * X[..., -2] * coef[:, None, -2]
+            d[..., 2] = b.t * X[..., -2] * coef[:, None, -2]
         J = -(d - _along(q, d))
         A = J.transpose(0, 2, 1) @ J
         g = (J.transpose(0, 2, 1) @ r[..., None])[..., 0]
@@ -350,18 +349,19 @@ def refine_own(b: Batch, own, a_od, shared, iterations: int = 6):
         trial = np.clip(x + step, lo[:k], hi[:k])
         o_t = trial[:, :2]
         od_t = trial[:, 2] if k == 3 else None
-        Xt, qt, rrt, qft, rt = state(o_t, od_t)
-        ct = cost(rt)
+        moved = state(o_t, od_t)
+        ct = cost(moved[-1])
         better = ct < c0
+        lam = np.where(better, lam / 5.0, lam * 8.0)
         if not better.any():
-            lam *= 8.0
             continue
         own = np.where(better[:, None], o_t, own)
         if k == 3:
             a_od = np.where(better, od_t, a_od)
-        lam = np.where(better, lam / 5.0, lam * 8.0)
-        X, q, rr, qf, r = state(own, a_od)
-        c0 = cost(r)
+        # each stance's state is its own: the accepted ones keep their trial's
+        X, q, rr, qf, r = (np.where(better.reshape((N,) + (1,) * (old.ndim - 1)), new, old)
+                           for new, old in zip(moved, (X, q, rr, qf, r)))
+        c0 = np.where(better, ct, c0)
     return own, a_od
 
 

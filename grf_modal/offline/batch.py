@@ -89,7 +89,7 @@ def _kinds() -> dict[str, str]:
 
 _KIND = {str: 'string', int: 'int64', float: 'float64'}    # of a summary's values
 MISSING = 'missing-'           # key prefix of a recording that cannot be read to be hashed
-RUNNER_OPTIONS = ('reader', 'plate_modes_hz', 'runner')   # options not analyse_stream's
+FILE_OPTIONS = ('reader', 'plate_modes_hz', 'runner')   # analyse_file's, not analyse_stream's
 RUNNER_KINDS = {'source': 'string', 'foot': 'int64', 'pole': 'int64', 'fn_hz': 'float64',
                 'zeta': 'float64', 'se_fn_hz': 'float64', 'se_zeta': 'float64',
                 'varies': 'bool', 'pole_source': 'string', 'order': 'int64',
@@ -139,7 +139,7 @@ def analyse_file(path: str, out: str, options: dict, attempt: int = 1) -> dict:
         if summary['status'] == 'ok':
             try:
                 stream = open_recording(path, **options.get('reader', {}))
-                analysis = {k: v for k, v in options.items() if k not in RUNNER_OPTIONS}
+                analysis = {k: v for k, v in options.items() if k not in FILE_OPTIONS}
                 runner = TrialRunner(plate_modes_hz=options.get('plate_modes_hz', ()),
                                      on=options.get('runner', True))
                 for r in analyse_stream(stream, runner=runner, **analysis):

@@ -15,10 +15,10 @@ from grf_modal.segment import flag_names
 from grf_modal.segment import Stance
 from grf_modal.fit.uncertainty import identifiable
 from grf_modal.fit.uncertainty import SE_NAMES
+from grf_modal.io.schema import STANCE
 from grf_modal.model import runner as runner_model
 
-RUNNER_NAMES = tuple(n for n in (f'runner_{x}{i}{u}' for x, u in (('fn', '_hz'), ('zeta', ''))
-                                 for i in range(1, runner_model.MAX_ORDER + 1)))
+RUNNER_NAMES = tuple(f.name for f in STANCE if f.name.startswith('runner_'))
 
 STATUS_PARTIAL = 'partial'      # a stance cut by the recording's start or end: not fitted
 
@@ -67,8 +67,7 @@ def runner_row(model, values, s: Stance, f: FitResult | None) -> dict:
     model: its foot's runner model (None: NaN and mode2_pole 0); values: the stance's own
     (poles [(a, w)], a_od, NRMSE %) under it (grf_modal.model.runner.stance_values).
     """
-    row = dict.fromkeys(RUNNER_NAMES, float('nan'))
-    row.update(runner_a_od=float('nan'), runner_nrmse_pct=float('nan'), mode2_pole=0)
+    row = {**dict.fromkeys(RUNNER_NAMES, float('nan')), 'mode2_pole': 0}
     if model is None or values is None:
         return row
     poles, a_od, nrmse = values

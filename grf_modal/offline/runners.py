@@ -32,7 +32,7 @@ class TrialRunner:
         self.on = on                  # off: takes nothing, estimates nothing
         self.plate_modes_hz = tuple(plate_modes_hz)
         self.bodies: dict[int, list] = {}           # foot -> StanceBody
-        self.place: dict[tuple, tuple] = {}          # (stream, index) -> (foot, i)
+        self.place: dict[tuple, int] = {}            # (stream, index) -> its place in bodies
         self.models: dict[int, runner.RunnerModel | None] = {}
         self._strides = _Strides()
 
@@ -45,7 +45,7 @@ class TrialRunner:
             return
         bodies = self.bodies.setdefault(s.foot, [])
         if len(bodies) < MAX_STANCES:
-            self.place[(s.stream, s.index)] = (s.foot, len(bodies))
+            self.place[(s.stream, s.index)] = len(bodies)
             bodies.append(_body(s, fit))
 
     def estimate(self) -> dict[int, runner.RunnerModel | None]:
@@ -62,8 +62,7 @@ class TrialRunner:
         model = self.models.get(s.foot)
         if model is None or fit is None or fit.params is None or not s.complete:
             return runner_row(None, None, s, fit)
-        foot_i = self.place.get((s.stream, s.index))
-        i = foot_i[1] if foot_i is not None and foot_i[0] == s.foot else None
+        i = self.place.get((s.stream, s.index))
         start = None
         if i is None:
             b = _body(s, fit)
@@ -105,29 +104,30 @@ class _Strides:
     """Whole strides of consecutive complete stances: their impulse (N s) and duration (s)."""
 
     def __init__(self):
-        self.impulse, self.duration = 0.0, 0.0
-        self.run: list[tuple[float, float]] = []       # (touchdown s, impulse N s)
+        self.impulse, self.duration = 0.0, 0.0           # of the closed runs
+        self.run: list[tuple[float, float]] = []       # the open run: (touchdown s, impulse N s)
         self.last_index = None
 
     def add(self, s: Stance) -> None:
         follows = self.last_index is not None and s.index == self.last_index + 1
         self.last_index = s.index
         if not s.complete or not follows:
-            self._close()
+            impulse, duration = _whole_strides(self.run)
+            self.impulse, self.duration = self.impulse + impulse, self.duration + duration
+            self.run = []
         if s.complete:
             self.run.append((s.touchdown_s, float(np.trapezoid(s.fz, s.t))))
 
-    def _close(self) -> None:
-        """Count the open run's whole strides: touchdown k to touchdown k + 2 j."""
-        strides = (len(self.run) - 1) // 2
-        if strides > 0:
-            self.impulse += sum(i for _, i in self.run[:2 * strides])
-            self.duration += self.run[2 * strides][0] - self.run[0][0]
-        self.run = []
-
     def body_mass_kg(self) -> float:
-        run, impulse, duration = list(self.run), self.impulse, self.duration
-        self._close()
-        mass = self.impulse / (self.duration * GRAVITY) if self.duration > 0 else float('nan')
-        self.run, self.impulse, self.duration = run, impulse, duration
-        return float(mass)
+        impulse, duration = _whole_strides(self.run)
+        duration += self.duration
+        return float((self.impulse + impulse) / (duration * GRAVITY)) if duration > 0 \
+            else float('nan')
+
+
+def _whole_strides(run) -> tuple[float, float]:
+    """(impulse N s, duration s) of a run's whole strides: touchdown k to touchdown k + 2 j."""
+    strides = (len(run) - 1) // 2
+    if strides <= 0:
+        return 0.0, 0.0
+    return sum(i for _, i in run[:2 * strides]), run[2 * strides][0] - run[0][0]
