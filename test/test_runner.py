@@ -1,5 +1,6 @@
 """The runner model: the poles a foot's stances share, on simulated and real trials."""
 import json
+from pathlib import Path
 import subprocess
 import sys
 
@@ -15,6 +16,7 @@ from grf_modal.offline.runners import TrialRunner
 from grf_modal.synthetic import runner_trial
 
 DATA = str(default_recording_path())
+SHORT = str(Path(__file__).resolve().parent / 'data' / 'treadmill_3s.csv')
 
 
 @pytest.fixture(scope='module')
@@ -123,3 +125,61 @@ def test_the_body_mass_is_the_mean_force_over_whole_strides(bundled):
     base = np.interp(rec.t[on], [r['touchdown_s'] for r in span], [r['offset_N'] for r in span])
     mean_force = np.mean(rec.fz[on] - base)
     assert abs(bundled['body_mass_kg'] / (mean_force / GRAVITY) - 1) <= 0.02
+
+
+def test_a_declared_plate_mode_flags_its_pole_instrument():
+    """--plate-modes-hz 21: the simulated 21 Hz pole (zeta 0.15, not flagged by itself) is the
+    instrument's under both feet; without the declaration it is the body's."""
+    t, f, _ = runner_trial('jog', rate_hz=1000.0, n_shared=1, noise_pct=0.25, seed=1)
+    for declared, source in (((21.0,), 'instrument'), ((), 'body')):
+        runner = TrialRunner(plate_modes_hz=declared)
+        list(analyse_stream([Block(t, f)], runner=runner))
+        for m in runner.models.values():
+            assert [p.source for p in m.poles if not p.varies] == [source]
+
+
+def test_no_runner_leaves_the_fields_empty_and_the_tail_out():
+    """fit --no-runner: no runner or body_mass_kg in the JSON, every runner field null."""
+    out = subprocess.run([sys.executable, '-m', 'grf_modal.cli', 'fit', '--json', '--no-runner',
+                          SHORT], capture_output=True, text=True, timeout=300, check=True)
+    doc = json.loads(out.stdout)
+    assert 'runner' not in doc and 'body_mass_kg' not in doc
+    ok = [r for r in doc['stances'] if r['status'] == 'ok']
+    assert ok and all(r['runner_nrmse_pct'] is None and r['mode2_pole'] == 0 for r in ok)
+
+
+def test_the_report_and_batch_carry_the_runner_that_fit_gives(tmp_path):
+    """report's summary.json and batch's runner.parquet hold fit --json's runner poles; the
+    report's by_mode2_pole counts each foot's fitted stances once, by their mode2_pole."""
+    from grf_modal.offline import batch
+    import pyarrow.parquet as pq
+    fit = json.loads(subprocess.run(
+        [sys.executable, '-m', 'grf_modal.cli', 'fit', '--json', SHORT],
+        capture_output=True, text=True, timeout=300, check=True).stdout)
+    subprocess.run([sys.executable, '-m', 'grf_modal.cli', 'report', SHORT, '--out',
+                    tmp_path / 'report'], capture_output=True, timeout=300, check=True)
+    summary = json.loads((tmp_path / 'report' / 'summary.json').read_text())
+    assert summary['runner'] == fit['runner'] and summary['body_mass_kg'] == fit['body_mass_kg']
+    for foot in ('1', '2'):
+        rows = [r for r in fit['stances'] if r['foot'] == int(foot) and r['status'] == 'ok']
+        counts = {k: sum(r['mode2_pole'] == int(k) for r in rows)
+                  for k in summary['by_mode2_pole'][foot]}
+        assert sum(counts.values()) == len(rows)
+        for k, n in counts.items():
+            assert summary['by_mode2_pole'][foot][k]['share'] == n / len(rows)
+    batch.run_batch([SHORT], tmp_path / 'batch', options={'prior': 'trial'}, workers=1)
+    table = pq.read_table(tmp_path / 'batch' / 'runner.parquet').to_pylist()
+    want = [(int(foot), k, p['fn_hz'], p['se_fn_hz'], p['source'])
+            for foot, m in sorted(fit['runner'].items())
+            for k, p in enumerate(m['poles'], start=1)]
+    assert [(r['foot'], r['pole'], r['fn_hz'], r['se_fn_hz'], r['pole_source'])
+            for r in table] == want
+
+
+def test_the_python_api_gives_the_runner_of_fit_json(bundled):
+    """grf_modal.analyse(path).attrs: the runner models and body mass fit --json gives."""
+    import grf_modal
+    table = grf_modal.analyse(DATA)
+    assert table.attrs['runner'] == bundled['runner']
+    assert table.attrs['body_mass_kg'] == bundled['body_mass_kg']
+    assert list(table['mode2_pole']) == [r['mode2_pole'] for r in bundled['stances']]
