@@ -21,6 +21,7 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>python3-pandas</exec_depend>
+  <exec_depend>python3-threadpoolctl</exec_depend>
   <!-- rosdep installs these two with pip (rosdistro's rosdep/python.yaml); mcap-ros2-support
        brings mcap, which the recorder writes with -->
   <exec_depend>python3-rosbags-pip</exec_depend>

@@ -76,7 +76,7 @@ setup(
     python_requires='>=3.10',
     install_requires=['numpy', 'scipy', 'numba', 'matplotlib', 'pyyaml', 'rosbags>=0.10', 'mcap',
                       'mcap-ros2-support', 'tqdm', 'c3d', 'pyarrow', 'pandas',
-                      'dask[distributed]', 'foxglove-sdk'],
+                      'dask[distributed]', 'foxglove-sdk', 'threadpoolctl'],
     extras_require={
         'ros': ['ros-jazzy-rclpy', 'ros-jazzy-common-interfaces',
                 'ros-jazzy-rmw-fastrtps-cpp'],

@@ -38,6 +38,7 @@ from dataclasses import replace
 
 import numpy as np
 from numpy.typing import NDArray
+from threadpoolctl import threadpool_limits
 
 from grf_modal.model import shared_poles as sp
 from grf_modal.model.shared_poles import natural
@@ -202,6 +203,11 @@ def estimate(stances: list[StanceBody], *, max_order: int = MAX_ORDER,
                and np.isfinite([s.a1, s.w1]).all()]
     if len(stances) < 3:
         return None
+    with threadpool_limits(1, user_api='blas'):     # small matrices: threads only contend
+        return _estimate(stances, max_order, plate_modes_hz)
+
+
+def _estimate(stances: list[StanceBody], max_order: int, plate_modes_hz) -> RunnerModel:
     b = sp.batch([(s.t - s.t[0], s.f) for s in stances])
     N = len(stances)
     od_all = np.array([s.a_od for s in stances], dtype=float)
