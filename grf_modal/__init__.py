@@ -2,11 +2,12 @@
 
 The Python API (imported when first used, so that ``import grf_modal`` costs every process
 nothing): ``read(path)`` a recording, ``analyse(path)`` a table of its stances (pandas),
-``fit_stance(t, f)`` one stance, ``identify(params)`` the two-mass body behind its modes.
+``fit_stance(t, f)`` one stance, ``identify(params)`` the two-mass body behind its modes,
+``study(paths, meta=...)`` a study's stance and summary tables (as ``grf-modal batch``).
 """
 from __future__ import annotations
 
-_API = {'read': 'grf_modal.api', 'analyse': 'grf_modal.api',
+_API = {'read': 'grf_modal.api', 'analyse': 'grf_modal.api', 'study': 'grf_modal.api',
         'fit_stance': 'grf_modal.fit.fitting', 'identify': 'grf_modal.model.identification'}
 __all__ = sorted(_API)
 

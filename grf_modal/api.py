@@ -84,3 +84,52 @@ def analyse(path, *, prior: str = 'trial', method: str = 'joint', modes: str = '
     table = pd.DataFrame(rows, columns=list(ROW_COLUMNS))
     table.attrs.update(runner.tail())
     return table
+
+
+def study(paths, *, meta=None, meta_from_name: str = '', plates: str = 'auto',
+          out=None, workers: int = 0, prior: str = 'trial', scheduler: str = ''):
+    """Analyse a study's recordings as ``grf-modal batch`` does; its stance and summary tables.
+
+    Parameters
+    ----------
+    paths : str, Path or list of them
+        Recordings, directories (searched recursively) or glob patterns.
+    meta : str or Path, optional
+        The study's metadata CSV: a ``file`` column (a recording's path, name or stem) and
+        any others (subject, speed, ...), joined to every row.
+    meta_from_name : str
+        A name pattern such as ``'{subject}_v{speed}_r{repeat}'``, parsed from each name.
+    plates : str
+        ``'auto'``, ``'sum'`` or the plates named with their feet (``'fz_belt1_N:1,...'``).
+    out : str or Path, optional
+        The batch's output directory (kept); a temporary one otherwise.
+    workers, prior, scheduler
+        As ``grf-modal batch``'s --workers, --prior and --scheduler.
+
+    Returns
+    -------
+    (pandas.DataFrame, pandas.DataFrame)
+        The stance rows (batch's DIR/stances: a row per stance, ``source`` and ``plate``
+        first, then the columns of ``analyse``, then the metadata's) and the study table
+        (DIR/summary.parquet: a row per recording, plate and foot; grf_modal.io.schema.SUMMARY
+        and the metadata's columns).
+    """
+    import tempfile
+    from pathlib import Path
+
+    import pandas as pd
+
+    from grf_modal.io.schema import ROW_COLUMNS
+    from grf_modal.io.schema import SUMMARY_COLUMNS
+    from grf_modal.offline import meta as study_meta
+    from grf_modal.offline.batch import run_batch
+    inputs = [paths] if isinstance(paths, (str, Path)) else list(paths)
+    info = study_meta.read(meta, meta_from_name,
+                           reserved={*ROW_COLUMNS, *SUMMARY_COLUMNS, 'file_key', 'error'})
+    with tempfile.TemporaryDirectory(prefix='grf_study_') as tmp:
+        where = Path(out) if out else Path(tmp) / 'study'
+        run_batch(inputs, where, options={'prior': prior, 'plates': plates},
+                  workers=workers, scheduler=scheduler, meta=info)
+        stances = pd.read_parquet(where / 'stances')
+        summary = pd.read_parquet(where / 'summary.parquet')
+    return stances, summary

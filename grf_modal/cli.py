@@ -4,6 +4,8 @@
   grf-modal segment PATH [--json]
   grf-modal identify PATH [--json] [--workers N]
   grf-modal batch INPUTS... --out DIR [--workers N] [--scheduler ADDRESS] [--resume]
+                  [--plates auto|sum|NAME[:FOOT],...] [--meta CSV] [--meta-from-name PATTERN]
+  grf-modal study-report DIR --x COLUMN [--by COLUMN] [--out DIR]
   grf-modal modal MODEL [--json]
   grf-modal simulate MODEL --out FILE.csv [--rate HZ]
   grf-modal models
@@ -156,7 +158,8 @@ def analysis(args, **options):
     bar = progress_for(stream, passes=2 if args.prior == 'trial' and not profile else 1)
     on_priors = (lambda priors: save_profile(args.save_profile, priors, args.path)) \
         if args.save_profile else None
-    runner = None if args.no_runner else TrialRunner(plate_modes_hz=args.plate_modes_hz)
+    runner = None if args.no_runner else TrialRunner(plate_modes_hz=args.plate_modes_hz,
+                                                     one_foot=args.foot is not None)
     results = analyse_stream(stream, config=segmenter_config(args),
                              workers=workers(args.workers), prior=args.prior, modes=args.modes,
                              prior_budget_pct=args.prior_budget, progress=bar,
@@ -286,12 +289,19 @@ def cmd_identify(args) -> int:
 def cmd_batch(args) -> int:
     import time
     from grf_modal.offline.batch import DIED
+    from grf_modal.offline.batch import MISSING_FILE
     from grf_modal.offline.batch import run_batch
     from grf_modal.offline.batch import STATUS_FILE_ERROR
     n_workers = workers(args.workers)
+    from grf_modal.io.schema import ROW_COLUMNS
+    from grf_modal.io.schema import SUMMARY_COLUMNS
+    from grf_modal.offline import meta
     options = {'reader': reader_options(args), 'config': segmenter_config(args),
                'method': args.method, 'prior': args.prior, 'modes': args.modes,
-               'plate_modes_hz': args.plate_modes_hz, 'runner': not args.no_runner}
+               'plate_modes_hz': args.plate_modes_hz, 'runner': not args.no_runner,
+               'plates': args.plates}
+    study = meta.read(args.meta, args.meta_from_name,
+                      reserved={*ROW_COLUMNS, *SUMMARY_COLUMNS, 'file_key', 'error'})
     bar, start, new = None, time.perf_counter(), []
 
     def progress(summary, n_done, n_total):
@@ -308,13 +318,14 @@ def cmd_batch(args) -> int:
             bar.update(1)
     try:
         rows = run_batch(args.inputs, args.out, options=options, workers=n_workers,
-                         scheduler=args.scheduler or '', resume=args.resume, progress=progress)
+                         scheduler=args.scheduler or '', resume=args.resume, progress=progress,
+                         meta=study)
     finally:
         if bar is not None:
             bar.close()
     elapsed = time.perf_counter() - start
     for r in rows:
-        if r['status'] not in ('ok', 'no_stance'):
+        if r['status'] not in ('ok', 'no_stance', MISSING_FILE):
             print(f'{r["status"]}: {r["error"]}', file=sys.stderr)
     failed = sum(r['status'] in (STATUS_FILE_ERROR, DIED) for r in rows)
     stances = sum(r['stances'] for r in new)
@@ -322,6 +333,26 @@ def cmd_batch(args) -> int:
           f'already or duplicates), {stances} stances, {failed} failed; {elapsed:.1f} s '
           f'({60 * stances / max(elapsed, 1e-9):.0f} stances/min); '
           f'read with pandas.read_parquet("{args.out}/stances")')
+    return 0
+
+
+def cmd_study_report(args) -> int:
+    from grf_modal.offline.study_report import study_report
+    bar = None
+
+    def progress(done, total):
+        nonlocal bar
+        if bar is None and sys.stderr.isatty():
+            from tqdm import tqdm
+            bar = tqdm(total=total, unit='figure', file=sys.stderr)
+        if bar is not None:
+            bar.update(1)
+    try:
+        written = study_report(args.study, args.x, args.by or '', args.out, progress)
+    finally:
+        if bar is not None:
+            bar.close()
+    print(f'{len(written) - 1} figures and {written[-1]} in {written[-1].parent}')
     return 0
 
 
@@ -433,6 +464,38 @@ def cmd_lpm_compare(args) -> int:
     return 0
 
 
+def _add_study_parsers(sub) -> None:
+    """Add batch and study-report to the subcommands."""
+    bat = sub.add_parser('batch', help='many recordings to one Parquet dataset, on all cores '
+                         'or a Dask cluster')
+    bat.add_argument('inputs', nargs='+', help='files, directories, globs or bags')
+    bat.add_argument('--out', required=True, help='output directory (the Parquet dataset is '
+                     'DIR/stances, the per-recording summary DIR/files.csv)')
+    bat.add_argument('--workers', type=int, default=0, help='processes (0 = all cores)')
+    bat.add_argument('--scheduler', help='address of a running Dask scheduler '
+                     '(tcp://host:8786): the recordings run on its workers instead')
+    bat.add_argument('--resume', action='store_true',
+                     help='skip recordings whose content is already in DIR')
+    bat.add_argument('--plates', default='auto', metavar='auto|sum|NAME[:FOOT],...',
+                     help="auto (default): one pipeline per vertical column or plate of a "
+                     "file (a belt1/belt2 carries foot 1/2), sum: the plates summed, or the "
+                     "plates named with their feet (fz_belt1_N:1,fz_belt2_N:2)")
+    bat.add_argument('--meta', metavar='CSV', help="the study's metadata: a 'file' column "
+                     "(a recording's path, name or stem) and any others, joined to its rows")
+    bat.add_argument('--meta-from-name', metavar='PATTERN', default='',
+                     help="metadata parsed from each recording's name, e.g. "
+                     "'{subject}_v{speed}_slope{slope}_r{repeat}'")
+    add_analysis_options(bat)
+    bat.set_defaults(func=cmd_batch)
+    rep = sub.add_parser('study-report', help="a batch's study table against a covariate: a "
+                         'figure per feature and runner pole, the table as Markdown')
+    rep.add_argument('study', help='the batch output directory (its summary.parquet)')
+    rep.add_argument('--x', required=True, help='the covariate: a numeric metadata column')
+    rep.add_argument('--by', help='a metadata column: one line per group')
+    rep.add_argument('--out', help='output directory (default STUDY/report)')
+    rep.set_defaults(func=cmd_study_report)
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog='grf-modal', description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest='command', required=True)
@@ -449,18 +512,7 @@ def build_parser() -> argparse.ArgumentParser:
     add_reader_options(seg)
     add_segmenter_options(seg)
     seg.set_defaults(func=cmd_segment)
-    bat = sub.add_parser('batch', help='many recordings to one Parquet dataset, on all cores '
-                         'or a Dask cluster')
-    bat.add_argument('inputs', nargs='+', help='files, directories, globs or bags')
-    bat.add_argument('--out', required=True, help='output directory (the Parquet dataset is '
-                     'DIR/stances, the per-recording summary DIR/files.csv)')
-    bat.add_argument('--workers', type=int, default=0, help='processes (0 = all cores)')
-    bat.add_argument('--scheduler', help='address of a running Dask scheduler '
-                     '(tcp://host:8786): the recordings run on its workers instead')
-    bat.add_argument('--resume', action='store_true',
-                     help='skip recordings whose content is already in DIR')
-    add_analysis_options(bat)
-    bat.set_defaults(func=cmd_batch)
+    _add_study_parsers(sub)
     ident = sub.add_parser('identify', help='the two-mass LPM behind each stance\'s modes')
     ident.add_argument('path')
     ident.add_argument('--json', action='store_true')

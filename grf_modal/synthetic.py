@@ -267,24 +267,35 @@ RUNNER_KINDS = {    # contact s, flight s, peak N, shared poles (f_n Hz, zeta)
 
 def runner_trial(kind: str = 'jog', *, n_steps: int = 40, rate_hz: float = 1000.0,
                  n_shared: int = 2, amplitude_N=(220.0, 70.0), noise_pct: float = 0.5,
-                 seed: int = 0):
+                 seed: int = 0, contact_s: float = 0.0, flight_s: float = 0.0,
+                 peak_N: float = 0.0):
     """Make a trial of known runner poles (RUNNER_KINDS: jog-like or sprint-like stances).
 
     Stance k: Eq. 126's mode 1, G1 e^{a1 t} sin(pi t / tc), its contact time tc (+-4 %) and
     decay a1 (-4..0 1/s) drawn per stance, plus the kind's first n_shared shared poles with
     per-stance amplitudes and phases: foot k's dominant pole (the first for foot 1, the last for
     foot 2) near amplitude_N[0], the other near amplitude_N[1]; flights of zero force; white
-    noise of noise_pct % of the peak throughout. Returns (t s, fz N, the true shared poles as
-    (f_n, zeta) rows).
+    noise of noise_pct % of the peak throughout. contact_s, flight_s and peak_N (if > 0)
+    replace the kind's. Returns (t s, fz N, the true shared poles as (f_n, zeta) rows).
     """
+    t, f, poles, _ = _runner_stream(kind, n_steps, rate_hz, n_shared, amplitude_N, noise_pct,
+                                    seed, contact_s, flight_s, peak_N)
+    return t, f, poles
+
+
+def _runner_stream(kind, n_steps, rate_hz, n_shared, amplitude_N, noise_pct, seed, contact_s,
+                   flight_s, peak_N):
+    """runner_trial's (t, fz, poles) and each stance's mode 1 (tc s, a1 1/s) as rows."""
     contact, flight, peak, poles = RUNNER_KINDS[kind]
+    contact, flight, peak = contact_s or contact, flight_s or flight, peak_N or peak
     poles = poles[:n_shared]
     rng = np.random.default_rng(seed)
-    shapes = []
+    shapes, mode1 = [], []
     for k in range(n_steps):
         tc = contact * rng.uniform(0.96, 1.04)
         t = np.arange(1, int(tc * rate_hz)) / rate_hz
         a1 = rng.uniform(-4.0, 0.0)
+        mode1.append((tc, a1))
         f = np.exp(a1 * t) * np.sin(np.pi * t / tc)
         f *= peak / f.max()
         dominant = 0 if k % 2 == 0 else len(poles) - 1
@@ -295,4 +306,58 @@ def runner_trial(kind: str = 'jog', *, n_steps: int = 40, rate_hz: float = 1000.
             f += amp * np.exp(-z * wn * t) * np.sin(wn * np.sqrt(1 - z * z) * t + phase)
         shapes.append(np.maximum(f, 0.0))
     t_out, f_out = _sprint_stream(shapes, rate_hz, flight, 0.0, noise_pct * peak / 100.0, seed)
-    return t_out, f_out, np.array(poles, dtype=float).reshape(-1, 2)
+    return t_out, f_out, np.array(poles, dtype=float).reshape(-1, 2), np.array(mode1)
+
+
+STUDY_SPEEDS = (3.0, 4.0, 5.0)          # m/s
+
+
+def study_contact_s(subject: int, speed: float) -> float:
+    """Give a synthetic study's contact time (s).
+
+    0.30 s at 3 m/s, 25 ms less per m/s faster, 10 ms more per subject.
+    """
+    return 0.30 - 0.025 * (speed - 3.0) + 0.010 * subject
+
+
+def study_trial(subject: int, speed: float, repeat: int, *, rate_hz: float = 1000.0,
+                n_steps: int = 24):
+    """Make one split-belt recording of a synthetic study and its truth.
+
+    runner_trial's jog-like stances of contact time study_contact_s(subject, speed) (+-4 %),
+    flights of 80 ms plus 20 ms per m/s above 3, an active peak of 1700 N plus 150 N per
+    subject and 100 N per m/s above 3; belt k carries foot k (split_belt). Returns (t s, belt 1
+    N, belt 2 N, truth): truth[foot] the medians over its stances of mode 1's natural
+    frequency fn1_hz (of e^{a1 t} sin(pi t / tc)) and of the contact time tc (contact_s, the
+    shape's support).
+    """
+    seed = 1000 * subject + 10 * int(round(10 * speed)) + repeat
+    t, f, _, mode1 = _runner_stream(
+        'jog', n_steps, rate_hz, 1, (220.0, 70.0), 0.5, seed, study_contact_s(subject, speed),
+        0.08 + 0.02 * (speed - 3.0), 1700.0 + 150.0 * subject + 100.0 * (speed - 3.0))
+    tc, a1 = mode1.T
+    fn1 = np.hypot(a1, np.pi / tc) / (2 * np.pi)
+    truth = {foot: {'fn1_hz': float(np.median(fn1[foot - 1::2])),
+                    'contact_s': float(np.median(tc[foot - 1::2]))} for foot in (1, 2)}
+    return (*split_belt(t, f, seed=seed), truth)
+
+
+def write_study(directory, *, subjects: int = 3, repeats: int = 2) -> list:
+    """Write a synthetic study's split-belt CSVs (time_s, fz_belt1_N, fz_belt2_N) into directory.
+
+    Named s<subject>_v<speed>_r<repeat>.csv (--meta-from-name 's{subject}_v{speed}_r{repeat}');
+    the paths written.
+    """
+    from pathlib import Path
+    out = Path(directory)
+    out.mkdir(parents=True, exist_ok=True)
+    paths = []
+    for subject in range(subjects):
+        for speed in STUDY_SPEEDS:
+            for repeat in range(1, repeats + 1):
+                t, b1, b2, _ = study_trial(subject, speed, repeat)
+                path = out / f's{subject}_v{speed:g}_r{repeat}.csv'
+                np.savetxt(path, np.column_stack([t, b1, b2]), delimiter=',', fmt='%.6f',
+                           header='time_s,fz_belt1_N,fz_belt2_N', comments='')
+                paths.append(path)
+    return paths

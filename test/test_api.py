@@ -16,7 +16,7 @@ def test_import_grf_modal_loads_no_numpy():
     code = 'import sys, grf_modal; print("numpy" in sys.modules, sorted(grf_modal.__all__))'
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                          check=True).stdout
-    assert out.strip() == "False ['analyse', 'fit_stance', 'identify', 'read']"
+    assert out.strip() == "False ['analyse', 'fit_stance', 'identify', 'read', 'study']"
 
 
 def test_analyse_gives_the_rows_of_fit_json_as_a_dataframe():

@@ -108,8 +108,9 @@ def test_the_message_docs_are_the_schema():
     """docs/messages.md's tables are those grf_modal.io.schema generates."""
     from grf_modal.io.schema import DOC
     from grf_modal.io.schema import render_doc
+    from grf_modal.io.schema import TABLES
     text = DOC.read_text()
-    assert text.count('<!-- schema:') == 3
+    assert text.count('<!-- schema:') == len(TABLES) == 4
     assert text == render_doc(text), 'run: python -m grf_modal.io.schema'
 
 

@@ -25,20 +25,21 @@ def section(doc: str, heading: str) -> str:
 
 
 def commands(doc: str, heading: str) -> list[str]:
-    """The grf-modal command lines of the bash blocks in a doc's section, without their
-    comments and [optional] parts (a Dask cluster's lines left out)."""
+    """The grf-modal and scripts/ command lines of the bash blocks in a doc's section, without
+    their comments and [optional] parts (a Dask cluster's lines left out)."""
     blocks = re.findall(r'```bash\n(.*?)```', section(doc, heading), re.S)
     lines = [x.split('  #')[0].strip() for block in blocks for x in block.splitlines()]
     return [re.sub(r'\s*\[[^\]]*\]', '', x) for x in lines
-            if x.startswith('grf-modal ') and '--scheduler' not in x]
+            if x.startswith(('grf-modal ', 'python scripts/')) and '--scheduler' not in x]
 
 
 @pytest.mark.parametrize('doc,heading', [('README.md', '## Offline: `grf-modal`'),
                                          ('docs/offline.md', '## Large studies')])
 def test_the_docs_offline_commands_run_as_written(tmp_path, doc, heading):
-    """Each command line in turn, in a directory with the clone's data/, test/ and bags/, then
+    """Each command line in turn, in a directory with the clone's data/, test/, bags/ and
+    scripts/, then
     the section's python blocks (which read what the commands wrote)."""
-    for name in ('data', 'test', 'bags'):
+    for name in ('data', 'test', 'bags', 'scripts'):
         os.symlink(ROOT / name, tmp_path / name)
     env = {**os.environ,
            'PATH': f'{Path(sys.executable).parent}{os.pathsep}{os.environ["PATH"]}'}

@@ -190,3 +190,22 @@ def test_csv_column_picks_one_plate_of_a_split_belt_file(tmp_path):
     assert read_recording(p, column='fz_belt1_N').fz == pytest.approx([10.0, 11.0])
     with pytest.raises(DataError, match='missing column fz_N'):
         read_recording(p)
+
+
+def test_csv_columns_joined_by_plus_are_summed(tmp_path):
+    p = tmp_path / 'belts.csv'
+    p.write_text('time_s,fz_belt1_N,fz_belt2_kN\n0.0,10,0.02\n0.001,11,0.021\n')
+    assert read_recording(p, column='fz_belt1_N+fz_belt2').fz == pytest.approx([30.0, 32.0])
+    with pytest.raises(DataError, match='missing column fz_belt3_N'):
+        read_recording(p, column='fz_belt1_N+fz_belt3_N')
+
+
+def test_each_format_names_its_plates(tmp_path):
+    from grf_modal.io.formats import format_of
+    p = tmp_path / 'belts.csv'
+    p.write_text('time_s,fz_belt1_N,fx_N,fz_belt2_kN,fz_N_note\n0.0,10,1,0.02,3\n')
+    mot = Path(__file__).resolve().parents[1] / 'data' / 'examples' / 'trial.mot'
+    c3d = Path(__file__).resolve().parent / 'data' / 'two_plates.c3d'
+    assert format_of(p).plates(p) == ['fz_belt1_N', 'fz_belt2_kN']
+    assert format_of(mot).plates(mot) == ['ground_force_vy']
+    assert format_of(c3d).plates(c3d) == ['0', '1']

@@ -78,6 +78,10 @@ def test_resume_skips_content_already_in_the_output_whatever_its_name(recordings
     batch.run_batch([d / 'renamed.csv', d / 'run1.csv'], out, options=OPTIONS, workers=1,
                     resume=True, progress=lambda s, n, total: seen.append(total))
     assert seen[0] == 1                       # only run1.csv was new
+    fresh = tmp_path / 'fresh'
+    batch.run_batch([d / 'run0.csv', d / 'run1.csv'], fresh, options=OPTIONS, workers=2)
+    assert pq.read_table(out / 'summary.parquet').to_pandas().equals(
+        pq.read_table(fresh / 'summary.parquet').to_pandas())
     with pytest.raises(batch.GrfModalError, match='--resume'):
         batch.run_batch([d / 'run1.csv'], out, options=OPTIONS)
 
@@ -120,6 +124,9 @@ def test_a_dask_cluster_gives_the_same_rows(recordings, tmp_path):
     local, remote = sorted(local, key=key), sorted(remote, key=key)
     assert len(local) == len(remote) > 10
     assert all(same(a, b) for a, b in zip(remote, local))
+    tables = [pq.read_table(tmp_path / d / 'summary.parquet').to_pandas()
+              for d in ('local', 'dask')]
+    assert len(tables[0]) == 2 and tables[0].equals(tables[1])
 
 
 def test_inputs_expand_directories_globs_and_bags(tmp_path):

@@ -40,6 +40,16 @@ def _plates(reader, path):
 FRAMES_PER_BLOCK = 4096
 
 
+def c3d_plates(path: Path) -> list[str]:
+    """Name the force plates of a C3D file: their indices ('0', '1', ...)."""
+    import c3d
+    try:
+        with Path(path).open('rb') as fh:
+            return [str(i) for i in range(len(_plates(c3d.Reader(fh), path)))]
+    except (ValueError, OSError, EOFError, AssertionError) as exc:
+        raise DataError(f'{path}: not a readable C3D file ({exc})') from None
+
+
 class _Plates:
     """The vertical force of the picked plates, frame block by frame block (N, as stored)."""
 

@@ -20,6 +20,14 @@ class Format:
     reader: str               # 'module:function' giving a RecordingStream's blocks
     plate_option: str         # the reader option that picks one plate
     plate_help: str
+    lister: str = ''          # 'module:function' naming the plates of a file ('' : one)
+
+    def plates(self, path) -> list[str]:
+        """Name the plates of a recording, as the plate option takes them (in file order)."""
+        if not self.lister:
+            return []
+        module, function = self.lister.split(':')
+        return getattr(import_module(module), function)(Path(path))
 
     def blocks(self):
         """Return the reader function (imported when first used)."""
@@ -39,11 +47,11 @@ class Format:
 
 FORMATS = (
     Format('CSV', ('.csv',), 'grf_modal.io.csv_reader:csv_blocks', 'column',
-           'a vertical force column (fz_belt1)'),
+           'a vertical force column (fz_belt1)', 'grf_modal.io.csv_reader:csv_plates'),
     Format('OpenSim', ('.mot', '.sto'), 'grf_modal.io.opensim:mot_blocks', 'column',
-           'a vertical force column (r_ground_force_vy)'),
+           'a vertical force column (r_ground_force_vy)', 'grf_modal.io.opensim:mot_plates'),
     Format('C3D', ('.c3d',), 'grf_modal.io.c3d_reader:c3d_blocks', 'plate',
-           'a plate index (0, 1, ...)'),
+           'a plate index (0, 1, ...)', 'grf_modal.io.c3d_reader:c3d_plates'),
     Format('MCAP bag', ('.mcap',), 'grf_modal.io.bag_reader:wrench_blocks', 'topic',
            'a WrenchStamped topic'),
 )

@@ -17,6 +17,26 @@ from grf_modal.io.text_rows import RowReader
 from grf_modal.io.text_rows import recording_rows
 
 
+def _names(path: Path, fh) -> tuple[list[str], list[str], int]:
+    """Read the header: (its lines, the column names, the line number of the names)."""
+    head, lineno = [], 0
+    for raw in fh:
+        lineno += 1
+        line = raw.decode(errors='replace').strip()
+        if line.lower() == 'endheader':
+            break
+        head.append(line)
+    else:
+        raise DataError(f'{path}: no endheader line: not an OpenSim .mot/.sto file')
+    return head, fh.readline().decode(errors='replace').split(), lineno + 1
+
+
+def mot_plates(path: Path, vertical_suffix: str = 'force_vy') -> list[str]:
+    """Name the vertical force columns (one per plate) of an OpenSim GRF file, in order."""
+    with Path(path).open('rb') as fh:
+        return [n for n in _names(path, fh)[1] if n.endswith(vertical_suffix)]
+
+
 def mot_blocks(stream, path, *, column: str | None = None,
                vertical_suffix: str = 'force_vy', strict: bool = False):
     """Blocks of an OpenSim GRF file (a RecordingStream's reader).
@@ -26,17 +46,8 @@ def mot_blocks(stream, path, *, column: str | None = None,
     """
     path = Path(path)
     with path.open('rb') as fh:
-        head, lineno = [], 0
-        for raw in fh:
-            lineno += 1
-            line = raw.decode(errors='replace').strip()
-            if line.lower() == 'endheader':
-                break
-            head.append(line)
-        else:
-            raise DataError(f'{path}: no endheader line: not an OpenSim .mot/.sto file')
+        head, names, lineno = _names(path, fh)
         scale = 1000.0 if any(h.replace(' ', '').lower() == 'units=kn' for h in head) else 1.0
-        names = fh.readline().decode(errors='replace').split()
         if 'time' not in names:
             raise DataError(f'{path}: no time column (columns: {" ".join(names)})')
         if column is not None:
@@ -50,7 +61,7 @@ def mot_blocks(stream, path, *, column: str | None = None,
                 raise DataError(f'{path}: no column ending in {vertical_suffix!r}; pass '
                                 '--column to name the vertical force')
         columns = [names.index('time')] + [names.index(n) for n in picked]
-        rows = RowReader(fh, columns, first_line=lineno + 2, delimiter=None, name=str(path),
+        rows = RowReader(fh, columns, first_line=lineno + 1, delimiter=None, name=str(path),
                          strict=strict)
         for data in recording_rows(stream, rows, 'time'):
             yield Block(data[:, 0], data[:, 1:].sum(axis=1) * scale)

@@ -170,6 +170,64 @@ COMPARISON = (
     Field('modal_nrmse_pct', '%', 'float', 'the modal fit against the measured one'),
 )
 
+
+# --- the study table: a row per recording, plate and foot (`grf-modal batch`'s summary) ------
+
+FLIGHT = Field('flight_s', 's', 'float', "the flight after a stance: the recording's next "
+               'touchdown (any plate) minus its liftoff (NaN: none, or the contacts overlap)')
+SUMMARIZED = ('contact_s', 'flight_s', 'impact_peak_N', 'active_peak_N', 'loading_rate_N_per_s',
+              'impulse_Ns', 'nrmse_pct', 'fn1_hz', 'zeta1', 'fn2_hz', 'zeta2',
+              'runner_nrmse_pct', *(f'id_{n}' for n in ID_VALUES))
+STATS = {'median': 'median over the fitted stances', 'q25': 'first quartile',
+         'q75': 'third quartile', 'ci_lo': 'lower end of the 95 % bootstrap interval of the '
+         'median', 'ci_hi': 'upper end of the 95 % bootstrap interval of the median'}
+MODE2_ONLY = ('fn2_hz', 'zeta2')    # summarized over the stances of the dominant mode2_pole
+
+
+def _summarized() -> list[Field]:
+    units = {f.name: f for f in (*STANCE, FLIGHT)}
+    out = []
+    for x in SUMMARIZED:
+        where = " (the stances whose mode2_pole is the foot's dominant one)" \
+            if x in MODE2_ONLY else ''
+        out += [Field(f'{x}_{k}', units[x].unit, 'float', f'{doc} of {x}{where}', modes=False)
+                for k, doc in STATS.items()]
+    return out
+
+
+def _summary_runner() -> list[Field]:
+    k = range(1, RUNNER_ORDER + 1)
+    per = [('fn{}_hz', 'Hz', 'float', 'natural frequency'),
+           ('zeta{}', '', 'float', 'damping ratio'),
+           ('se_fn{}_hz', 'Hz', 'float', 'standard error of the natural frequency'),
+           ('se_zeta{}', '', 'float', 'standard error of the damping ratio'),
+           ('varies{}', '', 'bool', 'estimated per stance (the values: their median)'),
+           ('source{}', '', 'str', "body or instrument ('' beyond the order)")]
+    return [Field('runner_order', '', 'int', "the runner model's underdamped poles (0: none)",
+                  modes=False),
+            *(Field('runner_' + n.format(i), u, kind, f"the runner model's pole {i}: {doc}",
+                    modes=False) for i in k for n, u, kind, doc in per),
+            Field('trial_body_mass_kg', 'kg', 'float', 'the mean vertical force over whole '
+                  'strides / g, over the plate', modes=False)]
+
+
+SUMMARY = (
+    Field('source', '', 'str', 'the recording', modes=False),
+    Field('plate', '', 'str', "the plate or belt ('' for a recording's only force; sum: "
+          'the plates summed)', modes=False),
+    Field('foot', '', 'int', '1 or 2', modes=False),
+    Field('n_stances', '', 'int', 'fitted stances summarized', modes=False),
+    Field('n_rejected', '', 'int', 'complete stances not fitted (status other than ok)',
+          modes=False),
+    *_summarized(),
+    Field('mode2_pole', '', 'int', "the runner pole most stances' mode 2 is nearest to "
+          '(0: no runner model)', modes=False),
+    Field('mode2_share', '', 'float', 'the share of the fitted stances whose mode2_pole it is',
+          modes=False),
+    *_summary_runner(),
+)
+SUMMARY_COLUMNS = tuple(f.name for f in SUMMARY)
+
 ROW_COLUMNS = tuple(f.name for f in STANCE)
 MODES = tuple(f for f in STANCE if f.modes)
 MODES_FIELDS = tuple(f.name for f in MODES)
@@ -179,9 +237,9 @@ WINDOW_ARRAYS = tuple(f.name for f in WINDOW[-2:])
 COMPARISON_FIELDS = tuple(f.name for f in COMPARISON)
 
 
-def parquet_kinds() -> dict[str, str]:
-    """Give column -> grf_modal.offline.arrow kind of the fit rows."""
-    return {f.name: PARQUET[f.kind] for f in STANCE}
+def parquet_kinds(fields: tuple[Field, ...] = STANCE) -> dict[str, str]:
+    """Give column -> grf_modal.offline.arrow kind of the fit rows (or of fields)."""
+    return {f.name: PARQUET[f.kind] for f in fields}
 
 
 def markdown(fields: tuple[Field, ...], *, where: bool = False) -> str:
@@ -199,7 +257,7 @@ def markdown(fields: tuple[Field, ...], *, where: bool = False) -> str:
 
 
 TABLES = {'stance': (STANCE, True), 'window': (WINDOW, False),
-          'comparison': (COMPARISON, False)}
+          'comparison': (COMPARISON, False), 'summary': (SUMMARY, False)}
 DOC = Path(__file__).resolve().parents[2] / 'docs' / 'messages.md'
 
 

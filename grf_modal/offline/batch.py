@@ -20,24 +20,32 @@ import glob
 import hashlib
 import json
 import os
+from dataclasses import replace
 from pathlib import Path
 import time
 
 from grf_modal import heap
 from grf_modal.offline.arrow import table
 from grf_modal.offline.analysis import analyse_stream
+from grf_modal.offline.meta import Meta
+from grf_modal.offline.meta import PLATES
+from grf_modal.offline.plates import parse as parse_plates
+from grf_modal.offline.plates import plan
+from grf_modal.offline.study_table import write_summary
 from grf_modal.offline.runners import TrialRunner
 from grf_modal.errors import GrfModalError
 from grf_modal.io.formats import SUFFIXES
 from grf_modal.io.recording import open_recording
 from grf_modal.io.schema import parquet_kinds
 from grf_modal.io.schema import ROW_COLUMNS
+from grf_modal.segment import SegmenterConfig
 
 ROW_GROUP = 2048                 # stances per Parquet row group
-COLUMNS = ('source', 'file_key', *ROW_COLUMNS, 'error')
+COLUMNS = ('source', 'file_key', 'plate', *ROW_COLUMNS, 'error')
 STATUS_FILE_ERROR = 'file_error'          # the row of a recording that could not be analysed
 DIED = 'worker_died'
 DUPLICATE = 'duplicate'                   # the same content as an earlier input: not redone
+MISSING_FILE = 'missing'                  # a file of the metadata that is not among the inputs
 
 
 def expand(inputs) -> list[str]:
@@ -82,16 +90,20 @@ def content_key(path: str) -> str:
     return h.hexdigest()[:20]
 
 
-def _kinds() -> dict[str, str]:
-    """Column -> grf_modal.offline.arrow kind of the stance table (grf_modal.io.schema's)."""
-    return {**dict.fromkeys(COLUMNS, 'string'), **parquet_kinds()}
+def _kinds(meta_kinds: dict | None = None) -> dict[str, str]:
+    """Column -> grf_modal.offline.arrow kind of the stance table (grf_modal.io.schema's).
+
+    The metadata's columns (meta_kinds) follow the stance's.
+    """
+    return {**dict.fromkeys(COLUMNS, 'string'), **parquet_kinds(), **(meta_kinds or {})}
 
 
 _KIND = {str: 'string', int: 'int64', float: 'float64'}    # of a summary's values
 MISSING = 'missing-'           # key prefix of a recording that cannot be read to be hashed
-FILE_OPTIONS = ('reader', 'plate_modes_hz', 'runner')   # analyse_file's, not analyse_stream's
-RUNNER_KINDS = {'source': 'string', 'foot': 'int64', 'pole': 'int64', 'fn_hz': 'float64',
-                'zeta': 'float64', 'se_fn_hz': 'float64', 'se_zeta': 'float64',
+# analyse_file's options, not analyse_stream's
+FILE_OPTIONS = ('reader', 'plate_modes_hz', 'runner', 'plates', 'meta', 'meta_kinds')
+RUNNER_KINDS = {'source': 'string', 'plate': 'string', 'foot': 'int64', 'pole': 'int64',
+                'fn_hz': 'float64', 'zeta': 'float64', 'se_fn_hz': 'float64', 'se_zeta': 'float64',
                 'varies': 'bool', 'pole_source': 'string', 'order': 'int64',
                 'overdamped': 'bool', 'n_stances': 'int64', 'nrmse_pct_median': 'float64',
                 'body_mass_kg': 'float64'}
@@ -100,7 +112,8 @@ RUNNER_KINDS = {'source': 'string', 'foot': 'int64', 'pole': 'int64', 'fn_hz': '
 def summary_of(source: str, status: str = 'ok', error: str = '', **values) -> dict:
     """Return a recording's summary, every column of files.csv (zeros until measured)."""
     return {'source': source, 'file_key': '', 'status': status, 'error': error, 'stances': 0,
-            'fitted': 0, 'seconds': 0.0, 'attempts': 1, 'warnings': '', **values}
+            'fitted': 0, 'seconds': 0.0, 'attempts': 1, 'warnings': '', 'plates': '',
+            'empty_plates': 0, 'meta': '', **values}
 
 
 def file_key(path: str) -> tuple[str, str]:
@@ -121,42 +134,36 @@ def analyse_file(path: str, out: str, options: dict, attempt: int = 1) -> dict:
     It writes out/stances/part-<key>.parquet and out/files/<key>.json, each to a temporary
     name, then renamed: complete or absent.
 
-    options: 'reader' (open_recording options) and analyse_stream's keywords.
+    options: 'reader' (open_recording options), 'plates' (grf_modal.offline.plates' spec),
+    'meta' (the recording's metadata values, joined to every row) and 'meta_kinds' (every
+    metadata column's kind), and analyse_stream's keywords.
     """
     import pyarrow.parquet as pq
     start = time.perf_counter()
     out_dir = Path(out)
     key, unreadable = file_key(path)
-    summary = summary_of(path, file_key=key, attempts=attempt)
+    summary = summary_of(path, file_key=key, attempts=attempt,
+                         meta='ok' if options.get('meta') else 'none')
     if unreadable:
         summary.update(status=STATUS_FILE_ERROR, error=unreadable)
     part = out_dir / 'stances' / f'part-{key}.parquet'
     tmp = part.with_name(part.name + f'.{os.getpid()}.tmp')
-    kinds = _kinds()
-    base = {'source': path, 'file_key': key}
+    kinds = _kinds(options.get('meta_kinds', {}))
+    base = {'source': path, 'file_key': key, **(options.get('meta') or {})}
     rows: list = []
     with pq.ParquetWriter(tmp, table([], kinds).schema) as writer:
+        def write(row):
+            rows.append(row)
+            if len(rows) == ROW_GROUP:
+                writer.write_table(table(rows, kinds))
+                rows.clear()
         if summary['status'] == 'ok':
             try:
-                stream = open_recording(path, **options.get('reader', {}))
-                analysis = {k: v for k, v in options.items() if k not in FILE_OPTIONS}
-                runner = TrialRunner(plate_modes_hz=options.get('plate_modes_hz', ()),
-                                     on=options.get('runner', True))
-                for r in analyse_stream(stream, runner=runner, **analysis):
-                    rows.append({**base, **r.row()})
-                    summary['stances'] += r.stance.complete
-                    summary['fitted'] += r.fit is not None and r.fit.ok
-                    if len(rows) == ROW_GROUP:
-                        writer.write_table(table(rows, kinds))
-                        rows.clear()
-                summary['warnings'] = ' | '.join(stream.warnings)
-                if runner.on:
-                    summary.update(runner.tail())
-                if not summary['stances']:
-                    summary.update(status='no_stance', error=f'{path}: no complete stance')
+                _analyse_plates(path, options, base, summary, write)
             except (GrfModalError, ValueError, OSError) as exc:
                 summary.update(status=STATUS_FILE_ERROR, error=str(exc))
         if summary['status'] == STATUS_FILE_ERROR:
+            rows.clear()
             rows.append({**base, 'index': -1, 'status': STATUS_FILE_ERROR,
                          'error': summary['error']})
         if rows:
@@ -165,6 +172,40 @@ def analyse_file(path: str, out: str, options: dict, attempt: int = 1) -> dict:
     summary['seconds'] = time.perf_counter() - start
     _write_json(out_dir / 'files' / f'{key}.json', summary)
     return summary
+
+
+def _analyse_plates(path: str, options: dict, base: dict, summary: dict, write) -> None:
+    """Run one pipeline per plate of the recording, each row to write; fill its summary.
+
+    A file error in any plate fails the file (its rows written so far are dropped).
+    """
+    analysis = {k: v for k, v in options.items() if k not in FILE_OPTIONS}
+    config = analysis.pop('config', None) or SegmenterConfig()
+    plates, warnings = [], []
+    for plate in plan(path, options.get('plates', 'auto'), options.get('reader', {})):
+        stream = open_recording(path, **plate.reader)
+        runner = TrialRunner(plate_modes_hz=options.get('plate_modes_hz', ()),
+                             on=options.get('runner', True), one_foot=bool(plate.foot))
+        cfg = replace(config, foot=plate.foot) if plate.foot else config
+        done = {'plate': plate.name, 'foot': plate.foot, 'stances': 0, 'fitted': 0}
+        for r in analyse_stream(stream, runner=runner, config=cfg, **analysis):
+            write({**base, 'plate': plate.name, **r.row()})
+            done['stances'] += r.stance.complete
+            done['fitted'] += r.fit is not None and r.fit.ok
+        warnings += [f'{plate.name}: {w}' if plate.name else w for w in stream.warnings]
+        if runner.on:
+            done.update(runner.tail())
+        plates.append(done)
+    summary['warnings'] = ' | '.join(warnings)
+    summary['stances'] = sum(p['stances'] for p in plates)
+    summary['fitted'] = sum(p['fitted'] for p in plates)
+    summary['plates'] = ','.join(f'{p["plate"] or "-"}:{p["stances"]}' for p in plates)
+    summary['empty_plates'] = sum(not p['stances'] for p in plates)
+    summary['by_plate'] = plates
+    if len(plates) == 1 and 'runner' in plates[0]:
+        summary.update(runner=plates[0]['runner'], body_mass_kg=plates[0]['body_mass_kg'])
+    if not summary['stances']:
+        summary.update(status='no_stance', error=f'{path}: no complete stance')
 
 
 def _warm(paths) -> None:
@@ -208,7 +249,7 @@ def _worker(conn):
         conn.send(analyse_file(*task))
 
 
-def _local(paths, out, options, workers, done):
+def _local(paths, out, options_of, workers, done):
     """Run the tasks in up to workers forked processes, each kept for the next task.
 
     A fork per recording cost ~10 ms of its 120 (the copied pages of the parent). A task whose
@@ -233,7 +274,7 @@ def _local(paths, out, options, workers, done):
             while todo and len(busy) < workers:
                 conn, proc = idle.pop() if idle else start()
                 path, attempt = todo.popleft()
-                conn.send((path, out, options, attempt))
+                conn.send((path, out, options_of(path), attempt))
                 busy[conn] = (proc, path, attempt)
             for conn in wait(list(busy)):
                 proc, path, attempt = busy.pop(conn)
@@ -259,12 +300,12 @@ def _local(paths, out, options, workers, done):
             proc.join()
 
 
-def _dask(paths, out, options, address, done):
+def _dask(paths, out, options_of, address, done):
     """Run the tasks on the Dask cluster at address (one retry by Dask for a lost worker)."""
     from dask.distributed import as_completed
     from dask.distributed import Client
     with Client(address, timeout=30) as client:
-        futures = {client.submit(analyse_file, p, out, options, pure=False, retries=1): p
+        futures = {client.submit(analyse_file, p, out, options_of(p), pure=False, retries=1): p
                    for p in paths}
         for future in as_completed(futures):
             try:
@@ -276,20 +317,42 @@ def _dask(paths, out, options, address, done):
 
 
 def run_batch(inputs, out, *, options: dict, workers: int = 0, scheduler: str = '',
-              resume: bool = False, progress=None) -> list[dict]:
+              resume: bool = False, progress=None, meta: Meta | None = None) -> list[dict]:
     """Analyse every recording of inputs into the dataset at out.
 
     It returns the per-recording summaries, also written to out/files.csv and out/files.parquet
-    (after an error or Ctrl-C too); progress(summary, n_done, n_total) after each (first with
-    None, 0, n_total).
+    (after an error or Ctrl-C too), and the study table out/summary.parquet and summary.csv;
+    progress(summary, n_done, n_total) after each (first with None, 0, n_total). meta: the
+    study's metadata (grf_modal.offline.meta), joined to every row; GrfModalError before
+    anything is fitted for a name pattern that matches no recording or a bad --plates.
     """
     out_dir = Path(out)
+    meta = meta or Meta()
+    parse_plates(options.get('plates', 'auto'))
+    inputs = expand(inputs)
+    if meta.pattern is not None and inputs and not any(meta.raw(p) for p in inputs):
+        raise GrfModalError(f'--meta-from-name: the pattern {meta.pattern.pattern!r} matches '
+                            f'none of the {len(inputs)} recordings (e.g. {Path(inputs[0]).name})')
+    values, meta_kinds = meta.join(inputs)
+    for v in values.values():
+        parse_plates((v or {}).get(PLATES) or 'auto')
     if (out_dir / 'files').exists() and not resume:
         raise GrfModalError(f'{out_dir} already holds a batch: pass --resume to continue it, '
                             'or choose another directory')
     for sub in ('stances', 'files'):
         (out_dir / sub).mkdir(parents=True, exist_ok=True)
-    keyed = [(p, file_key(p)[0]) for p in expand(inputs)]
+    for stale in (out_dir / 'files').glob('meta-*.json'):
+        stale.unlink()
+    for name in meta.unmatched(inputs):
+        _write_json(out_dir / 'files' / f'meta-{_path_hash(name)}.json', summary_of(
+            name, MISSING_FILE, f'{name}: in the metadata, not among the inputs', meta='ok'))
+
+    def options_of(path):
+        own = values.get(path) or {}
+        return {**options, 'meta': values.get(path), 'meta_kinds': meta_kinds,
+                'plates': own.get(PLATES) or options.get('plates', 'auto')}
+
+    keyed = [(p, file_key(p)[0]) for p in inputs]
     have = set()
     if resume:                  # done before: not died, not a copy, not an unreadable name
         for f in (out_dir / 'files').glob('*.json'):
@@ -322,12 +385,13 @@ def run_batch(inputs, out, *, options: dict, workers: int = 0, scheduler: str = 
 
     try:
         if paths and scheduler:
-            _dask(paths, str(out_dir), options, scheduler, done)
+            _dask(paths, str(out_dir), options_of, scheduler, done)
         elif paths:
             _warm(paths)
-            _local(paths, str(out_dir), options, workers or os.cpu_count() or 1, done)
+            _local(paths, str(out_dir), options_of, workers or os.cpu_count() or 1, done)
     finally:
         table = write_file_table(out_dir)
+    write_summary(out_dir, table, meta_kinds)
     return table
 
 
@@ -355,14 +419,15 @@ def write_file_table(out_dir: Path) -> list[dict]:
 def runner_rows(summaries) -> list[dict]:
     """Return the runner table: a row per recording, foot and runner pole (RUNNER_KINDS)."""
     out = []
-    for s in summaries:
-        for foot, m in sorted((s.get('runner') or {}).items()):
+    for s, plate in ((s, p) for s in summaries for p in s.get('by_plate', ())):
+        for foot, m in sorted((plate.get('runner') or {}).items()):
             for k, p in enumerate((m or {}).get('poles', ()), start=1):
-                out.append({'source': s['source'], 'foot': int(foot), 'pole': k,
+                out.append({'source': s['source'], 'plate': plate['plate'], 'foot': int(foot),
+                            'pole': k,
                             **{n: p[n] for n in ('fn_hz', 'zeta', 'se_fn_hz', 'se_zeta',
                                                  'varies')},
                             'pole_source': p['source'], 'order': m['order'],
                             'overdamped': m['overdamped'], 'n_stances': m['n_stances'],
                             'nrmse_pct_median': m['nrmse_pct_median'],
-                            'body_mass_kg': s.get('body_mass_kg', float('nan'))})
+                            'body_mass_kg': plate.get('body_mass_kg', float('nan'))})
     return out

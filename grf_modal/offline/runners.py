@@ -28,13 +28,14 @@ def _body(s: Stance, fit: FitResult) -> runner.StanceBody:
 class TrialRunner:
     """The stances of a trial, per foot, and their runner models once estimated."""
 
-    def __init__(self, *, plate_modes_hz: tuple[float, ...] = (), on: bool = True):
+    def __init__(self, *, plate_modes_hz: tuple[float, ...] = (), on: bool = True,
+                 one_foot: bool = False):
         self.on = on                  # off: takes nothing, estimates nothing
         self.plate_modes_hz = tuple(plate_modes_hz)
         self.bodies: dict[int, list] = {}           # foot -> StanceBody
         self.place: dict[tuple, int] = {}            # (stream, index) -> its place in bodies
         self.models: dict[int, runner.RunnerModel | None] = {}
-        self._strides = _Strides()
+        self._strides = _Strides(1 if one_foot else 2)
 
     def add(self, s: Stance, fit: FitResult | None) -> None:
         """Take a stance in stance order (partial or unfitted ones count for the strides)."""
@@ -72,7 +73,10 @@ class TrialRunner:
 
     @property
     def body_mass_kg(self) -> float:
-        """Give the mean vertical force over the trial's whole strides / g (kg; NaN: none)."""
+        """Give the mean vertical force over the trial's whole strides / g (kg; NaN: none).
+
+        Under one_foot (a plate or belt that carries one foot) the plate's share of it.
+        """
         return self._strides.body_mass_kg()
 
     def summary(self) -> dict:
@@ -101,9 +105,13 @@ class TrialRunner:
 
 
 class _Strides:
-    """Whole strides of consecutive complete stances: their impulse (N s) and duration (s)."""
+    """Whole strides of consecutive complete stances: their impulse (N s) and duration (s).
 
-    def __init__(self):
+    A stride is `step` stances: 2 where the feet alternate on the plate, 1 under one foot.
+    """
+
+    def __init__(self, step: int = 2):
+        self.step = step
         self.impulse, self.duration = 0.0, 0.0           # of the closed runs
         self.run: list[tuple[float, float]] = []       # the open run: (touchdown s, impulse N s)
         self.last_index = None
@@ -112,22 +120,22 @@ class _Strides:
         follows = self.last_index is not None and s.index == self.last_index + 1
         self.last_index = s.index
         if not s.complete or not follows:
-            impulse, duration = _whole_strides(self.run)
+            impulse, duration = _whole_strides(self.run, self.step)
             self.impulse, self.duration = self.impulse + impulse, self.duration + duration
             self.run = []
         if s.complete:
             self.run.append((s.touchdown_s, float(np.trapezoid(s.fz, s.t))))
 
     def body_mass_kg(self) -> float:
-        impulse, duration = _whole_strides(self.run)
+        impulse, duration = _whole_strides(self.run, self.step)
         duration += self.duration
         return float((self.impulse + impulse) / (duration * GRAVITY)) if duration > 0 \
             else float('nan')
 
 
-def _whole_strides(run) -> tuple[float, float]:
-    """(impulse N s, duration s) of a run's whole strides: touchdown k to touchdown k + 2 j."""
-    strides = (len(run) - 1) // 2
+def _whole_strides(run, step: int = 2) -> tuple[float, float]:
+    """(impulse N s, duration s) of a run's whole strides: touchdown k to k + step j."""
+    strides = (len(run) - 1) // step
     if strides <= 0:
         return 0.0, 0.0
-    return sum(i for _, i in run[:2 * strides]), run[2 * strides][0] - run[0][0]
+    return sum(i for _, i in run[:step * strides]), run[step * strides][0] - run[0][0]
