@@ -21,15 +21,15 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-tqdm</exec_depend>
   <exec_depend>python3-pandas</exec_depend>
-  <exec_depend>python3-threadpoolctl</exec_depend>
   <!-- rosdep installs these two with pip (rosdistro's rosdep/python.yaml); mcap-ros2-support
        brings mcap, which the recorder writes with -->
   <exec_depend>python3-rosbags-pip</exec_depend>
   <exec_depend>mcap-ros2-support</exec_depend>
   <!-- Not in rosdep's database, so not declared here: on a ROS install, pip-install them
        (README, "On a ROS install"): c3d (C3D files), pyarrow and dask[distributed]
-       (grf-modal batch's Parquet and clusters), foxglove-sdk (the foxglove node). Only the
-       code that needs them imports them. -->
+       (grf-modal batch's Parquet and clusters), foxglove-sdk (the foxglove node),
+       threadpoolctl (the runner model's BLAS threads). Only the code that needs them imports
+       them. -->
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-flake8</test_depend>

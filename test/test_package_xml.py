@@ -19,10 +19,11 @@ ROSDEP_KEYS = {
     'geometry_msgs': 'geometry_msgs', 'diagnostic_msgs': 'diagnostic_msgs',
     'rosgraph_msgs': 'rosgraph_msgs',
 }
-# Modules with no rosdep key (rosdistro has no python3-pyarrow, python3-dask, c3d or
-# foxglove-sdk): pip-installed on a ROS install, under their PyPI names.
+# Modules with no rosdep key we could find (rosdistro has no python3-pyarrow, python3-dask, c3d
+# or foxglove-sdk; threadpoolctl not checked at rosdistro): pip-installed on a ROS install,
+# under their PyPI names.
 PIP_ONLY = {'c3d': 'c3d', 'pyarrow': 'pyarrow', 'dask': 'dask[distributed]',
-            'foxglove': 'foxglove-sdk'}
+            'foxglove': 'foxglove-sdk', 'threadpoolctl': 'threadpoolctl'}
 
 
 def imported_modules():

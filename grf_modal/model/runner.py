@@ -38,7 +38,6 @@ from dataclasses import replace
 
 import numpy as np
 from numpy.typing import NDArray
-from threadpoolctl import threadpool_limits
 
 from grf_modal.model import shared_poles as sp
 from grf_modal.model.shared_poles import natural
@@ -203,6 +202,10 @@ def estimate(stances: list[StanceBody], *, max_order: int = MAX_ORDER,
                and np.isfinite([s.a1, s.w1]).all()]
     if len(stances) < 3:
         return None
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:                # an install without it: BLAS threads as they are
+        return _estimate(stances, max_order, plate_modes_hz)
     with threadpool_limits(1, user_api='blas'):     # small matrices: threads only contend
         return _estimate(stances, max_order, plate_modes_hz)
 

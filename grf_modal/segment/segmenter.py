@@ -24,7 +24,8 @@ Durations are compared in integer ns (stamps rounded once), so CSV seconds, bag 
 live header stamps give the same stances. Bad samples are never silently used: non-finite ones,
 those beyond +-``max_abs_N`` and stamps that do not increase are dropped and counted; a gap of
 up to ``max_gap_samples`` inside a contact is interpolated and flagged, a longer one aborts the
-contact; a contact shorter than ``min_contact_s`` or longer than ``max_contact_s`` is rejected
+contact unless the force had fallen to the liftoff edge before it (the contact then ends at
+that edge); a contact shorter than ``min_contact_s`` or longer than ``max_contact_s`` is rejected
 and counted. ``on_tentative`` sees each stance when its force reaches the edge, before the
 liftoff is confirmed (what is emitted, if nothing changes meanwhile: a fit may start early).
 """
@@ -48,7 +49,6 @@ from grf_modal.segment.config import SegmenterConfig
 from grf_modal.segment.contact import Contact
 from grf_modal.segment.edges import crossing
 from grf_modal.segment.edges import edge_limit
-from grf_modal.segment.edges import flat_topped
 from grf_modal.segment.edges import moving_mean
 from grf_modal.segment.feet import FootChain
 from grf_modal.segment.noise import NOISE_EVERY
@@ -457,9 +457,7 @@ class StanceSegmenter:
         if gap:
             missing = int(round(dt / period)) - 1
             if missing > cfg.max_gap_samples:
-                self.counters['rejected_gap_in_contact'] += 1
-                self._abort(stamp)
-                return None
+                return self._gap_after(c, stamp, f, period)
             t0, f0 = c.t[-1], c.f[-1]
             for k in range(1, missing + 1):
                 c.t.append(t0 + (k * dt) // (missing + 1))
@@ -507,40 +505,53 @@ class StanceSegmenter:
                 c.end, c.end_at_minimum = j - 1, True    # the foot of the final fall
                 c.liftoff_ns = float(c.t[j - 1])
         if c.end < 0 and c.low >= 0 and c.t[j] - c.t[c.low] >= self._ns['min_flight_s']:
-            self._baseline_stepped(c)      # a flight that never reaches the old baseline
+            self._baseline = c.step_baseline(self._edge)     # a flight short of the old
+            self.counters['baseline_step_in_contact'] += 1    # baseline
         if c.end >= 0 and c.t[j] - c.t[c.end] >= self._ns['liftoff_confirm_s']:
-            self._contact = None
-            self._end_flight(c.t[c.end])
-            end = c.end
-            if c.t[end] - c.t[0] < self._ns['min_contact_s']:
-                self.counters['rejected_short_contact'] += 1
-                return None
-            return self._emit(c, c.flags, end)
+            return self._close(c)
         if c.end >= 0 and not ended and self.on_tentative is not None:
             self._tentative(c)
         return None
 
+    def _close(self, c):
+        """End the contact at its liftoff: its stance (None for one too short)."""
+        self._contact = None
+        self._end_flight(c.t[c.end])
+        if c.t[c.end] - c.t[0] < self._ns['min_contact_s']:
+            self.counters['rejected_short_contact'] += 1
+            return None
+        return self._emit(c, c.flags, c.end)
+
+    def _gap_after(self, c, stamp, f, period):
+        """Handle a gap too long to fill that interrupts the open contact.
+
+        If the force had fallen to the liftoff edge before it (the samples not yet judged are
+        judged on what there is, else on the raw force), the contact ends at that edge,
+        counted ``liftoff_before_gap``, and the sample after the gap starts a flight or the
+        next contact as after any gap; else the contact is dropped (rejected_gap_in_contact).
+        """
+        stance = None
+        for j in range(len(c.smooth), len(c.t)):
+            if self._contact is not c or c.end >= 0:
+                break
+            stance = self._judge(c, j)
+        edge = self._edge + c.edge_shift
+        if self._contact is c and c.end < 0 and not c.end_at_raw_edge(edge):
+            self.counters['rejected_gap_in_contact'] += 1
+            self._abort(stamp)
+            return None
+        self.counters['liftoff_before_gap'] += 1
+        if self._contact is c:
+            stance = self._close(c)
+        if not self._in_flight((stamp,), (f,), period):
+            self._touchdown(stamp, f)
+        return stance
+
     def _tentative(self, c):
         """Call on_tentative with the stance c becomes if its liftoff is confirmed."""
         if c.t[c.end] - c.t[0] >= self._ns['min_contact_s']:     # (the period: this sample's)
-            self.on_tentative(self._stance(c, c.flags, c.end, self._period(),
-                                           self._next_foot(c, c.flags, peek=True)))
-
-    def _baseline_stepped(self, c):
-        """Move the baseline where the plate offset stepped during the contact.
-
-        The force stayed below liftoff for min_flight_s without reaching the old baseline (a
-        reconnected plate). The new baseline is the median of the later half of that run;
-        liftoff is refined to it.
-        """
-        run = np.asarray(c.f[c.low:])
-        new = float(np.median(run[run.size // 2:]))
-        at_edge = np.flatnonzero(run - new <= self._edge)
-        c.end = max(1, c.low + int(at_edge[0]) if at_edge.size else c.low)
-        c.edge_shift = new - c.offset
-        c.flags |= DRIFT
-        self.counters['baseline_step_in_contact'] += 1
-        self._baseline = new
+            self.on_tentative(c.stance(self._index, c.flags, c.end, self._period(),
+                                       self._next_foot(c, c.flags, peek=True), self._edge))
 
     def _abort(self, stamp):
         """Drop the open contact; the next touchdown waits for a flight phase."""
@@ -556,7 +567,8 @@ class StanceSegmenter:
         self._flight.clear()
 
     def _emit(self, c, flags, end) -> Stance:
-        stance = self._stance(c, flags, end, self._period(), self._next_foot(c, flags))
+        stance = c.stance(self._index, flags, end, self._period(), self._next_foot(c, flags),
+                          self._edge)
         self._index += 1
         self._last_offset = c.offset
         self.counters['stances'] += 1
@@ -564,24 +576,6 @@ class StanceSegmenter:
             if stance.flags & bits:
                 self.counters[f'{name}_stances'] += 1
         return stance
-
-    def _stance(self, c, flags, end, period, foot) -> Stance:
-        """Make the Stance of contact c ending at sample end (period ns)."""
-        t_ns = np.array(c.t[:end + 1], dtype=np.int64)
-        f = np.array(c.f[:end + 1])
-        if flat_topped(f):
-            flags |= SATURATED
-        if c.end_at_minimum:
-            liftoff_ns = c.liftoff_ns
-        elif flags & PARTIAL_END or end == 0:
-            liftoff_ns = float(t_ns[-1])
-        else:
-            liftoff_ns = crossing(c.t[end - 1], c.t[end], c.smooth[end - 1], c.smooth[end],
-                                  self._edge + c.edge_shift)
-        return Stance(index=self._index, t=t_ns / NS, fz=f - c.offset, offset_N=c.offset,
-                      rate_hz=NS / period if period > 0 else float('nan'), flags=flags,
-                      touchdown_s=c.touchdown_ns / NS, liftoff_s=liftoff_ns / NS,
-                      flight_noise_N=c.noise, foot=foot)
 
     def _next_foot(self, c, flags, peek: bool = False) -> int:
         """Return the next stance's foot: alternating (peek: the chain kept), or configured."""
