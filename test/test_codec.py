@@ -126,16 +126,18 @@ def test_a_row_has_every_schema_column_in_order_and_the_message_every_modes_fiel
 
 
 def test_a_bag_recorded_with_an_earlier_modes_layout_is_still_read():
-    """bags/sample_treadmill_3s was recorded before modes_used, bic_margin, t0_s, t1_s,
-    offset_N and prior_reason existed: every stance/modes message decodes, the new fields
-    NaN, and the Foxglove bridge's values follow (all three modes, as every fit was then)."""
+    """test/data/sample_treadmill_3s_old_layout (the sample bag until 2026-12-21) was recorded
+    before modes_used, bic_margin, t0_s, t1_s, offset_N and prior_reason existed: every
+    stance/modes message decodes, the new fields NaN, and the Foxglove bridge's values follow
+    (all three modes, as every fit was then)."""
     from mcap.reader import make_reader
     from mcap_ros2.decoder import DecoderFactory
     from grf_modal.io.codec import decode_modes
     from grf_modal.nodes.foxglove import stance_values
     from grf_modal.ros.procs import ROOT
     decoded = []
-    with (ROOT / 'bags' / 'sample_treadmill_3s' / 'sample_treadmill_3s_0.mcap').open('rb') as fh:
+    old = ROOT / 'test' / 'data' / 'sample_treadmill_3s_old_layout'
+    with (old / 'sample_treadmill_3s_0.mcap').open('rb') as fh:
         reader = make_reader(fh, decoder_factories=[DecoderFactory()])
         for _, channel, _, msg in reader.iter_decoded_messages(topics=['/stance/modes']):
             dims = [(d.label, d.size, d.stride) for d in msg.layout.dim]
@@ -147,3 +149,32 @@ def test_a_bag_recorded_with_an_earlier_modes_layout_is_still_read():
         assert set(m) == set(MODES_FIELDS) and np.isnan(m['t0_s']) and np.isfinite(m['G1'])
         models.append(stance_values(m)['id_model'])
     assert set(models) <= {'zener', 'kelvin_voigt', ''} and set(models) - {''}
+
+
+def test_every_modes_message_of_the_sample_bag_is_evaluable_from_what_it_carries():
+    """bags/sample_treadmill_3s (scripts/make_sample_bag.py): Eq. 126 at t - t0_s plus
+    offset_N, from each stance/modes message's own fields, reproduces its nrmse_pct within
+    0.02 points on the bag's own force_plate/wrench samples t0_s..t1_s (mcap's reader)."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    from grf_modal.ros.procs import ROOT
+    stamps, forces, modes = [], [], []
+    with (ROOT / 'bags' / 'sample_treadmill_3s' / 'sample_treadmill_3s_0.mcap').open('rb') as fh:
+        reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+        for _, channel, _, msg in reader.iter_decoded_messages(
+                topics=['/force_plate/wrench', '/stance/modes']):
+            if channel.topic == '/stance/modes':
+                modes.append({d.label: msg.data[d.stride] for d in msg.layout.dim})
+            else:
+                stamps.append(msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec)
+                forces.append(msg.wrench.force.z)
+    t, f = np.array(stamps), np.array(forces)
+    assert len(modes) >= 9
+    for m in modes:
+        on = (t >= m['t0_s'] - 1e-7) & (t <= m['t1_s'] + 1e-7)     # stamps to the ns
+        x, measured = t[on] - m['t0_s'], f[on] - m['offset_N']
+        model = m['G3'] * np.exp(m['a3'] * x) + sum(
+            m[f'G{k}'] * np.exp(m[f'a{k}'] * x) * np.sin(m[f'w{k}'] * x + m[f'p{k}'])
+            + m[f'E{k}'] for k in (1, 2))
+        nrmse = 100 * np.sqrt(np.mean((measured - model) ** 2)) / measured.max()
+        assert on.sum() > 100 and abs(nrmse - m['nrmse_pct']) <= 0.02

@@ -2,10 +2,10 @@ rosbag2_bagfile_information:
   version: 9
   storage_identifier: mcap
   duration:
-    nanoseconds: 17015166377
+    nanoseconds: 12607662458
   starting_time:
-    nanoseconds_since_epoch: 1797345675857513797
-  message_count: 6867
+    nanoseconds_since_epoch: 1797863298931760019
+  message_count: 6852
   topics_with_message_count:
   - topic_metadata:
       name: /force_plate/wrench
@@ -27,7 +27,7 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles: ''
       type_description_hash: ''
-    message_count: 9
+    message_count: 10
   - topic_metadata:
       name: /model/wrench
       type: geometry_msgs/msg/WrenchStamped
@@ -55,7 +55,7 @@ rosbag2_bagfile_information:
       serialization_format: cdr
       offered_qos_profiles: ''
       type_description_hash: ''
-    message_count: 76
+    message_count: 60
   compression_format: ''
   compression_mode: ''
   relative_file_paths:
@@ -63,9 +63,9 @@ rosbag2_bagfile_information:
   files:
   - path: sample_treadmill_3s_0.mcap
     starting_time:
-      nanoseconds_since_epoch: 1797345675857513797
+      nanoseconds_since_epoch: 1797863298931760019
     duration:
-      nanoseconds: 17015166377
-    message_count: 6867
+      nanoseconds: 12607662458
+    message_count: 6852
   custom_data: {}
   ros_distro: jazzy
