@@ -1,7 +1,8 @@
 """Build the fit kernels ahead of time for this machine's CPU.
 
 ``python -m grf_modal.fit.aot [--force]`` (scripts/setup.sh) compiles
-grf_modal.fit.search_kernels's three entry points into grf_modal/fit/_search_aot, an extension
+grf_modal.fit.search_kernels's three entry points and grf_modal.fit.shared_kernels' three (the
+runner model's) into grf_modal/fit/_search_aot, an extension
 module for this machine's CPU (as numba's JIT compiles them), with a stamp beside it (the
 source's SHA-256 and the CPU's signature): grf_modal.fit.search uses the build only while both
 match. An up-to-date build is kept unless --force. ``--into DIR`` builds into a wheel's build
@@ -18,6 +19,7 @@ from numba.pycc import CC
 
 from grf_modal.fit import search
 from grf_modal.fit import search_kernels
+from grf_modal.fit import shared_kernels
 
 V, M, B = 'f8[::1]', 'f8[:, ::1]', 'b1'      # C-contiguous float64 vector, matrix; a bool
 
@@ -39,12 +41,31 @@ def refit(t, dt, f, stage, free_theta, free_params, others, mu, w, with_prior, t
                                 with_prior, two_modes, max_nfev, probe_nfev)
 
 
-# Results in the order of grf_modal.fit.search's Stagewise, FreeFitOut and Refit fields.
+def fixed_basis(t, f, lens, own, has_own, a_od, has_od):
+    return shared_kernels.fixed_basis(t, f, lens, own, has_own, a_od, has_od)
+
+
+def project_shared(t, lens, q0, f0, shared, jacobian):
+    return shared_kernels.project_shared(t, lens, q0, f0, shared, jacobian)
+
+
+def own_fit(t, f, lens, own, a_od, has_od, shared, iterations, lo, hi):
+    return shared_kernels.own_fit(t, f, lens, own, a_od, has_od, shared, iterations, lo, hi)
+
+
+T = 'f8[:, :, ::1]'           # a C-contiguous 3-d array
+IV = 'i8[::1]'              # a C-contiguous int64 vector
+
+# Results in the order of grf_modal.fit.search's Stagewise, FreeFitOut and Refit fields, and
+# of the runner's kernels (grf_modal.fit.shared_kernels).
 SIGNATURES = {
     stagewise: f'Tuple(({V}, i8, {B}))({V}, f8, {V}, i8, i8)',
     free_fit: f'Tuple(({V}, {B}, i8, {V}, {V}, f8, {M}, {B}, {B}, i8))({V}, f8, {V}, i8, i8, i8)',
     refit: f'Tuple(({V}, {B}, {V}, f8, {B}, i8))({V}, f8, {V}, {V}, {V}, {V}, {M}, {V}, {V}, '
            f'{B}, {B}, i8, i8)',
+    fixed_basis: f'Tuple(({T}, {M}))({M}, {M}, {IV}, {M}, {B}, {V}, {B})',
+    project_shared: f'Tuple(({M}, {T}))({M}, {IV}, {T}, {M}, {M}, {B})',
+    own_fit: f'Tuple(({M}, {V}))({M}, {M}, {IV}, {M}, {V}, {B}, {M}, i8, {V}, {V})',
 }
 
 

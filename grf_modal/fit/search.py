@@ -1,6 +1,7 @@
 """The compiled search of the fit, loaded the fastest way available.
 
-The search is grf_modal.fit.search_kernels, on grf_modal.fit.varpro. The ahead-of-time build
+The search is grf_modal.fit.search_kernels, on grf_modal.fit.varpro; the runner model's inner
+loops, grf_modal.fit.shared_kernels, come with it (``runner_kernels``). The ahead-of-time build
 (``_search_aot``, made by ``python -m grf_modal.fit.aot``: scripts/setup.sh and a pip install
 where numba and a C compiler exist) is a plain extension module: importing it costs no numba,
 where numba's import, its LLVM start and the cached kernels take ~0.8 s of every process's
@@ -21,7 +22,8 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
-SOURCES = ('varpro.py', 'search_kernels.py', 'search_space.py', 'terms.py', 'aot.py')
+SOURCES = ('varpro.py', 'search_kernels.py', 'search_space.py', 'terms.py', 'aot.py',
+           'shared_kernels.py')
 HERE = Path(__file__).resolve().parent
 AOT_HASH = HERE / '_search_aot.sha256'     # the source the ahead-of-time build was made from
 
@@ -58,15 +60,16 @@ def build_stamp() -> str:
 
 
 def _load():
-    """Give (the kernels module, 'aot' or 'jit')."""
+    """Give (the search's kernels, the runner's kernels, 'aot' or 'jit')."""
     try:
         if AOT_HASH.read_text() == build_stamp():
             from grf_modal.fit import _search_aot
-            return _search_aot, 'aot'
+            return _search_aot, _search_aot, 'aot'
     except (OSError, ImportError):
         pass
     from grf_modal.fit import search_kernels
-    return search_kernels, 'jit'
+    from grf_modal.fit import shared_kernels
+    return search_kernels, shared_kernels, 'jit'
 
 
 class Stagewise(NamedTuple):
@@ -111,7 +114,7 @@ class Refit(NamedTuple):
     nfev: int
 
 
-_kernels, SOURCE = _load()
+_kernels, runner_kernels, SOURCE = _load()
 
 
 def stagewise(t, dt, f, i0: int, max_nfev: int) -> Stagewise:

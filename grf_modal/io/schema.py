@@ -19,7 +19,7 @@ from grf_modal.fit.status import PRIOR_REASONS
 from grf_modal.fit.status import STATUSES
 from grf_modal.model.identification import VALUE_NAMES as ID_VALUES
 from grf_modal.model.modal_model import PARAM_NAMES
-from grf_modal.model.runner import MAX_ORDER as RUNNER_ORDER
+from grf_modal.fit.runner import MAX_ORDER as RUNNER_ORDER
 from grf_modal.segment.stance import FLAG_NAMES
 
 KINDS = ('float', 'int', 'bool', 'str', 'code', 'flags')

@@ -16,7 +16,7 @@ from grf_modal.segment import Stance
 from grf_modal.fit.uncertainty import identifiable
 from grf_modal.fit.uncertainty import SE_NAMES
 from grf_modal.io.schema import STANCE
-from grf_modal.model import runner as runner_model
+from grf_modal.fit import runner as runner_model
 
 RUNNER_NAMES = tuple(f.name for f in STANCE if f.name.startswith('runner_'))
 
@@ -65,7 +65,7 @@ def runner_row(model, values, s: Stance, f: FitResult | None) -> dict:
     """Return the stance's runner fields (grf_modal.io.schema: runner_*, mode2_pole).
 
     model: its foot's runner model (None: NaN and mode2_pole 0); values: the stance's own
-    (poles [(a, w)], a_od, NRMSE %) under it (grf_modal.model.runner.stance_values).
+    (poles [(a, w)], a_od, NRMSE %) under it (grf_modal.fit.runner.stance_values).
     """
     row = {**dict.fromkeys(RUNNER_NAMES, float('nan')), 'mode2_pole': 0}
     if model is None or values is None:

@@ -1,6 +1,6 @@
 """A trial's runner models: the stances collected per foot, the models, each stance's fields.
 
-The runner model (grf_modal.model.runner) needs every stance of a foot at once; the offline
+The runner model (grf_modal.fit.runner) needs every stance of a foot at once; the offline
 analysis collects them as the first pass fits them (at most MAX_STANCES a foot: memory stays
 bounded however long the recording), estimates each foot's model, and then gives every
 stance its runner fields (grf_modal.offline.rows.runner_row). The body mass comes from the
@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from grf_modal.fit.fitting import FitResult
-from grf_modal.model import runner
+from grf_modal.fit import runner
 from grf_modal.model.gravity import GRAVITY
 from grf_modal.offline.rows import runner_row
 from grf_modal.segment import Stance

@@ -14,7 +14,7 @@ import numpy as np
 from grf_modal.errors import GrfModalError
 from grf_modal.io.schema import SUMMARIZED
 from grf_modal.io.schema import SUMMARY
-from grf_modal.model.runner import MAX_ORDER
+from grf_modal.fit.runner import MAX_ORDER
 
 UNITS = {f.name: f.unit for f in SUMMARY}
 TABLE_FEATURES = ('contact_s', 'flight_s', 'active_peak_N', 'fn1_hz', 'fn2_hz')

@@ -3,8 +3,8 @@
 Its columns are grf_modal.io.schema.SUMMARY's, then the metadata's. Each summarized stance
 field x (schema.SUMMARIZED) gives x_median, x_q25, x_q75 over the fitted stances (status ok,
 finite values) and x_ci_lo, x_ci_hi, the 95 % percentile bootstrap interval of the median
-(BOOTSTRAP resamples of the stances, seeded by the recording's content key, plate, foot and
-field: the same table every run, on any machine or cluster, whatever the file's name).
+(BOOTSTRAP resamples of the stances, seeded by the recording's content key, plate and foot:
+the same table every run, on any machine or cluster, whatever the file's name).
 fn2_hz and zeta2 are summarized over the stances whose mode2_pole is the foot's dominant one
 (schema.MODE2_ONLY), never over a mix of components. The runner columns are the plate's
 runner model of that foot.
@@ -19,12 +19,13 @@ import numpy as np
 from grf_modal.io.schema import FLIGHT
 from grf_modal.io.schema import MODE2_ONLY
 from grf_modal.io.schema import parquet_kinds
+from grf_modal.io.schema import STATS
 from grf_modal.io.schema import SUMMARIZED
 from grf_modal.io.schema import SUMMARY
-from grf_modal.io.schema import SUMMARY_COLUMNS
-from grf_modal.model.runner import MAX_ORDER
+from grf_modal.fit.runner import MAX_ORDER
 
 BOOTSTRAP = 2000
+COMMON = tuple(x for x in SUMMARIZED if x not in MODE2_ONLY)
 PARTIAL = 'partial'
 NEEDED = ('source', 'file_key', 'plate', 'foot', 'index', 'status', 'touchdown_s', 'liftoff_s',
           'mode2_pole', *(x for x in SUMMARIZED if x != FLIGHT.name))
@@ -43,17 +44,27 @@ def flight_times(touchdown, liftoff) -> np.ndarray:
     return out
 
 
-def stats(values, seed: int) -> dict[str, float]:
-    """Give median, q25, q75 and the bootstrap interval of the median (keys of schema.STATS)."""
-    v = np.asarray(values, float)
-    v = v[np.isfinite(v)]
-    if not v.size:
-        return dict.fromkeys(('median', 'q25', 'q75', 'ci_lo', 'ci_hi'), float('nan'))
-    q25, med, q75 = np.quantile(v, [0.25, 0.5, 0.75])
-    idx = np.random.default_rng(seed).integers(0, v.size, (BOOTSTRAP, v.size))
-    lo, hi = np.quantile(np.median(v[idx], axis=1), [0.025, 0.975])
-    return {'median': float(med), 'q25': float(q25), 'q75': float(q75), 'ci_lo': float(lo),
-            'ci_hi': float(hi)}
+def stats(matrix, seed: int) -> np.ndarray:
+    """Give each column's median, q25, q75 and bootstrap interval of the median: (F, 5).
+
+    matrix: (stances, F), NaN where a stance has no value (left out). The resamples' medians
+    come from order statistics: each column sorted once, the resample's indices sorted; the
+    columns with the same number of values share a draw (seeded by seed and that number).
+    """
+    m = np.asarray(matrix, float).reshape(len(matrix), -1)
+    out = np.full((m.shape[1], 5), np.nan)
+    ordered = np.sort(m, axis=0)                      # NaN last
+    counts = np.isfinite(m).sum(axis=0)
+    for c in np.unique(counts[counts > 0]):
+        cols = counts == c
+        v = ordered[:c, cols]
+        idx = np.random.default_rng([seed, int(c)]).integers(0, c, (BOOTSTRAP, c))
+        idx.sort(axis=1)
+        medians = 0.5 * (v[idx[:, (c - 1) // 2]] + v[idx[:, c // 2]])
+        out[cols, 0] = np.median(v, axis=0)
+        out[cols, 1:3] = np.quantile(v, [0.25, 0.75], axis=0).T
+        out[cols, 3:5] = np.quantile(medians, [0.025, 0.975], axis=0).T
+    return out
 
 
 def _seed(*keys) -> int:
@@ -75,55 +86,82 @@ def _runner_columns(model: dict | None, body_mass_kg) -> dict:
 
 
 def _present(v):
-    """Give a metadata value, None for a missing one (pandas' None or NaN)."""
+    """Give a metadata value, None for a missing one (None or NaN)."""
     return None if v is None or (isinstance(v, float) and np.isnan(v)) else v
 
 
-def summary_rows(stances, files: list[dict], meta_columns=()) -> list[dict]:
-    """Give the study table's rows from the stance table (pandas) and the files' summaries."""
+def _groups(keys) -> dict:
+    """Give key -> the indices of the rows with that key, keys in sorted order."""
+    out: dict = {}
+    for i, k in enumerate(keys):
+        out.setdefault(k, []).append(i)
+    return {k: np.array(out[k]) for k in sorted(out)}
+
+
+def summary_rows(stances: dict, files: list[dict], meta_columns=()) -> list[dict]:
+    """Give the study table's rows from the stance table's columns and the files' summaries.
+
+    stances: column name -> numpy array (NEEDED and the metadata's columns).
+    """
     plates = {(f['source'], p['plate']): p for f in files for p in f.get('by_plate', ())}
+    keep = np.flatnonzero(np.asarray(stances['index']) >= 0)
+    col = {k: np.asarray(v)[keep] for k, v in stances.items()}
+    col['mode2_pole'] = np.nan_to_num(col['mode2_pole'].astype(float)).astype(np.int64)
     out = []
-    for source, rec in stances[stances['index'] >= 0].groupby('source', sort=True):
-        flight = flight_times(rec['touchdown_s'], rec['liftoff_s'])
-        rec = rec.assign(**{FLIGHT.name: flight})
-        for (plate, foot), g in rec.groupby(['plate', 'foot'], sort=True):
+    for source, rows in _groups(col['source'].tolist()).items():
+        flight = flight_times(col['touchdown_s'][rows], col['liftoff_s'][rows])
+        flights = dict(zip(rows.tolist(), flight))
+        plate_foot = list(zip(col['plate'][rows].tolist(), col['foot'][rows].tolist()))
+        for (plate, foot), sub in _groups(plate_foot).items():
             if foot not in (1, 2):
                 continue
-            ok = g[g['status'] == 'ok']
-            modes = ok['mode2_pole'][ok['mode2_pole'] > 0]
-            dominant = int(modes.mode().min()) if len(modes) else 0
-            row = {'source': source, 'plate': plate, 'foot': int(foot), 'n_stances': len(ok),
-                   'n_rejected': int(((g['status'] != 'ok') & (g['status'] != PARTIAL)).sum()),
+            g = rows[sub]
+            status = col['status'][g]
+            ok = g[status == 'ok']
+            poles = col['mode2_pole'][ok]
+            found = np.bincount(poles[poles > 0]) if (poles > 0).any() else np.zeros(1)
+            dominant = int(np.argmax(found)) if found.any() else 0
+            row = {'source': source, 'plate': plate, 'foot': int(foot), 'n_stances': ok.size,
+                   'n_rejected': int(np.sum((status != 'ok') & (status != PARTIAL))),
                    'mode2_pole': dominant,
-                   'mode2_share': float((ok['mode2_pole'] == dominant).mean())
-                   if dominant and len(ok) else float('nan')}
-            for x in SUMMARIZED:
-                sel = ok[ok['mode2_pole'] == dominant] if x in MODE2_ONLY and dominant else ok
-                seed = _seed(rec['file_key'].iloc[0], plate, foot, x)
-                row.update((f'{x}_{k}', v) for k, v in stats(sel[x], seed).items())
+                   'mode2_share': float(np.mean(poles == dominant))
+                   if dominant and ok.size else float('nan')}
+            seed = _seed(col['file_key'][g[0]], plate, foot)
+            mode2 = ok[poles == dominant] if dominant else ok
+            for fields, sel, salt in ((COMMON, ok, 0), (MODE2_ONLY, mode2, 1)):
+                matrix = np.column_stack([np.array([flights[i] for i in sel.tolist()])
+                                          if x == FLIGHT.name else col[x][sel].astype(float)
+                                          for x in fields]) if sel.size else \
+                    np.empty((0, len(fields)))
+                values = stats(matrix, seed + salt)
+                row.update((f'{x}_{k}', float(v)) for x, vs in zip(fields, values)
+                           for k, v in zip(STATS, vs))
             p = plates.get((source, plate), {})
             row.update(_runner_columns((p.get('runner') or {}).get(str(foot)),
                                        p.get('body_mass_kg', np.nan)))
-            row.update({c: _present(g[c].iloc[0]) for c in meta_columns})
+            row.update({c: _present(col[c][g[0]]) for c in meta_columns})
             out.append(row)
     return out
 
 
 def write_summary(out_dir: Path, files: list[dict], meta_kinds: dict) -> list[dict]:
     """Write out_dir/summary.parquet and summary.csv from its stance table and files."""
-    import pandas as pd
+    import csv
+    import pyarrow as pa
     import pyarrow.parquet as pq
     from grf_modal.offline.arrow import table
     out_dir = Path(out_dir)
     columns = [*NEEDED, *meta_kinds]
     parts = sorted((out_dir / 'stances').glob('part-*.parquet'))
-    frames = [pq.read_table(p, columns=columns).to_pandas() for p in parts]
-    stances = pd.concat(frames, ignore_index=True) if frames else \
-        pd.DataFrame({c: [] for c in columns})
+    joined = pa.concat_tables([pq.read_table(p, columns=columns) for p in parts]) \
+        if parts else None
+    stances = {c: (joined.column(c).to_numpy(zero_copy_only=False) if joined is not None
+                   else np.array([])) for c in columns}
     rows = summary_rows(stances, files, tuple(meta_kinds))
     kinds = {**parquet_kinds(SUMMARY), **meta_kinds}
-    tab = table(rows, kinds)
-    pq.write_table(tab, out_dir / 'summary.parquet')
-    tab.to_pandas().to_csv(out_dir / 'summary.csv', index=False,
-                           columns=[*SUMMARY_COLUMNS, *meta_kinds])
+    pq.write_table(table(rows, kinds), out_dir / 'summary.parquet')
+    with (out_dir / 'summary.csv').open('w', newline='') as fh:
+        w = csv.DictWriter(fh, fieldnames=list(kinds), extrasaction='ignore')
+        w.writeheader()
+        w.writerows({k: ('' if v is None else v) for k, v in r.items()} for r in rows)
     return rows

@@ -8,7 +8,7 @@ records are a foot's stances. Each stance i (t from its window's first sample, s
 where pole 1 (the body's slow mode, which follows the contact time) and the overdamped rate
 vary from stance to stance (started from each stance's thesis fit, Eq. 126, and refitted), and
 the poles k = 2..order are shared by every stance of the foot, their amplitudes free per
-stance. The numerics are grf_modal.model.shared_poles'.
+stance. The numerics are grf_modal.fit.shared_poles'.
 
 The estimate:
 
@@ -39,8 +39,8 @@ from dataclasses import replace
 import numpy as np
 from numpy.typing import NDArray
 
-from grf_modal.model import shared_poles as sp
-from grf_modal.model.shared_poles import natural
+from grf_modal.fit import shared_poles as sp
+from grf_modal.fit.shared_poles import natural
 
 MAX_ORDER = 5                 # underdamped poles, pole 1 included
 INSTRUMENT_ZETA = 0.05        # below it, a pole common to both feet may be the instrument's
@@ -134,7 +134,8 @@ def _orders(b, own, a_od, overdamped: bool, max_order: int):
     fx = sp.fixed(b, own, a_od)
     candidates, diagram = sp.candidates(b, fx, max_order)
     pool = np.vstack([sp.grid(), np.asarray(candidates).reshape(-1, 2)])
-    cur = (own, a_od, np.empty((0, 2)), fx.f0, np.empty(fx.f0.shape + (0,)))
+    none = np.empty((N, 0, fx.f0.shape[1]))
+    cur = (own, a_od, np.empty((0, 2)), fx.f0, none)
     bic = {1: sp.bic(cur[3], sp.n_params(N, 0, True, overdamped), b.n)}
     for order in range(2, max_order + 1):
         o, od, shared = cur[0], cur[1], cur[2]
@@ -220,7 +221,7 @@ def _estimate(stances: list[StanceBody], max_order: int, plate_modes_hz) -> Runn
                               np.empty((0, 2)))
     fit, bic, diagram = _orders(b, own, a_od, overdamped, max_order)
     own, a_od, shared, resid, J, overdamped, own_varies = _terms(b, fit, overdamped)
-    cov = sp.robust_cov(resid, J) if J.shape[-1] else np.empty((0, 0))
+    cov = sp.robust_cov(resid, J) if J.shape[1] else np.empty((0, 0))
     poles = _poles(own, shared, cov, own_varies, plate_modes_hz)
     model = RunnerModel(order=len(poles), poles=poles, overdamped=overdamped, n_stances=N,
                         nrmse_pct=np.empty(0), a1=own[:, 0].copy(), w1=own[:, 1].copy(),

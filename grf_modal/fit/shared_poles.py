@@ -13,6 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
+from grf_modal.fit.search import runner_kernels as kernels
+
 TWO_PI = 2.0 * np.pi
 RUNNER_RATE_HZ = 500.0        # samples above this rate are thinned for the estimate
 LSCE_RATE_HZ = 400.0          # rate of the linear prediction (poles up to FN_MAX_HZ)
@@ -44,6 +46,7 @@ class Batch:
     mask: NDArray[np.float64]     # (N, n) 1 inside the window
     n: int                        # samples in all
     grid: NDArray[np.float64] | None = None   # (n,) the stamps of every row, if they share them
+    lens: NDArray[np.int64] | None = None     # (N,) samples of each window
 
 
 def thin(t, f, rate_hz):
@@ -62,7 +65,8 @@ def batch(windows, rate_hz=RUNNER_RATE_HZ) -> Batch:
     longest = tt[int(np.argmax(mm.sum(axis=1)))]
     dt = longest[1] - longest[0] if n > 1 else 0.0
     common = dt > 0 and np.all(np.abs(tt - longest) * mm <= 1e-9 * dt)
-    return Batch(tt, ff, mm, int(mm.sum()), longest.copy() if common else None)
+    return Batch(tt, ff, mm, int(mm.sum()), longest.copy() if common else None,
+                 mm.sum(axis=1).astype(np.int64))
 
 
 def _exp_columns(t, poles):
@@ -88,21 +92,24 @@ def _shared_columns(b: Batch, shared):
 class Fixed:
     """The columns that the polish does not move, orthonormalised.
 
-    Each stance's own pole 1 (or none), its overdamped term (or none), its offset; f0 the
-    force they leave.
+    Each stance's own pole 1 (or none), its overdamped term (or none), its offset, stored
+    column by column; f0 the force they leave.
     """
 
-    q: NDArray[np.float64]        # (N, n, m0)
+    q: NDArray[np.float64]        # (N, m0, n)
     f0: NDArray[np.float64]       # (N, n)
 
 
 def fixed(b: Batch, own, a_od) -> Fixed:
-    cols = [] if own is None else [_exp_columns(b.t, (own[:, 0] + 1j * own[:, 1])[:, None])]
-    if a_od is not None:
-        cols.append(np.exp(a_od[:, None] * b.t)[..., None])
-    cols.append(np.ones(b.t.shape + (1,)))
-    q, _ = np.linalg.qr(np.concatenate(cols, axis=-1) * b.mask[..., None])
-    return Fixed(q, b.f - _along(q, b.f))
+    N = b.t.shape[0]
+    q, f0 = kernels.fixed_basis(b.t, b.f, b.lens, _c(own, (N, 2)), own is not None,
+                                _c(a_od, (N,)), a_od is not None)
+    return Fixed(q, f0)
+
+
+def _c(x, shape):
+    """Give x as a C-contiguous float64 array (zeros of shape for None)."""
+    return np.zeros(shape) if x is None else np.ascontiguousarray(x, dtype=float)
 
 
 def _along(q, v):
@@ -115,29 +122,15 @@ def _along(q, v):
 def project(b: Batch, fx: Fixed, shared, jacobian: bool = False):
     """Give the residual (N, n) of the shared poles (rows a, w) beside the fixed columns.
 
-    The amplitudes by least squares; with jacobian, also Kaufman's Jacobian (N, n, 2 S) of the
+    The amplitudes by least squares; with jacobian, also Kaufman's Jacobian (N, 2 S, n) of the
     residual in the poles (else None).
     """
-    shared = np.asarray(shared, dtype=float).reshape(-1, 2)
+    shared = _c(shared, (0, 2)).reshape(-1, 2)
     if not shared.size:
-        return fx.f0, (np.empty(fx.f0.shape + (0,)) if jacobian else None)
-    raw = _shared_columns(b, shared)
-    xs = raw - _along(fx.q, raw)
-    q1, r1 = np.linalg.qr(xs)
-    qf = q1.transpose(0, 2, 1) @ fx.f0[..., None]
-    r = fx.f0 - (q1 @ qf)[..., 0]
-    if not jacobian:
-        return r, None
-    coef = np.linalg.solve(r1, qf)[..., 0]                     # (N, 2 S) amplitudes
-    s_, c_ = raw[..., 0::2], raw[..., 1::2]
-    cs, cc = coef[:, None, 0::2], coef[:, None, 1::2]
-    tt = b.t[..., None]
-    d = np.empty(xs.shape)
-    d[..., 0::2] = tt * (s_ * cs + c_ * cc)                    # d/da of the model
-    d[..., 1::2] = tt * (c_ * cs - s_ * cc)                    # d/dw
-    d = d - _along(fx.q, d)
-    d = d - _along(q1, d)
-    return r, -d
+        return fx.f0, (np.zeros(fx.f0.shape[:1] + (0,) + fx.f0.shape[1:]) if jacobian
+                       else None)
+    r, J = kernels.project_shared(b.t, b.lens, fx.q, fx.f0, shared, jacobian)
+    return r, (J if jacobian else None)
 
 
 def n_params(n_stances: int, n_shared: int, own_varies: bool, overdamped: bool) -> int:
@@ -215,11 +208,11 @@ def scan(b: Batch, fx: Fixed, shared, candidates) -> int:
     """
     r, _ = project(b, fx, shared)
     N, n = b.t.shape
-    basis = fx.q
+    basis = fx.q.transpose(0, 2, 1)
     if len(shared):
         xs = _shared_columns(b, np.asarray(shared).reshape(-1, 2))
-        q1, _ = np.linalg.qr(xs - _along(fx.q, xs))
-        basis = np.concatenate([fx.q, q1], axis=-1)
+        q1, _ = np.linalg.qr(xs - _along(basis, xs))
+        basis = np.concatenate([basis, q1], axis=-1)
     m = basis.shape[-1]
     c = np.asarray(candidates)
     stamps = np.arange(n) * float(np.median(b.t[:, 1] - b.t[:, 0]))
@@ -247,7 +240,7 @@ def _bounds(shared):
 def polish(b: Batch, fx: Fixed, shared, iterations=POLISH_ITERATIONS):
     """Polish the shared poles (rows a, w) by Levenberg-Marquardt.
 
-    Amplitudes by variable projection; (shared, residual (N, n), Jacobian (N, n, 2 S)).
+    Amplitudes by variable projection; (shared, residual (N, n), Jacobian (N, 2 S, n)).
     """
     x = np.asarray(shared, dtype=float).ravel().copy()
     lo, hi = _bounds(x.reshape(-1, 2))
@@ -256,9 +249,8 @@ def polish(b: Batch, fx: Fixed, shared, iterations=POLISH_ITERATIONS):
     cost = float(np.sum(r * r))
     lam = 1e-3
     for _ in range(iterations):
-        Jf = J.reshape(-1, x.size)
-        A = Jf.T @ Jf
-        g = Jf.T @ r.ravel()
+        A = np.einsum('isn,itn->st', J, J)
+        g = np.einsum('isn,in->s', J, r)
         d = np.diag(A).copy()
         d[d <= 0] = 1.0
         for _ in range(8):
@@ -280,8 +272,8 @@ def polish(b: Batch, fx: Fixed, shared, iterations=POLISH_ITERATIONS):
 
 def robust_cov(r, J):
     """Cluster-robust (over stances) covariance of the shared poles' (a, w)."""
-    bread = np.linalg.pinv(np.einsum('inj,ink->jk', J, J))
-    g = np.einsum('inj,in->ij', J, r)               # each stance's score
+    bread = np.linalg.pinv(np.einsum('ijn,ikn->jk', J, J))
+    g = np.einsum('ijn,in->ij', J, r)               # each stance's score
     n_st = r.shape[0]
     meat = g.T @ g * (n_st / max(n_st - 1, 1))
     return bread @ meat @ bread
@@ -298,71 +290,21 @@ def pole_se(a, w, cov2):
 
 # --- each stance's own pole 1 and overdamped rate ---------------------------------------------
 
+OWN_LO = np.array([-TWO_PI * 15.0, TWO_PI * 0.5, -3000.0])     # a1, w1, a_od bounds
+OWN_HI = np.array([0.0, TWO_PI * 15.0, -1.0])
+
+
 def refine_own(b: Batch, own, a_od, shared, iterations: int = 6):
     """Fit each stance's pole 1 (a1, w1) and overdamped rate, the shared poles fixed.
 
-    Levenberg-Marquardt, all stances at once (each its own 2x2 or 3x3 system); (own, a_od).
+    Levenberg-Marquardt, each stance its own 2x2 or 3x3 system (compiled:
+    grf_modal.fit.shared_kernels.own_fit); (own, a_od).
     """
-    own = own.copy()
-    a_od = None if a_od is None else a_od.copy()
-    shared = np.asarray(shared, dtype=float).reshape(-1, 2)
     N = own.shape[0]
-    lo = np.array([-TWO_PI * 15.0, TWO_PI * 0.5, -3000.0])
-    hi = np.array([0.0, TWO_PI * 15.0, -1.0])
-    k = 3 if a_od is not None else 2
-
-    def state(o, od):
-        poles = np.concatenate([(o[:, 0] + 1j * o[:, 1])[:, None],
-                                np.broadcast_to(shared[:, 0] + 1j * shared[:, 1],
-                                                (N, shared.shape[0]))], axis=1)
-        cols = [_exp_columns(b.t, poles)]
-        if od is not None:
-            cols.append(np.exp(od[:, None] * b.t)[..., None])
-        cols.append(np.ones(b.t.shape + (1,)))
-        X = np.concatenate(cols, axis=-1) * b.mask[..., None]
-        q, rr = np.linalg.qr(X)
-        qf = q.transpose(0, 2, 1) @ b.f[..., None]
-        r = b.f - (q @ qf)[..., 0]
-        return X, q, rr, qf, r
-
-    def cost(r):
-        return np.sum(r * r, axis=1)
-
-    lam = np.full(N, 1e-3)
-    X, q, rr, qf, r = state(own, a_od)
-    c0 = cost(r)
-    for _ in range(iterations):
-        coef = np.linalg.solve(rr, qf)[..., 0]
-        s_, c_ = X[..., 0], X[..., 1]
-        d = np.empty(b.t.shape + (k,))
-        d[..., 0] = b.t * (s_ * coef[:, None, 0] + c_ * coef[:, None, 1])
-        d[..., 1] = b.t * (c_ * coef[:, None, 0] - s_ * coef[:, None, 1])
-        if k == 3:
-            d[..., 2] = b.t * X[..., -2] * coef[:, None, -2]
-        J = -(d - _along(q, d))
-        A = J.transpose(0, 2, 1) @ J
-        g = (J.transpose(0, 2, 1) @ r[..., None])[..., 0]
-        diag = np.maximum(np.einsum('ijj->ij', A), 1e-30)
-        x = np.concatenate([own, a_od[:, None]], axis=1) if k == 3 else own
-        step = np.linalg.solve(A + lam[:, None, None] * (np.eye(k) * diag[:, None, :]),
-                               -g[..., None])[..., 0]
-        trial = np.clip(x + step, lo[:k], hi[:k])
-        o_t = trial[:, :2]
-        od_t = trial[:, 2] if k == 3 else None
-        moved = state(o_t, od_t)
-        ct = cost(moved[-1])
-        better = ct < c0
-        lam = np.where(better, lam / 5.0, lam * 8.0)
-        if not better.any():
-            continue
-        own = np.where(better[:, None], o_t, own)
-        if k == 3:
-            a_od = np.where(better, od_t, a_od)
-        # each stance's state is its own: the accepted ones keep their trial's
-        X, q, rr, qf, r = (np.where(better.reshape((N,) + (1,) * (old.ndim - 1)), new, old)
-                           for new, old in zip(moved, (X, q, rr, qf, r)))
-        c0 = np.where(better, ct, c0)
-    return own, a_od
+    o, od = kernels.own_fit(b.t, b.f, b.lens, _c(own, (N, 2)), _c(a_od, (N,)),
+                            a_od is not None, _c(shared, (0, 2)).reshape(-1, 2), iterations,
+                            OWN_LO, OWN_HI)
+    return o, (od if a_od is not None else None)
 
 
 def bic(r, k: int, n: int) -> float:
