@@ -100,20 +100,40 @@ def markdown(table, x: str, by: str) -> str:
     return '\n'.join(lines) + '\n'
 
 
-def study_report(study_dir, x: str, by: str = '', out=None, progress=None) -> list[Path]:
+_JOB: dict = {}                 # what a figure worker draws from (set before the fork)
+
+
+def _draw(figure) -> Path:
+    return draw(_JOB['table'], figure, _JOB['x'], _JOB['by'], _JOB['out'])
+
+
+def study_report(study_dir, x: str, by: str = '', out=None, progress=None,
+                 workers: int = 0) -> list[Path]:
     """Write the figures and summary.md of a batch into out (default STUDY_DIR/report).
 
-    progress(done, total) after each figure. The paths written, the table's last.
+    The figures are drawn in workers forked processes (0: one per core); progress(done,
+    total) after each. The paths written, the table's last.
     """
+    import multiprocessing as mp
+    import os
     table = load(study_dir, x, by)
     out = Path(out) if out else Path(study_dir) / 'report'
     out.mkdir(parents=True, exist_ok=True)
     todo = figures(table)
+    _JOB.update(table=table, x=x, by=by, out=out)
+    workers = min(workers or os.cpu_count() or 1, len(todo))
     written = []
-    for i, fig in enumerate(todo, start=1):
-        written.append(draw(table, fig, x, by, out))
-        if progress:
-            progress(i, len(todo))
+    if workers > 1:
+        with mp.get_context('fork').Pool(workers) as pool:
+            for path in pool.imap(_draw, todo):
+                written.append(path)
+                if progress:
+                    progress(len(written), len(todo))
+    else:
+        for fig in todo:
+            written.append(_draw(fig))
+            if progress:
+                progress(len(written), len(todo))
     md = out / 'summary.md'
     md.write_text(f'# Study: {len(table)} rows (recording x plate x foot) against {x}\n\n'
                   + markdown(table, x, by))
