@@ -184,3 +184,13 @@ def test_metadata_files_missing_or_absent_are_listed_not_errors(tmp_path):
     summary = pd.read_parquet(tmp_path / 'out' / 'summary.parquet')
     mine = summary['source'] == str(SPLIT)
     assert set(summary[mine]['subject']) == {'A'} and summary[~mine]['subject'].isna().all()
+
+
+def test_a_metadata_plates_column_gives_that_files_plates(tmp_path):
+    """The metadata's plates column is that file's --plates: here belt 2 alone, as foot 1."""
+    meta = tmp_path / 'meta.csv'
+    meta.write_text('file,plates,speed\nsplit_belt,fz_belt2_N:1,4.5\n')
+    batch.run_batch([SPLIT], tmp_path / 'out', options={}, workers=1, meta=read_meta(meta))
+    rows = pd.read_parquet(tmp_path / 'out' / 'stances')
+    assert set(rows['plate']) == {'fz_belt2_N'} and set(rows['foot']) == {1}
+    assert set(rows['plates']) == {'fz_belt2_N:1'} and set(rows['speed']) == {4.5}
