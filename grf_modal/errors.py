@@ -16,6 +16,10 @@ class DataError(GrfModalError, ValueError):
     """A recording that cannot be read or interpreted (missing column, unknown units, ...)."""
 
 
+class UnloadedError(DataError):
+    """A plate that carries no load at all (nothing to tell its sign from)."""
+
+
 class BagError(GrfModalError):
     """A bag that cannot be opened, written or repaired."""
 

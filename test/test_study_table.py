@@ -194,3 +194,16 @@ def test_a_metadata_plates_column_gives_that_files_plates(tmp_path):
     rows = pd.read_parquet(tmp_path / 'out' / 'stances')
     assert set(rows['plate']) == {'fz_belt2_N'} and set(rows['foot']) == {1}
     assert set(rows['plates']) == {'fz_belt2_N:1'} and set(rows['speed']) == {4.5}
+
+
+def test_a_plate_without_load_is_counted_empty_and_the_others_kept(tmp_path):
+    """test/data/two_plates.c3d: plate 0 carries the stances (feet by alternation, as fit
+    --plate 0 gives them), plate 1 nothing: the file is ok, one empty plate counted."""
+    c3d = ROOT / 'test' / 'data' / 'two_plates.c3d'
+    files = batch.run_batch([c3d], tmp_path / 'out', options={}, workers=1)
+    assert [(f['status'], f['plates'], f['empty_plates']) for f in files] == \
+        [('ok', '0:2,1:0', 1)]
+    rows = pd.read_parquet(tmp_path / 'out' / 'stances').to_dict('records')
+    expected = fit_rows(c3d, '--plate', '0')
+    assert {r['plate'] for r in rows} == {'0'} and len(rows) == len(expected)
+    assert all(same(a, b) for a, b in zip(rows, expected))

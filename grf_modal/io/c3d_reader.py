@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from grf_modal.errors import DataError
+from grf_modal.errors import UnloadedError
 from grf_modal.io.recording import Block
 from grf_modal.io.recording import Recording
 from grf_modal.io.recording import RecordingStream
@@ -117,8 +118,8 @@ def _vertical_sign(plates: _Plates, path) -> int:
     """
     top = max((float(np.max(np.abs(f))) for f in plates), default=0.0)
     if top == 0:
-        raise DataError(f'{path}: no load on the plate to tell the vertical sign; pass '
-                        '--vertical-sign 1 or -1')
+        raise UnloadedError(f'{path}: no load on the plate to tell the vertical sign; pass '
+                            '--vertical-sign 1 or -1')
     pos = neg = 0
     low_pos, high_neg = np.inf, -np.inf         # the big samples nearest zero, by sign
     for f in plates:

@@ -34,6 +34,7 @@ from grf_modal.offline.plates import plan
 from grf_modal.offline.study_table import write_summary
 from grf_modal.offline.runners import TrialRunner
 from grf_modal.errors import GrfModalError
+from grf_modal.errors import UnloadedError
 from grf_modal.io.formats import SUFFIXES
 from grf_modal.io.recording import open_recording
 from grf_modal.io.schema import parquet_kinds
@@ -182,20 +183,27 @@ def _analyse_plates(path: str, options: dict, base: dict, summary: dict, write) 
     analysis = {k: v for k, v in options.items() if k not in FILE_OPTIONS}
     config = analysis.pop('config', None) or SegmenterConfig()
     plates, warnings = [], []
-    for plate in plan(path, options.get('plates', 'auto'), options.get('reader', {})):
-        stream = open_recording(path, **plate.reader)
+    planned = plan(path, options.get('plates', 'auto'), options.get('reader', {}))
+    for plate in planned:
         runner = TrialRunner(plate_modes_hz=options.get('plate_modes_hz', ()),
                              on=options.get('runner', True), one_foot=bool(plate.foot))
         cfg = replace(config, foot=plate.foot) if plate.foot else config
         done = {'plate': plate.name, 'foot': plate.foot, 'stances': 0, 'fitted': 0}
-        for r in analyse_stream(stream, runner=runner, config=cfg, **analysis):
-            write({**base, 'plate': plate.name, **r.row()})
-            done['stances'] += r.stance.complete
-            done['fitted'] += r.fit is not None and r.fit.ok
+        plates.append(done)
+        try:
+            stream = open_recording(path, **plate.reader)
+            for r in analyse_stream(stream, runner=runner, config=cfg, **analysis):
+                write({**base, 'plate': plate.name, **r.row()})
+                done['stances'] += r.stance.complete
+                done['fitted'] += r.fit is not None and r.fit.ok
+        except UnloadedError as exc:          # one of several plates carries nothing
+            if len(planned) == 1:
+                raise
+            warnings.append(f'{plate.name}: {exc}')
+            continue
         warnings += [f'{plate.name}: {w}' if plate.name else w for w in stream.warnings]
         if runner.on:
             done.update(runner.tail())
-        plates.append(done)
     summary['warnings'] = ' | '.join(warnings)
     summary['stances'] = sum(p['stances'] for p in plates)
     summary['fitted'] = sum(p['fitted'] for p in plates)

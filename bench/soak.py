@@ -1,0 +1,143 @@
+"""A long run of the whole graph at 2 kHz: nothing lost, memory flat, CPU per node.
+
+A recording of --minutes at 2 kHz (tiles of the bundled trial resampled,
+grf_modal.synthetic.long_run) is played in real time through player, segmenter, decomposer,
+simulator, recorder and the Foxglove server, each its own process over DDS in an isolated
+domain. Each node's RSS (/proc, VmRSS) and CPU time are sampled every 5 s. At the end the
+recorder's bag is read back with mcap's own reader: every sample of the file must be in it
+once, and every stance that `grf-modal segment` finds in the file must have its stance/modes
+message (by index).
+
+    python bench/soak.py [--minutes 60]
+"""
+import argparse
+import os
+from pathlib import Path
+import signal
+import sys
+import tempfile
+import threading
+import time
+
+import numpy as np
+
+from grf_modal.io.csv_reader import read_csv
+from grf_modal.io.csv_reader import write_csv
+from grf_modal.io.recording import default_recording_path
+from grf_modal.ros.procs import Graph
+from grf_modal.ros.procs import wait_graph
+from grf_modal.segment import segment
+from grf_modal.synthetic import long_run
+
+NODES = ('recorder', 'foxglove', 'simulator', 'decomposer', 'segmenter', 'player')
+TOPICS = ['force_plate/wrench', 'stance/window', 'stance/modes', 'model/wrench', 'lpm/wrench',
+          'lpm/comparison']
+
+
+def rss_mb(pid: int) -> float:
+    for line in Path(f'/proc/{pid}/status').read_text().splitlines():
+        if line.startswith('VmRSS:'):
+            return int(line.split()[1]) / 1024.0
+    return float('nan')
+
+
+def cpu_s(pid: int) -> float:
+    fields = Path(f'/proc/{pid}/stat').read_text().rsplit(')', 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
+
+
+def sampler(procs, samples, stop):
+    """Every 5 s, (seconds since start, {node: (RSS MB, CPU s)}) while stop is not set."""
+    start = time.monotonic()
+    while not stop.wait(5.0):
+        row = {}
+        for name, p in procs.items():
+            try:
+                row[name] = (rss_mb(p.pid), cpu_s(p.pid))
+            except (OSError, IndexError):
+                pass
+        samples.append((time.monotonic() - start, row))
+
+
+def read_bag(bag: Path):
+    """(wrench stamps ns, stance/modes indices) of a bag, with mcap's reader."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    stamps, indices = [], set()
+    for path in sorted(bag.glob('*.mcap')):
+        with path.open('rb') as fh:
+            reader = make_reader(fh, decoder_factories=[DecoderFactory()])
+            for _, ch, _, msg in reader.iter_decoded_messages(
+                    topics=['/force_plate/wrench', '/stance/modes']):
+                if ch.topic == '/force_plate/wrench':
+                    stamps.append(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
+                else:
+                    field = {d.label: msg.data[d.stride] for d in msg.layout.dim}
+                    indices.add(int(field['index']))
+    return np.array(stamps, dtype=np.int64), indices
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument('--minutes', type=float, default=60.0)
+    args = ap.parse_args()
+    rec = read_csv(default_recording_path())
+    with tempfile.TemporaryDirectory(prefix='grf_bench_soak_') as tmp:
+        tmp = Path(tmp)
+        blocks = list(long_run(rec.t, rec.fz, 60.0 * args.minutes, rate_hz=2000.0))
+        t = np.concatenate([b[0] for b in blocks])
+        f = np.concatenate([b[1] for b in blocks])
+        path = tmp / 'soak_2000Hz.csv'
+        write_csv(path, t, f)
+        rec = read_csv(path)
+        expected = {s.index for s in segment(rec.t, rec.fz) if s.complete}
+        bag = tmp / 'bag'
+        g = Graph(tmp)
+        samples, stop = [], threading.Event()
+        try:
+            g.start('recorder', f'output:={bag}', f'topics:={TOPICS}'.replace("'", '"'))
+            g.start('foxglove', 'port:=0')
+            g.start('simulator')
+            g.start('decomposer')
+            g.start('segmenter')
+            wait_graph(g.env, {'/force_plate/wrench': 3, '/stance/window': 2,
+                               '/stance/modes': 3})
+            g.start('player', f'file:={path}', 'wait_for_subscribers:=3')
+            thread = threading.Thread(target=sampler, args=(g.procs, samples, stop))
+            thread.start()
+            start = time.monotonic()
+            code = g.wait('player', timeout=60.0 * args.minutes * 1.5 + 120)
+            wall = time.monotonic() - start
+            last = max(expected)
+            g.wait_for_log('decomposer', f'stance {last}:', timeout=120)
+            stop.set()
+            thread.join()
+            for name in ('segmenter', 'decomposer', 'simulator', 'foxglove'):
+                g.stop(name)
+            g.stop('recorder', sig=signal.SIGTERM)
+        finally:
+            stop.set()
+            g.close()
+        stamps, indices = read_bag(bag)
+    want = np.rint(rec.t * 1e9).astype(np.int64)
+    print(f'{args.minutes:g} min at 2 kHz ({want.size} samples, {len(expected)} stances), '
+          f'played in {wall:.0f} s (player exit {code})')
+    print(f'samples in the bag: {stamps.size} ({np.unique(stamps).size} distinct), missing '
+          f'{np.setdiff1d(want, stamps).size}; stances with stance/modes: '
+          f'{len(indices & expected)} of {len(expected)}, missing {len(expected - indices)}')
+    first = next((row for s, row in samples if s >= 60.0), samples[0][1] if samples else {})
+    end = samples[-1][1] if samples else {}
+    minutes = (samples[-1][0] - 60.0) / 60.0 if samples else float('nan')
+    print(f'{"node":12} {"RSS at 1 min":>12} {"RSS at end":>11} {"growth MB":>10} '
+          f'{"MB/min":>7} {"CPU %":>6}')
+    for name in NODES:
+        if name in first and name in end:
+            grow = end[name][0] - first[name][0]
+            cpu = 100.0 * end[name][1] / samples[-1][0]
+            print(f'{name:12} {first[name][0]:>12.1f} {end[name][0]:>11.1f} {grow:>10.1f} '
+                  f'{grow / max(minutes, 1e-9):>7.2f} {cpu:>6.1f}')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
