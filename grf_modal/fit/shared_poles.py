@@ -200,8 +200,31 @@ def grid():
     return np.array([pole(fn, z) for fn in fns for z in GRID_ZETAS])
 
 
-def scan(b: Batch, fx: Fixed, shared, candidates) -> int:
-    """Find the candidate pole (rows a, w) that, added to the shared poles, helps most.
+@dataclass(frozen=True)
+class Candidates:
+    """The scan's candidate poles on a batch's common sample grid, made once an estimate.
+
+    x: each candidate's two columns e^{a t} sin w t, e^{a t} cos w t (n, 2 C); cum: the
+    running sums of their 2x2 Gram matrices over the grid (n, C, 2, 2).
+    """
+
+    poles: NDArray[np.float64]     # (C, 2) rows a, w
+    x: NDArray[np.float64]
+    cum: NDArray[np.float64]
+
+
+def candidate_columns(b: Batch, poles) -> Candidates:
+    c = np.asarray(poles, dtype=float).reshape(-1, 2)
+    n = b.t.shape[1]
+    stamps = np.arange(n) * float(np.median(b.t[:, 1] - b.t[:, 0]))
+    e = np.exp(np.outer(stamps, c[:, 0] + 1j * c[:, 1]))                # (n, C)
+    x = np.stack([e.imag, e.real], axis=-1).reshape(n, -1)             # (n, 2 C)
+    outer = np.einsum('nca,ncb->ncab', x.reshape(n, -1, 2), x.reshape(n, -1, 2))
+    return Candidates(c, x, np.cumsum(outer, axis=0))
+
+
+def scan(b: Batch, fx: Fixed, shared, cand: Candidates) -> int:
+    """Find the candidate pole that, added to the shared poles (rows a, w), helps most.
 
     Its index: for each candidate, the residual's projection on its two columns orthogonalised
     against the current basis, all candidates at once on the windows' common sample grid.
@@ -214,16 +237,10 @@ def scan(b: Batch, fx: Fixed, shared, candidates) -> int:
         q1, _ = np.linalg.qr(xs - _along(basis, xs))
         basis = np.concatenate([basis, q1], axis=-1)
     m = basis.shape[-1]
-    c = np.asarray(candidates)
-    stamps = np.arange(n) * float(np.median(b.t[:, 1] - b.t[:, 0]))
-    e = np.exp(np.outer(stamps, c[:, 0] + 1j * c[:, 1]))                # (n, C)
-    x = np.stack([e.imag, e.real], axis=-1).reshape(n, -1)             # (n, 2 C)
-    p = (basis.transpose(0, 2, 1).reshape(N * m, n) @ x).reshape(N, m, -1, 2)
-    g = (r @ x).reshape(N, -1, 2)                                       # x'r (r is orthogonal
-    outer = np.einsum('nca,ncb->ncab', x.reshape(n, -1, 2), x.reshape(n, -1, 2))  # to basis)
-    cum = np.cumsum(outer, axis=0)
-    ends = b.mask.sum(axis=1).astype(int) - 1
-    gram = cum[ends] - np.einsum('imca,imcb->icab', p, p)               # (N, C, 2, 2)
+    p = (basis.transpose(0, 2, 1).reshape(N * m, n) @ cand.x).reshape(N, m, -1, 2)
+    g = (r @ cand.x).reshape(N, -1, 2)                             # x'r (r is orthogonal to
+    ends = b.mask.sum(axis=1).astype(int) - 1                      # the basis)
+    gram = cand.cum[ends] - np.einsum('imca,imcb->icab', p, p)     # (N, C, 2, 2)
     gram += 1e-12 * np.trace(gram, axis1=-2, axis2=-1)[..., None, None] * np.eye(2)
     sol = np.linalg.solve(gram, g[..., None])[..., 0]
     return int(np.argmax(np.sum(g * sol, axis=(0, 2))))
