@@ -68,7 +68,7 @@ def plan(path, spec: str = 'auto', reader: dict | None = None) -> list[Plate]:
             return [Plate('', {**reader, **(plate_options(path, names[0]) if names else {})})]
         return [Plate(n, {**reader, **plate_options(path, n)}, _belt(n)) for n in names]
     if parsed == 'sum':
-        if fmt.plate_option == 'column' and len(names) > 1 and fmt.name == 'CSV':
+        if fmt.name == 'CSV' and len(names) > 1:          # the others sum their plates
             return [Plate('sum', {**reader, 'column': '+'.join(names)})]
         return [Plate('sum' if len(names) > 1 else '', reader)]
     for name, _ in parsed:
