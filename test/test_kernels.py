@@ -87,8 +87,8 @@ def test_the_runner_kernels_built_ahead_of_time_are_the_jits_and_load_no_scipy()
         for x, y in zip(getattr(aot, name)(*args), getattr(shared_kernels, name)(*args)):
             assert np.array_equal(x, y)
     q, f0 = aot.fixed_basis(b.t, b.f, b.lens, own, True, a_od, True)
-    for x, y in zip(aot.project_shared(b.t, b.lens, q, f0, shared, True),
-                    shared_kernels.project_shared(b.t, b.lens, q, f0, shared, True)):
+    for x, y in zip(aot.project_shared(b.t, b.lens, q, f0, shared, True, True),
+                    shared_kernels.project_shared(b.t, b.lens, q, f0, shared, True, True)):
         assert np.array_equal(x, y)
     if search.SOURCE != 'aot':
         pytest.fail('the ahead-of-time build does not match its source: run python -m '

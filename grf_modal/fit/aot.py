@@ -45,8 +45,8 @@ def fixed_basis(t, f, lens, own, has_own, a_od, has_od):
     return shared_kernels.fixed_basis(t, f, lens, own, has_own, a_od, has_od)
 
 
-def project_shared(t, lens, q0, f0, shared, jacobian):
-    return shared_kernels.project_shared(t, lens, q0, f0, shared, jacobian)
+def project_shared(t, lens, q0, f0, shared, jacobian, basis):
+    return shared_kernels.project_shared(t, lens, q0, f0, shared, jacobian, basis)
 
 
 def own_fit(t, f, lens, own, a_od, has_od, shared, iterations, lo, hi):
@@ -64,7 +64,7 @@ SIGNATURES = {
     refit: f'Tuple(({V}, {B}, {V}, f8, {B}, i8))({V}, f8, {V}, {V}, {V}, {V}, {M}, {V}, {V}, '
            f'{B}, {B}, i8, i8)',
     fixed_basis: f'Tuple(({T}, {M}))({M}, {M}, {IV}, {M}, {B}, {V}, {B})',
-    project_shared: f'Tuple(({M}, {T}))({M}, {IV}, {T}, {M}, {M}, {B})',
+    project_shared: f'Tuple(({M}, {T}, {T}))({M}, {IV}, {T}, {M}, {M}, {B}, {B})',
     own_fit: f'Tuple(({M}, {V}))({M}, {M}, {IV}, {M}, {V}, {B}, {M}, i8, {V}, {V})',
 }
 

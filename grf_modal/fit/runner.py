@@ -133,15 +133,14 @@ def _orders(b, own, a_od, overdamped: bool, max_order: int):
     N = own.shape[0]
     fx = sp.fixed(b, own, a_od)
     candidates, diagram = sp.candidates(b, fx, max_order)
-    pool = np.vstack([sp.grid(), np.asarray(candidates).reshape(-1, 2)])
-    cand = sp.candidate_columns(b, pool)
+    cand = sp.candidate_columns(b, np.vstack([sp.grid(), np.asarray(candidates).reshape(-1, 2)]))
     none = np.empty((N, 0, fx.f0.shape[1]))
     cur = (own, a_od, np.empty((0, 2)), fx.f0, none)
     bic = {1: sp.bic(cur[3], sp.n_params(N, 0, True, overdamped), b.n)}
     for order in range(2, max_order + 1):
         o, od, shared = cur[0], cur[1], cur[2]
         fx = sp.fixed(b, o, od)
-        start = np.vstack([shared, pool[sp.scan(b, fx, shared, cand)]])
+        start = np.vstack([shared, cand.poles[sp.scan(b, fx, shared, cand)]])
         nxt = sp.fit_shared(b, o, od, start)
         bic[order] = sp.bic(nxt[3], sp.n_params(N, order - 1, True, overdamped), b.n)
         fn, zeta = natural(*nxt[2].T)

@@ -178,18 +178,21 @@ def fixed_basis(t, f, lens, own, has_own, a_od, has_od):
 
 
 @_jit
-def project_shared(t, lens, Q0, f0, shared, jacobian):
+def project_shared(t, lens, Q0, f0, shared, jacobian, basis):
     """Give the residual (N, n) of the shared poles (rows a, w) beside each stance's basis.
 
     Amplitudes by least squares; with jacobian, Kaufman's Jacobian (N, 2 S, n) of the
-    residual in the poles' (a, w), column by column (zeros without).
+    residual in the poles' (a, w), column by column; with basis, each stance's orthonormal
+    basis of its fixed and shared columns (N, m0 + 2 S, n), column by column (each empty
+    without).
     """
     N, n = t.shape
     m0 = Q0.shape[1]
     S = shared.shape[0]
     m = m0 + 2 * S
     r = np.zeros((N, n))
-    J = np.zeros((N, 2 * S, n))
+    J = np.zeros((N if jacobian else 0, 2 * S, n))
+    B = np.zeros((N if basis else 0, m, n))
     X = np.zeros((m, n))
     Q = np.zeros((m, n))
     qf = np.zeros(m)
@@ -203,6 +206,8 @@ def project_shared(t, lens, Q0, f0, shared, jacobian):
         R = _orthonormalise(X, L, Q, m0, m)
         _residual(Q, f0[i], L, m0, m, res, qf)
         r[i, :L] = res[:L]
+        if basis:
+            B[i, :, :L] = Q[:, :L]
         if not jacobian:
             continue
         coef = _back(R, qf, m0, m)
@@ -219,7 +224,7 @@ def project_shared(t, lens, Q0, f0, shared, jacobian):
                     _axpy(_dot(Q[j], d, L), Q[j], d, L)
                 for k in range(L):
                     J[i, 2 * s + which, k] = -d[k]
-    return r, J
+    return r, J, B
 
 
 @_jit

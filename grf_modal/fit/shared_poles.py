@@ -4,7 +4,9 @@ A foot's stances as one padded batch; variable projection of the shared poles be
 stance's fixed columns (Kaufman's Jacobian); candidate poles by least-squares complex
 exponential (LSCE) over all records and by a scan; a Levenberg-Marquardt polish of the shared
 poles and one of each stance's own pole 1 and overdamped rate, all stances at once; the
-cluster-robust covariance. grf_modal.model.runner puts them together.
+cluster-robust covariance. The evaluations of the batch are compiled
+(grf_modal.fit.shared_kernels, loaded by grf_modal.fit.search); grf_modal.fit.runner puts them
+together.
 """
 from __future__ import annotations
 
@@ -43,10 +45,12 @@ def pole(fn_hz, zeta):
 class Batch:
     t: NDArray[np.float64]        # (N, n) stamps from each window's start, 0 past its end
     f: NDArray[np.float64]        # (N, n) forces, 0 past the end
-    mask: NDArray[np.float64]     # (N, n) 1 inside the window
-    n: int                        # samples in all
-    grid: NDArray[np.float64] | None = None   # (n,) the stamps of every row, if they share them
-    lens: NDArray[np.int64] | None = None     # (N,) samples of each window
+    lens: NDArray[np.int64]       # (N,) samples of each window
+
+    @property
+    def n(self) -> int:
+        """Give the samples in all."""
+        return int(self.lens.sum())
 
 
 def thin(t, f, rate_hz):
@@ -59,33 +63,10 @@ def thin(t, f, rate_hz):
 def batch(windows, rate_hz=RUNNER_RATE_HZ) -> Batch:
     thinned = [thin(t, f, rate_hz) for t, f in windows]
     n = max(t.size for t, _ in thinned)
-    tt, ff, mm = (np.zeros((len(thinned), n)) for _ in range(3))
+    tt, ff = np.zeros((len(thinned), n)), np.zeros((len(thinned), n))
     for i, (t, f) in enumerate(thinned):
-        tt[i, :t.size], ff[i, :t.size], mm[i, :t.size] = t, f, 1.0
-    longest = tt[int(np.argmax(mm.sum(axis=1)))]
-    dt = longest[1] - longest[0] if n > 1 else 0.0
-    common = dt > 0 and np.all(np.abs(tt - longest) * mm <= 1e-9 * dt)
-    return Batch(tt, ff, mm, int(mm.sum()), longest.copy() if common else None,
-                 mm.sum(axis=1).astype(np.int64))
-
-
-def _exp_columns(t, poles):
-    """(N, n, 2 P) columns e^{a t} sin w t, e^{a t} cos w t of poles (N, P) complex a + i w."""
-    e = np.exp(poles[:, None, :] * t[..., None])
-    out = np.empty(t.shape + (2 * poles.shape[1],))
-    out[..., 0::2], out[..., 1::2] = e.imag, e.real
-    return out
-
-
-def _shared_columns(b: Batch, shared):
-    """Give the (N, n, 2 S) masked columns of the shared poles (rows a, w).
-
-    Computed once on the windows' common grid where they share one.
-    """
-    s = shared[:, 0] + 1j * shared[:, 1]
-    if b.grid is not None:
-        return _exp_columns(b.grid[None], s[None])[0][None] * b.mask[..., None]
-    return _exp_columns(b.t, np.broadcast_to(s, (b.t.shape[0], s.size))) * b.mask[..., None]
+        tt[i, :t.size], ff[i, :t.size] = t, f
+    return Batch(tt, ff, np.array([t.size for t, _ in thinned], dtype=np.int64))
 
 
 @dataclass(frozen=True)
@@ -112,25 +93,19 @@ def _c(x, shape):
     return np.zeros(shape) if x is None else np.ascontiguousarray(x, dtype=float)
 
 
-def _along(q, v):
-    """Project v (N, n) or (N, n, k) onto the columns q (N, n, m), stance by stance."""
-    m = v[..., None] if v.ndim == 2 else v
-    out = q @ (q.transpose(0, 2, 1) @ m)
-    return out[..., 0] if v.ndim == 2 else out
-
-
-def project(b: Batch, fx: Fixed, shared, jacobian: bool = False):
+def project(b: Batch, fx: Fixed, shared, jacobian: bool = False, basis: bool = False):
     """Give the residual (N, n) of the shared poles (rows a, w) beside the fixed columns.
 
     The amplitudes by least squares; with jacobian, also Kaufman's Jacobian (N, 2 S, n) of the
-    residual in the poles (else None).
+    residual in the poles, with basis each stance's orthonormal basis of all its columns
+    (N, m, n) (each None without): (residual, Jacobian, basis).
     """
     shared = _c(shared, (0, 2)).reshape(-1, 2)
     if not shared.size:
         return fx.f0, (np.zeros(fx.f0.shape[:1] + (0,) + fx.f0.shape[1:]) if jacobian
-                       else None)
-    r, J = kernels.project_shared(b.t, b.lens, fx.q, fx.f0, shared, jacobian)
-    return r, (J if jacobian else None)
+                       else None), (fx.q if basis else None)
+    r, J, q = kernels.project_shared(b.t, b.lens, fx.q, fx.f0, shared, jacobian, basis)
+    return r, (J if jacobian else None), (q if basis else None)
 
 
 def n_params(n_stances: int, n_shared: int, own_varies: bool, overdamped: bool) -> int:
@@ -175,7 +150,7 @@ def candidates(b: Batch, fx: Fixed, max_order: int):
     """
     rate = 1.0 / (b.t[0, 1] - b.t[0, 0])
     k = max(1, int(rate / LSCE_RATE_HZ + 1e-6))
-    records = [fx.f0[i, :int(b.mask[i].sum()):k] for i in range(b.t.shape[0])]
+    records = [fx.f0[i, :b.lens[i]:k] for i in range(b.t.shape[0])]
     rate /= k
     diagram = []
     for p in range(2, 2 * max_order + 8, 2):
@@ -229,17 +204,11 @@ def scan(b: Batch, fx: Fixed, shared, cand: Candidates) -> int:
     Its index: for each candidate, the residual's projection on its two columns orthogonalised
     against the current basis, all candidates at once on the windows' common sample grid.
     """
-    r, _ = project(b, fx, shared)
-    N, n = b.t.shape
-    basis = fx.q.transpose(0, 2, 1)
-    if len(shared):
-        xs = _shared_columns(b, np.asarray(shared).reshape(-1, 2))
-        q1, _ = np.linalg.qr(xs - _along(basis, xs))
-        basis = np.concatenate([basis, q1], axis=-1)
-    m = basis.shape[-1]
-    p = (basis.transpose(0, 2, 1).reshape(N * m, n) @ cand.x).reshape(N, m, -1, 2)
+    r, _, basis = project(b, fx, shared, basis=True)
+    N, m, n = basis.shape
+    p = (basis.reshape(N * m, n) @ cand.x).reshape(N, m, -1, 2)
     g = (r @ cand.x).reshape(N, -1, 2)                             # x'r (r is orthogonal to
-    ends = b.mask.sum(axis=1).astype(int) - 1                      # the basis)
+    ends = b.lens - 1                                              # the basis)
     gram = cand.cum[ends] - np.einsum('imca,imcb->icab', p, p)     # (N, C, 2, 2)
     gram += 1e-12 * np.trace(gram, axis1=-2, axis2=-1)[..., None, None] * np.eye(2)
     sol = np.linalg.solve(gram, g[..., None])[..., 0]
@@ -262,7 +231,7 @@ def polish(b: Batch, fx: Fixed, shared, iterations=POLISH_ITERATIONS):
     x = np.asarray(shared, dtype=float).ravel().copy()
     lo, hi = _bounds(x.reshape(-1, 2))
     x = np.clip(x, lo, hi)
-    r, J = project(b, fx, x, jacobian=True)
+    r, J, _ = project(b, fx, x, jacobian=True)
     cost = float(np.sum(r * r))
     lam = 1e-3
     for _ in range(iterations):
@@ -272,7 +241,7 @@ def polish(b: Batch, fx: Fixed, shared, iterations=POLISH_ITERATIONS):
         d[d <= 0] = 1.0
         for _ in range(8):
             trial = np.clip(x + np.linalg.solve(A + lam * np.diag(d), -g), lo, hi)
-            rt, _ = project(b, fx, trial)
+            rt, _, _ = project(b, fx, trial)
             ct = float(np.sum(rt * rt))
             if ct < cost:
                 break
@@ -281,7 +250,7 @@ def polish(b: Batch, fx: Fixed, shared, iterations=POLISH_ITERATIONS):
             break
         x, lam, done = trial, lam / 5.0, cost - ct <= 1e-10 * cost
         cost = ct
-        r, J = project(b, fx, x, jacobian=True)
+        r, J, _ = project(b, fx, x, jacobian=True)
         if done:
             break
     return x.reshape(-1, 2), r, J
