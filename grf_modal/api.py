@@ -119,13 +119,11 @@ def study(paths, *, meta=None, meta_from_name: str = '', plates: str = 'auto',
 
     import pandas as pd
 
-    from grf_modal.io.schema import ROW_COLUMNS
-    from grf_modal.io.schema import SUMMARY_COLUMNS
     from grf_modal.offline import meta as study_meta
+    from grf_modal.offline.batch import RESERVED
     from grf_modal.offline.batch import run_batch
     inputs = [paths] if isinstance(paths, (str, Path)) else list(paths)
-    info = study_meta.read(meta, meta_from_name,
-                           reserved={*ROW_COLUMNS, *SUMMARY_COLUMNS, 'file_key', 'error'})
+    info = study_meta.read(meta, meta_from_name, reserved=RESERVED)
     with tempfile.TemporaryDirectory(prefix='grf_study_') as tmp:
         where = Path(out) if out else Path(tmp) / 'study'
         run_batch(inputs, where, options={'prior': prior, 'plates': plates},

@@ -293,15 +293,13 @@ def cmd_batch(args) -> int:
     from grf_modal.offline.batch import run_batch
     from grf_modal.offline.batch import STATUS_FILE_ERROR
     n_workers = workers(args.workers)
-    from grf_modal.io.schema import ROW_COLUMNS
-    from grf_modal.io.schema import SUMMARY_COLUMNS
     from grf_modal.offline import meta
+    from grf_modal.offline.batch import RESERVED
     options = {'reader': reader_options(args), 'config': segmenter_config(args),
                'method': args.method, 'prior': args.prior, 'modes': args.modes,
                'plate_modes_hz': args.plate_modes_hz, 'runner': not args.no_runner,
                'plates': args.plates}
-    study = meta.read(args.meta, args.meta_from_name,
-                      reserved={*ROW_COLUMNS, *SUMMARY_COLUMNS, 'file_key', 'error'})
+    study = meta.read(args.meta, args.meta_from_name, reserved=RESERVED)
     bar, start, new = None, time.perf_counter(), []
 
     def progress(summary, n_done, n_total):

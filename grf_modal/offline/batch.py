@@ -39,6 +39,7 @@ from grf_modal.io.formats import SUFFIXES
 from grf_modal.io.recording import open_recording
 from grf_modal.io.schema import parquet_kinds
 from grf_modal.io.schema import ROW_COLUMNS
+from grf_modal.io.schema import SUMMARY_COLUMNS
 from grf_modal.segment import SegmenterConfig
 
 ROW_GROUP = 2048                 # stances per Parquet row group
@@ -47,6 +48,7 @@ STATUS_FILE_ERROR = 'file_error'          # the row of a recording that could no
 DIED = 'worker_died'
 DUPLICATE = 'duplicate'                   # the same content as an earlier input: not redone
 MISSING_FILE = 'missing'                  # a file of the metadata that is not among the inputs
+RESERVED = frozenset({*COLUMNS, *SUMMARY_COLUMNS})   # no metadata column may be named so
 
 
 def expand(inputs) -> list[str]:
@@ -164,7 +166,6 @@ def analyse_file(path: str, out: str, options: dict, attempt: int = 1) -> dict:
             except (GrfModalError, ValueError, OSError) as exc:
                 summary.update(status=STATUS_FILE_ERROR, error=str(exc))
         if summary['status'] == STATUS_FILE_ERROR:
-            rows.clear()
             rows.append({**base, 'index': -1, 'status': STATUS_FILE_ERROR,
                          'error': summary['error']})
         if rows:
@@ -178,7 +179,7 @@ def analyse_file(path: str, out: str, options: dict, attempt: int = 1) -> dict:
 def _analyse_plates(path: str, options: dict, base: dict, summary: dict, write) -> None:
     """Run one pipeline per plate of the recording, each row to write; fill its summary.
 
-    A file error in any plate fails the file (its rows written so far are dropped).
+    A file error in any plate ends the file, its rows and counts up to it kept.
     """
     analysis = {k: v for k, v in options.items() if k not in FILE_OPTIONS}
     config = analysis.pop('config', None) or SegmenterConfig()
@@ -194,8 +195,9 @@ def _analyse_plates(path: str, options: dict, base: dict, summary: dict, write) 
             stream = open_recording(path, **plate.reader)
             for r in analyse_stream(stream, runner=runner, config=cfg, **analysis):
                 write({**base, 'plate': plate.name, **r.row()})
-                done['stances'] += r.stance.complete
-                done['fitted'] += r.fit is not None and r.fit.ok
+                for d in (done, summary):
+                    d['stances'] += r.stance.complete
+                    d['fitted'] += r.fit is not None and r.fit.ok
         except UnloadedError as exc:          # one of several plates carries nothing
             if len(planned) == 1:
                 raise
@@ -205,8 +207,6 @@ def _analyse_plates(path: str, options: dict, base: dict, summary: dict, write) 
         if runner.on:
             done.update(runner.tail())
     summary['warnings'] = ' | '.join(warnings)
-    summary['stances'] = sum(p['stances'] for p in plates)
-    summary['fitted'] = sum(p['fitted'] for p in plates)
     summary['plates'] = ','.join(f'{p["plate"] or "-"}:{p["stances"]}' for p in plates)
     summary['empty_plates'] = sum(not p['stances'] for p in plates)
     summary['by_plate'] = plates
