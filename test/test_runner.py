@@ -7,6 +7,8 @@ import sys
 import numpy as np
 import pytest
 
+from grf_modal.fit import runner
+from grf_modal.fit import shared_poles
 from grf_modal.io.recording import Block
 from grf_modal.io.recording import default_recording_path
 from grf_modal.io.recording import read_recording
@@ -183,3 +185,60 @@ def test_the_python_api_gives_the_runner_of_fit_json(bundled):
     assert table.attrs['runner'] == bundled['runner']
     assert table.attrs['body_mass_kg'] == bundled['body_mass_kg']
     assert list(table['mode2_pole']) == [r['mode2_pole'] for r in bundled['stances']]
+
+
+def _model_stances(seed, noise_pct=0.5, n=24, rate_hz=1000.0):
+    """Stances exactly of the runner model (pole 1 per stance, 21 and 36 Hz shared, no
+    overdamped term), white noise of noise_pct % of the 1800 N peak; (stance bodies, truth)."""
+    rng = np.random.default_rng(seed)
+    truth = ((21.0, 0.15), (36.0, 0.03))
+    out = []
+    for _ in range(n):
+        tc = 0.25 * rng.uniform(0.96, 1.04)
+        t = np.arange(1, int(tc * rate_hz)) / rate_hz
+        a1 = rng.uniform(-4.0, 0.0)
+        f = np.exp(a1 * t) * np.sin(np.pi * t / tc)
+        f *= 1800.0 / f.max()
+        for amp, (fn, z) in zip((220.0, 70.0), truth):
+            wn = 2 * np.pi * fn
+            f += amp * rng.uniform(0.7, 1.3) * np.exp(-z * wn * t) * np.sin(
+                wn * np.sqrt(1 - z * z) * t + rng.uniform(-0.3, 0.3))
+        f += rng.normal(0.0, noise_pct / 100 * 1800.0, f.size)
+        out.append(runner.StanceBody(t - t[0], f, a1, np.pi / tc, float('nan')))
+    return out, truth
+
+
+def test_the_joint_polish_reaches_the_optimum_the_alternation_only_approaches():
+    """From poles 3 % off, the joint polish ends at a residual that 30 more rounds of the
+    alternation (shared poles, then each stance's pole 1) cannot lower by a thousandth of a
+    noise variance per stance, where two rounds stop short of it."""
+    stances, truth = _model_stances(seed=3)
+    b = shared_poles.batch([(s.t, s.f) for s in stances])
+    own = np.array([[s.a1, s.w1] for s in stances])
+    start = np.array([shared_poles.pole(1.03 * fn, zeta) for fn, zeta in truth])
+    joint = shared_poles.joint_fit(b, own, None, start)
+    rss = float(np.sum(joint.r ** 2))
+    *_, r_two, _ = shared_poles.fit_shared(b, own, None, start)
+    o, sh = joint.own, joint.shared
+    for _ in range(15):
+        o, _, sh, r_more, _ = shared_poles.fit_shared(b, o, None, sh)
+    variance = (0.005 * 1800.0) ** 2
+    assert rss - float(np.sum(r_more ** 2)) <= 1e-3 * variance * len(stances)
+    assert float(np.sum(r_two ** 2)) > rss
+
+
+def test_the_shared_poles_standard_errors_cover_the_truth():
+    """Ten trials of the runner model itself at 0.5 % noise: every true shared f_n and zeta
+    lies within 3.5 standard errors of its estimate, and the errors in standard errors have an
+    rms between 0.5 and 2 (a calibrated error, neither over- nor under-stated)."""
+    z = []
+    for seed in range(10):
+        stances, truth = _model_stances(seed)
+        m = runner.estimate(stances)
+        shared = [p for p in m.poles if not p.varies]
+        assert len(shared) == len(truth)
+        for p, (fn, zeta) in zip(shared, truth):
+            z += [(p.fn_hz - fn) / p.se_fn_hz, (p.zeta - zeta) / p.se_zeta]
+    z = np.array(z)
+    assert np.all(np.abs(z) <= 3.5), z
+    assert 0.5 <= np.sqrt(np.mean(z ** 2)) <= 2.0, z

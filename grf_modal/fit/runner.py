@@ -24,8 +24,14 @@ The estimate:
    polished pole sits at a bound;
 4. whether pole 1 varies per stance, and whether the overdamped term stays, are decided by the
    same BIC;
-5. standard errors of the shared poles are cluster-robust (a sandwich over stances: the
-   stance-to-stance variation of the residual enters, not only the noise within a stance);
+5. the chosen model is polished jointly -- the shared poles and every stance's own pole 1 and
+   overdamped rate at once, Levenberg-Marquardt with the stances' own parameters eliminated by
+   a Schur complement, as bundle adjustment does -- where the alternation of step 3 stops
+   short of the optimum (left there, it biased the poles by several standard errors);
+   standard errors of the shared poles are cluster-robust at that optimum (a sandwich over
+   stances of each stance's profile score: the stance-to-stance variation of the residual
+   enters, not only the noise within a stance, and each stance's own parameters are profiled
+   out);
 6. a pole at one f_n under both feet (within 2 standard errors) with zeta below
    INSTRUMENT_ZETA, or within PLATE_MODE_REL of a declared plate mode, is flagged
    ``instrument``; the others ``body``.
@@ -155,8 +161,8 @@ def _orders(b, own, a_od, overdamped: bool, max_order: int):
 def _terms(b, fit, overdamped: bool):
     """Keep the overdamped term and a per-stance pole 1 only where the BIC says so.
 
-    (own, a_od, shared, r, J, overdamped, own_varies): a shared pole 1 (the stances' median
-    to start) is the first row of shared.
+    (own, a_od, shared, overdamped, own_varies): a shared pole 1 (the stances' median to
+    start) is the first row of shared.
     """
     own, a_od, shared, resid, J = fit
     N, S = own.shape[0], len(shared)
@@ -167,11 +173,11 @@ def _terms(b, fit, overdamped: bool):
                 sp.bic(resid, sp.n_params(N, S, True, True), b.n):
             overdamped, (own, a_od, shared, resid, J) = False, alt
     start = np.vstack([np.median(own, axis=0)[None, :], shared])
-    both, r_c, J_c = sp.polish(b, sp.fixed(b, None, a_od), start)
+    both, r_c, _ = sp.polish(b, sp.fixed(b, None, a_od), start)
     if sp.bic(r_c, sp.n_params(N, S, False, overdamped), b.n) < \
             sp.bic(resid, sp.n_params(N, S, True, overdamped), b.n):
-        return own, a_od, both, r_c, J_c, overdamped, False
-    return own, a_od, shared, resid, J, overdamped, True
+        return own, a_od, both, overdamped, False
+    return own, a_od, shared, overdamped, True
 
 
 def _poles(own, shared, cov, own_varies: bool, plate_modes_hz) -> tuple[RunnerPole, ...]:
@@ -220,8 +226,10 @@ def _estimate(stances: list[StanceBody], max_order: int, plate_modes_hz) -> Runn
     own, a_od = sp.refine_own(b, np.array([[s.a1, s.w1] for s in stances]), a_od,
                               np.empty((0, 2)))
     fit, bic, diagram = _orders(b, own, a_od, overdamped, max_order)
-    own, a_od, shared, resid, J, overdamped, own_varies = _terms(b, fit, overdamped)
-    cov = sp.robust_cov(resid, J) if J.shape[1] else np.empty((0, 0))
+    own, a_od, shared, overdamped, own_varies = _terms(b, fit, overdamped)
+    joint = sp.joint_fit(b, own if own_varies else None, a_od, shared)
+    own = joint.own if own_varies else own
+    a_od, shared, cov = joint.a_od, joint.shared, joint.cov
     poles = _poles(own, shared, cov, own_varies, plate_modes_hz)
     model = RunnerModel(order=len(poles), poles=poles, overdamped=overdamped, n_stances=N,
                         nrmse_pct=np.empty(0), a1=own[:, 0].copy(), w1=own[:, 1].copy(),

@@ -256,15 +256,6 @@ def polish(b: Batch, fx: Fixed, shared, iterations=POLISH_ITERATIONS):
     return x.reshape(-1, 2), r, J
 
 
-def robust_cov(r, J):
-    """Cluster-robust (over stances) covariance of the shared poles' (a, w)."""
-    bread = np.linalg.pinv(np.einsum('ijn,ikn->jk', J, J))
-    g = np.einsum('ijn,in->ij', J, r)               # each stance's score
-    n_st = r.shape[0]
-    meat = g.T @ g * (n_st / max(n_st - 1, 1))
-    return bread @ meat @ bread
-
-
 def pole_se(a, w, cov2):
     """Give the standard errors of (f_n, zeta) of a pole (a, w) of covariance cov2."""
     mag = np.hypot(a, w)
@@ -291,6 +282,156 @@ def refine_own(b: Batch, own, a_od, shared, iterations: int = 6):
                             a_od is not None, _c(shared, (0, 2)).reshape(-1, 2), iterations,
                             OWN_LO, OWN_HI)
     return o, (od if a_od is not None else None)
+
+
+# --- the joint polish: shared poles and every stance's own parameters at once ----------------
+
+@dataclass(frozen=True)
+class Joint:
+    """A jointly polished runner model.
+
+    own (N, 2) and a_od (N,) (None where the model has none), the shared poles (S, 2), the
+    residual (N, n) and the cluster-robust covariance (2 S, 2 S) of the shared poles' (a, w),
+    every stance's own parameters profiled out.
+    """
+
+    own: NDArray[np.float64] | None
+    a_od: NDArray[np.float64] | None
+    shared: NDArray[np.float64]
+    r: NDArray[np.float64]
+    cov: NDArray[np.float64]
+
+
+def _own_jacobian(b: Batch, own, a_od, shared, r, Js, q):
+    """Kaufman's Jacobian (N, k, n) of the residual in each stance's own pole 1 and rate.
+
+    The amplitudes of the whole model from its orthonormal basis q (N, m, n): the columns X
+    lie in q's span, so q X' c = q (f - r) gives them.
+    """
+    N, n = b.t.shape
+    mask = np.arange(n)[None, :] < b.lens[:, None]
+    cols, d_own = [], []
+    if own is not None:
+        e = np.exp(own[:, :1] * b.t) * mask
+        s, c = e * np.sin(own[:, 1:] * b.t), e * np.cos(own[:, 1:] * b.t)
+        cols += [s, c]
+    if a_od is not None:
+        cols.append(np.exp(a_od[:, None] * b.t) * mask)
+    cols.append(mask.astype(float))
+    for a, w in shared:
+        e = np.exp(a * b.t) * mask
+        cols += [e * np.sin(w * b.t), e * np.cos(w * b.t)]
+    X = np.stack(cols, axis=1)                                      # (N, m, n)
+    G = np.einsum('imn,ijn->imj', q, X)
+    coef = np.linalg.solve(G, np.einsum('imn,in->im', q, b.f - r)[..., None])[..., 0]
+    if own is not None:
+        A, B = coef[:, :1], coef[:, 1:2]
+        d_own += [b.t * (A * s + B * c), b.t * (A * c - B * s)]
+    if a_od is not None:
+        j = 2 if own is not None else 0
+        d_own.append(b.t * coef[:, j:j + 1] * X[:, j])
+    d = np.stack(d_own, axis=1) if d_own else np.zeros((N, 0, n))
+    return -(d - np.einsum('ikm,imn->ikn', np.einsum('ikn,imn->ikm', d, q), q))
+
+
+def _schur(Jo, Js, r, lam: float, free=None):
+    """Give the damped normal equations with every stance's own parameters eliminated.
+
+    free (N, k): the own parameters that may move (the others held where they are). (Schur
+    complement (2 S, 2 S), its right-hand side, a function of the shared step giving every
+    stance's own step, each stance's profile score (N, 2 S)).
+    """
+    k = Jo.shape[1]
+    if free is not None:
+        Jo = Jo * free[..., None]
+    A_oo = np.einsum('ikn,iln->ikl', Jo, Jo)
+    A_os = np.einsum('ikn,isn->iks', Jo, Js)
+    g_o = np.einsum('ikn,in->ik', Jo, r)
+    g_s = np.einsum('isn,in->is', Js, r)
+    A_ss = np.einsum('isn,itn->st', Js, Js)
+    d_o = np.maximum(np.einsum('ijj->ij', A_oo), 1e-30)
+    held = np.eye(k) * (~free)[:, None, :] if free is not None else 0.0
+    M = np.linalg.inv(A_oo + lam * np.eye(k) * d_o[:, None, :] + held) if k else A_oo
+    MA = M @ A_os                                                   # (N, k, 2 S)
+    S = A_ss - np.einsum('iks,ikt->st', A_os, MA)
+    S += lam * np.diag(np.maximum(np.diag(A_ss), 1e-30))
+    h = g_s - np.einsum('iks,ik->is', MA, g_o)
+
+    def own_step(ds):
+        return -np.einsum('ikl,il->ik', M, g_o) - MA @ ds
+    return S, -h.sum(axis=0), own_step, h
+
+
+def joint_fit(b: Batch, own, a_od, shared, iterations: int = 30) -> Joint:
+    """Polish the shared poles and every stance's own pole 1 and overdamped rate at once.
+
+    Levenberg-Marquardt on all of them (variable projection: amplitudes linear), each stance's
+    own parameters eliminated from the normal equations by a Schur complement (as bundle
+    adjustment does), until the residual falls by less than 1e-7 of itself. The overdamped
+    rate moves as ln(-a_od), where its Gauss-Newton model holds far wider than in a_od. own
+    (N, 2) and a_od (N,) may be None (pole 1 shared, no overdamped term).
+    """
+    shared = np.asarray(shared, dtype=float).reshape(-1, 2)
+    N, S = b.t.shape[0], shared.shape[0]
+    lo, hi = OWN_LO.copy(), OWN_HI.copy()
+    lo[2], hi[2] = np.log(-OWN_HI[2]), np.log(-OWN_LO[2])
+    which = ([0, 1] if own is not None else []) + ([2] if a_od is not None else [])
+    lo_o, hi_o = lo[which], hi[which]
+    lo_s, hi_s = _bounds(shared)
+
+    def unpack(x):
+        return (x[:, :2] if own is not None else None), \
+            (-np.exp(x[:, -1]) if a_od is not None else None)
+
+    def state(x_o, x_s):
+        o, od = unpack(x_o)
+        r, Js, q = project(b, fixed(b, o, od), x_s.reshape(-1, 2), jacobian=True, basis=True)
+        return r, Js, q, float(np.sum(r * r))
+
+    def jacobian(x_o, x_s, r, Js, q):
+        o, od = unpack(x_o)
+        Jo = _own_jacobian(b, o, od, x_s.reshape(-1, 2), r, Js, q)
+        if od is not None:
+            Jo[:, -1] *= od[:, None]                     # d/d ln(-a_od) = a_od d/d a_od
+        return Jo
+
+    parts = ([own] if own is not None else []) + \
+        ([np.log(-np.minimum(a_od, OWN_HI[2]))[:, None]] if a_od is not None else [])
+    x_o = np.clip(np.concatenate(parts, axis=1), lo_o, hi_o) if parts else np.zeros((N, 0))
+    x_s = np.clip(shared.ravel(), lo_s, hi_s)
+    r, Js, q, cost = state(x_o, x_s)
+    lam = 1e-3
+    for _ in range(iterations):
+        Jo = jacobian(x_o, x_s, r, Js, q)
+        for _ in range(8):
+            free = np.ones(x_o.shape, dtype=bool)
+            bound = x_o
+            for _ in range(2):      # an own parameter the step takes past a bound goes to it
+                Sm, rhs, own_step, _ = _schur(Jo, Js, r, lam, free)
+                ds = np.linalg.solve(Sm, rhs) if S else np.zeros(0)
+                t_o = np.where(free, x_o + own_step(ds), bound)
+                out = (t_o < lo_o) | (t_o > hi_o)
+                if not out.any():
+                    break
+                free &= ~out            # and is held there while the others' step is solved
+                bound = np.clip(t_o, lo_o, hi_o)
+            t_s, t_o = np.clip(x_s + ds, lo_s, hi_s), np.clip(t_o, lo_o, hi_o)
+            trial = state(t_o, t_s)
+            if trial[3] < cost:
+                break
+            lam *= 8.0
+        else:
+            break
+        done = cost - trial[3] <= 1e-7 * cost
+        x_o, x_s, (r, Js, q, cost), lam = t_o, t_s, trial, max(lam / 5.0, 1e-9)
+        if done:
+            break
+    cov = np.zeros((2 * S, 2 * S))
+    if S:
+        Sm, _, _, h = _schur(jacobian(x_o, x_s, r, Js, q), Js, r, 0.0)
+        bread = np.linalg.pinv(Sm)
+        cov = bread @ (h.T @ h * (N / max(N - 1, 1))) @ bread
+    return Joint(*unpack(x_o), x_s.reshape(-1, 2), r, cov)
 
 
 def bic(r, k: int, n: int) -> float:
