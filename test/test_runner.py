@@ -242,3 +242,30 @@ def test_the_shared_poles_standard_errors_cover_the_truth():
     z = np.array(z)
     assert np.all(np.abs(z) <= 3.5), z
     assert 0.5 <= np.sqrt(np.mean(z ** 2)) <= 2.0, z
+
+
+def test_a_stance_the_estimate_leaves_out_keeps_the_others_in_place():
+    """A window too short for the estimate (10 samples) among the stances: the model's
+    per-stance values stay aligned with the stances given (NaN for the short one), equal to
+    the estimate without it."""
+    stances, _ = _model_stances(seed=4, n=8)
+    short = runner.StanceBody(stances[0].t[:10], stances[0].f[:10], stances[0].a1,
+                              stances[0].w1, float('nan'))
+    m = runner.estimate(stances[:2] + [short] + stances[2:])
+    alone = runner.estimate(stances)
+    assert m.n_stances == 8 and np.isnan(m.a1[2]) and np.isnan(m.nrmse_pct[2])
+    assert np.array_equal(np.delete(m.a1, 2), alone.a1)
+    assert np.array_equal(np.delete(m.nrmse_pct, 2), alone.nrmse_pct)
+
+
+def test_the_estimate_uses_only_the_samples_within_the_contact():
+    """A flight sample (0 N) before and after every window, outside its inner samples, moves
+    no pole."""
+    stances, _ = _model_stances(seed=5, n=10)
+    padded = []
+    for s in stances:
+        dt = s.t[1] - s.t[0]
+        t = np.r_[0.0, s.t + dt, s.t[-1] + 2 * dt]
+        padded.append(runner.StanceBody(t, np.r_[0.0, s.f, 0.0], s.a1, s.w1, s.a_od,
+                                        slice(1, t.size - 1)))
+    assert runner.estimate(padded).poles == runner.estimate(stances).poles

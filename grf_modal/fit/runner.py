@@ -79,7 +79,10 @@ class StanceBody:
     """What a stance brings to the runner model: its window and its thesis fit's body part.
 
     t (s, from the window's first sample), f (N, baseline removed), mode 1's decay rate a1
-    (1/s) and angular frequency w1 (rad/s), the overdamped rate a_od (1/s, NaN: none).
+    (1/s) and angular frequency w1 (rad/s), the overdamped rate a_od (1/s, NaN: none); inner:
+    the samples within the contact (between the edge crossings), which the poles are estimated
+    from. The window's first and last samples lie outside the crossings, a flight's force that
+    no sum of modes holds: kept, they biased the shared poles by a few standard errors.
     """
 
     t: NDArray[np.float64]
@@ -87,6 +90,7 @@ class StanceBody:
     a1: float
     w1: float
     a_od: float
+    inner: slice = field(default_factory=lambda: slice(None))
 
 
 @dataclass(frozen=True)
@@ -115,7 +119,7 @@ class RunnerModel:
 
     @property
     def nrmse_pct_median(self) -> float:
-        return float(np.median(self.nrmse_pct)) if self.nrmse_pct.size else float('nan')
+        return float(np.nanmedian(self.nrmse_pct)) if self.nrmse_pct.size else float('nan')
 
     def as_dict(self) -> dict:
         """Give the JSON object of `grf-modal fit --json`'s runner, per foot."""
@@ -205,20 +209,30 @@ def estimate(stances: list[StanceBody], *, max_order: int = MAX_ORDER,
     The poles lowest f_n first; plate_modes_hz: a plate's known resonances (Hz), whose poles
     are flagged instrument. The order is chosen by the trial's BIC (module docstring).
     """
-    stances = [s for s in stances if s.t.size >= 20 and np.isfinite(s.f).all()
-               and np.isfinite([s.a1, s.w1]).all()]
-    if len(stances) < 3:
+    used = [i for i, s in enumerate(stances) if s.t[s.inner].size >= 20
+            and np.isfinite(s.f).all() and np.isfinite([s.a1, s.w1]).all()]
+    if len(used) < 3:
         return None
     try:
         from threadpoolctl import threadpool_limits
     except ImportError:                # an install without it: BLAS threads as they are
-        return _estimate(stances, max_order, plate_modes_hz)
-    with threadpool_limits(1, user_api='blas'):     # small matrices: threads only contend
-        return _estimate(stances, max_order, plate_modes_hz)
+        model = _estimate([stances[i] for i in used], max_order, plate_modes_hz)
+    else:
+        with threadpool_limits(1, user_api='blas'):     # small matrices: threads only contend
+            model = _estimate([stances[i] for i in used], max_order, plate_modes_hz)
+    if len(used) == len(stances):
+        return model
+
+    def spread(x):                    # the per-stance values in the stances' order, NaN unused
+        out = np.full(len(stances), np.nan)
+        out[used] = x
+        return out
+    return replace(model, nrmse_pct=spread(model.nrmse_pct), a1=spread(model.a1),
+                   w1=spread(model.w1), a_od=spread(model.a_od))
 
 
 def _estimate(stances: list[StanceBody], max_order: int, plate_modes_hz) -> RunnerModel:
-    b = sp.batch([(s.t - s.t[0], s.f) for s in stances])
+    b = sp.batch([(s.t[s.inner] - s.t[s.inner][0], s.f[s.inner]) for s in stances])
     N = len(stances)
     od_all = np.array([s.a_od for s in stances], dtype=float)
     overdamped = bool(np.isfinite(od_all).any())
@@ -268,10 +282,13 @@ def stance_fit(poles, a_od: float, t, f) -> tuple[NDArray[np.float64], float]:
 def stance_values(model: RunnerModel, i: int | None, t, f, start=None):
     """(poles [(a, w)] lowest f_n first, a_od 1/s, NRMSE %) of a stance under the model.
 
-    i: the stance's place among those the model was estimated from; None: another stance
-    (t s from its window's start, f N), whose own pole 1 and overdamped rate are fitted with
-    the shared poles fixed, from start = (a1, w1, a_od) (its thesis fit's).
+    i: the stance's place among those given to the estimate; None (or a stance the estimate
+    left out): another stance (t s from its window's start, f N), whose own pole 1 and
+    overdamped rate are fitted with the shared poles fixed, from start = (a1, w1, a_od) (its
+    thesis fit's).
     """
+    if i is not None and not np.isfinite(model.a1[i]):
+        i = None
     if i is None:
         a1, w1, od = start
         if model.own_varies:

@@ -20,9 +20,12 @@ MAX_STANCES = 400          # a foot's stances the runner model is estimated from
 
 
 def _body(s: Stance, fit: FitResult) -> runner.StanceBody:
+    """Give the stance's window, the samples of it within the contact, its thesis fit's body."""
     p = fit.params
     a_od = p.a3 if fit.modes_used == 3 and p.G3 != 0.0 else float('nan')
-    return runner.StanceBody(s.t - s.t[0], s.fz, p.a1, p.w1, a_od)
+    first, last = np.searchsorted(s.t, [s.touchdown_s, s.liftoff_s], side='left')
+    inner = slice(int(first), int(last) + (last < s.t.size and s.t[last] == s.liftoff_s))
+    return runner.StanceBody(s.t - s.t[0], s.fz, p.a1, p.w1, a_od, inner)
 
 
 class TrialRunner:
@@ -63,12 +66,9 @@ class TrialRunner:
         model = self.models.get(s.foot)
         if model is None or fit is None or fit.params is None or not s.complete:
             return runner_row(None, None, s, fit)
-        i = self.place.get((s.stream, s.index))
-        start = None
-        if i is None:
-            b = _body(s, fit)
-            start = (b.a1, b.w1, b.a_od)
-        values = runner.stance_values(model, i, s.t - s.t[0], s.fz, start)
+        b = _body(s, fit)
+        values = runner.stance_values(model, self.place.get((s.stream, s.index)), b.t, b.f,
+                                      (b.a1, b.w1, b.a_od))
         return runner_row(model, values, s, fit)
 
     @property
