@@ -13,3 +13,6 @@ decomposer:
     prior_budget_pct: 0.1  # the most NRMSE (points) the prior may cost a stance against its free fit; > 0
     profile: ''  # a runner profile (grf-modal fit --save-profile): each foot fitted with its saved consensus from the first stance, instead of the running one ('' = none)
     modes: 'auto'  # 'auto': with or without the overdamped mode, by BIC; '3': always three; one of auto, 3
+    runner: true  # estimate each foot's runner model and publish it on runner/modes (a worker process)
+    runner_window: 60  # a foot's last stances its runner model is estimated from; >= 3
+    runner_every: 5  # past its 10th stance, re-estimate a foot's runner model after every this many; >= 1

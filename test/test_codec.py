@@ -110,7 +110,7 @@ def test_the_message_docs_are_the_schema():
     from grf_modal.io.schema import render_doc
     from grf_modal.io.schema import TABLES
     text = DOC.read_text()
-    assert text.count('<!-- schema:') == len(TABLES) == 4
+    assert text.count('<!-- schema:') == len(TABLES) == 5
     assert text == render_doc(text), 'run: python -m grf_modal.io.schema'
 
 

@@ -65,9 +65,10 @@ class Client:
 def test_a_foxglove_client_sees_the_live_graph(tmp_path):
     """Channels advertised with ros2msg schemas and CDR encoding; >= 95 % of the wrench
     samples arrive at real time; stance/modes decode as Float64MultiArray (with an independent
-    deserializer) and /stance/values carries the same stances as named JSON values."""
+    deserializer), /stance/values carries the same stances as named JSON values and
+    /runner/values each foot's runner model after every stance."""
     g = Graph(tmp_path)
-    topics = ['/force_plate/wrench', '/stance/modes', '/stance/values']
+    topics = ['/force_plate/wrench', '/stance/modes', '/stance/values', '/runner/values']
     client = None
     try:
         g.start('foxglove', 'port:=0')
@@ -92,7 +93,7 @@ def test_a_foxglove_client_sees_the_live_graph(tmp_path):
         deadline = time.monotonic() + 30
         while time.monotonic() < deadline and not (
                 len(client.messages['/stance/values']) == len(client.messages['/stance/modes'])
-                == published):
+                == published and len(client.messages['/runner/values']) == 9):
             time.sleep(0.2)
     finally:
         if client is not None:
@@ -112,11 +113,20 @@ def test_a_foxglove_client_sees_the_live_graph(tmp_path):
         assert v['fn2_hz'] == pytest.approx(field['fn2_hz'])
         assert v['nrmse_pct'] == pytest.approx(field['nrmse_pct']) and v['status'] == 'ok'
         assert v['contact_ms'] == pytest.approx(1e3 * (field['liftoff_s'] - field['touchdown_s']))
+    runner = [json.loads(v) for v in client.messages['/runner/values']]
+    assert [r['index'] for r in runner] == list(range(1, 10))
+    feet = {v['index']: v['foot'] for v in values}
+    for r in runner:
+        assert r['foot'] == feet[r['index']]
+        first = r['index'] == min(i for i, f in feet.items() if f == r['foot'])
+        assert (r['order'] == 0) == first
+        assert first or r['fn1_hz'] < r['fn2_hz']
 
 
 def test_the_shipped_layout_shows_only_what_the_node_serves():
     """config/foxglove_layout.json: the measured, model and LPM force z on one plot, per-stance
-    values by name, diagnostics; every topic it names is one the node forwards or makes."""
+    values and the runner's poles by name, diagnostics; every topic it names is one the node
+    forwards or makes."""
     from grf_modal.nodes.foxglove import PIPELINE
     from grf_modal.nodes.foxglove import stance_values
     from grf_modal.nodes.foxglove import VALUES_TOPIC
@@ -125,10 +135,15 @@ def test_the_shipped_layout_shows_only_what_the_node_serves():
     assert {'/force_plate/wrench.wrench.force.z', '/model/wrench.wrench.force.z',
             '/lpm/wrench.wrench.force.z'} <= set(paths)
     from grf_modal.io.schema import MODES_FIELDS
+    from grf_modal.io.schema import RUNNER_MODES_FIELDS
+    from grf_modal.nodes.foxglove import RUNNER_TOPIC
     names = set(stance_values({k: 1.0 for k in MODES_FIELDS} | {'status': 0.0}))
     for path in paths:
         topic, _, field = path.partition('.')
-        assert topic in PIPELINE or topic == VALUES_TOPIC
+        topic = topic.split('{')[0]                  # a message path filter: {foot==1}
+        assert topic in PIPELINE or topic in (VALUES_TOPIC, RUNNER_TOPIC)
         if topic == VALUES_TOPIC:
             assert field in names
+        if topic == RUNNER_TOPIC:
+            assert field in RUNNER_MODES_FIELDS
     assert any(k.startswith('DiagnosticSummary') for k in layout['configById'])

@@ -9,7 +9,10 @@ from mcap_ros2.decoder import DecoderFactory
 import numpy as np
 import pytest
 
+from grf_modal.io.codec import decode_runner_modes
+from grf_modal.nodes.messages import array_dims
 from grf_modal.offline.analysis import analyse
+from grf_modal.offline.runners import TrialRunner
 from grf_modal.io.schema import MODES_FIELDS
 from grf_modal.io.csv_reader import read_csv
 from grf_modal.io.csv_reader import write_csv
@@ -23,7 +26,7 @@ from grf_modal.ros.procs import wait_graph
 from grf_modal.synthetic import resample
 
 PIPE_TOPICS = {'/force_plate/wrench': 2, '/stance/window': 2, '/stance/modes': 1,
-               '/model/wrench': 1}
+               '/model/wrench': 1, '/runner/modes': 1}
 
 
 def read_bag(bag_dir: Path) -> dict[str, list]:
@@ -89,7 +92,8 @@ def live_bag(tmp_path_factory, trial_2k):
     tmp = tmp_path_factory.mktemp('live')
     bag = tmp / 'bag'
     g = run_pipeline(tmp, ['wait_for_subscribers:=2', f'file:={trial_2k}'], 'player', bag,
-                     'stance 94:')
+                     'stance 94:', record=('force_plate/wrench', 'stance/window',
+                                           'stance/modes', 'model/wrench', 'runner/modes'))
     return bag, g
 
 
@@ -116,6 +120,54 @@ def test_every_stance_arrives_and_fits_equal_grf_modal_fit(live_bag, trial_2k):
         assert (field['touchdown_s'], field['liftoff_s']) == (r.stance.touchdown_s,
                                                               r.stance.liftoff_s)
     assert len(msgs['/stance/window']) == 96          # 94 + 2 partial, flagged
+
+
+@pytest.fixture(scope='module')
+def offline_runner(trial_2k):
+    """`grf-modal fit --prior running` of the 2 kHz trial: each stance's mode2_pole under the
+    whole-trial runner models, and those models."""
+    runner = TrialRunner()
+    fits = [r for r in analyse(read_csv(trial_2k), prior='running', runner=runner) if r.fit]
+    return {r.stance.index: runner.row(r.stance, r.fit)['mode2_pole'] for r in fits}, \
+        runner.models
+
+
+def test_runner_modes_follow_every_stance_and_settle_on_the_whole_trials_poles(
+        live_bag, offline_runner):
+    """One runner/modes message per fitted stance, of its foot (order 0 after its first);
+    from a foot's 10th stance on, the whole trial's order, its lightly damped pole (the
+    plate's, zeta < 0.05) within 3 % of the offline whole-trial f_n and every pole within 15 %
+    (the body's poles of the first 10-30 stances of this real trial lie up to 13 % from the
+    whole trial's: they drift, where on simulated trials they settle within 3 %,
+    test_running_runner)."""
+    bag, _ = live_bag
+    _, models = offline_runner
+    msgs = [decode_runner_modes(array_dims(m), m.data) for m in read_bag(bag)['/runner/modes']]
+    stances = {int(x['index']): int(x['foot']) for x in (
+        {d.label: m.data[d.stride] for d in m.layout.dim} for m in read_bag(bag)['/stance/modes'])}
+    assert sorted(int(m['index']) for m in msgs) == sorted(stances)
+    assert all(stances[int(m['index'])] == int(m['foot']) for m in msgs)
+    for foot in (1, 2):
+        mine = sorted((m for m in msgs if m['foot'] == foot), key=lambda m: m['index'])
+        assert mine[0]['order'] == 0 and mine[1]['order'] > 0
+        whole = models[foot]
+        for m in mine[9:]:
+            assert m['order'] == whole.order
+            for k, p in enumerate(whole.poles, start=1):
+                rel = abs(m[f'fn{k}_hz'] / p.fn_hz - 1)
+                assert rel <= (0.03 if p.zeta < 0.05 else 0.15), (m['index'], k, rel)
+
+
+def test_the_live_mode2_pole_is_the_offline_one_for_95_percent_of_stances(live_bag,
+                                                                          offline_runner):
+    """stance/modes' mode2_pole (under the foot's estimate so far) equals the offline
+    whole-trial one (`grf-modal fit --prior running`) for >= 95 % of the stances."""
+    bag, _ = live_bag
+    rows, _ = offline_runner
+    live = {int(f['index']): f['mode2_pole'] for f in (
+        {d.label: m.data[d.stride] for d in m.layout.dim} for m in read_bag(bag)['/stance/modes'])}
+    same = [live[i] == mode2_pole for i, mode2_pole in rows.items()]
+    assert np.mean(same) >= 0.95, np.mean(same)
 
 
 def test_the_decomposer_fits_a_stance_while_its_liftoff_is_being_confirmed(live_bag):

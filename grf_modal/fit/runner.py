@@ -203,15 +203,16 @@ def _poles(own, shared, cov, own_varies: bool, plate_modes_hz) -> tuple[RunnerPo
 
 
 def estimate(stances: list[StanceBody], *, max_order: int = MAX_ORDER,
-             plate_modes_hz: tuple[float, ...] = ()) -> RunnerModel | None:
-    """Estimate a foot's runner model from its stances (None for fewer than 3).
+             plate_modes_hz: tuple[float, ...] = (), min_stances: int = 3
+             ) -> RunnerModel | None:
+    """Estimate a foot's runner model from its stances (None for fewer than min_stances).
 
     The poles lowest f_n first; plate_modes_hz: a plate's known resonances (Hz), whose poles
     are flagged instrument. The order is chosen by the trial's BIC (module docstring).
     """
     used = [i for i, s in enumerate(stances) if s.t[s.inner].size >= 20
             and np.isfinite(s.f).all() and np.isfinite([s.a1, s.w1]).all()]
-    if len(used) < 3:
+    if len(used) < max(min_stances, 2):
         return None
     try:
         from threadpoolctl import threadpool_limits

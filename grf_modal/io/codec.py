@@ -16,6 +16,8 @@ from grf_modal.fit.status import STATUSES
 from grf_modal.io.schema import MODES
 from grf_modal.io.schema import MODES_FIELDS
 from grf_modal.io.schema import MODES_REQUIRED
+from grf_modal.io.schema import RUNNER_MODES_FIELDS
+from grf_modal.io.schema import RUNNER_MODES_REQUIRED
 from grf_modal.io.schema import WINDOW_ARRAYS
 from grf_modal.io.schema import WINDOW_HEAD
 from grf_modal.segment import Stance
@@ -115,3 +117,24 @@ def modes_fields(row: dict) -> dict:
     parameters).
     """
     return {f.name: f.to_wire(row[f.name]) if f.name in row else float('nan') for f in MODES}
+
+
+def runner_modes_fields(foot: int, index: int, model) -> dict:
+    """Return the runner/modes fields of a foot's runner model after stance index.
+
+    model: a grf_modal.fit.runner.RunnerModel, or None (order 0, every pole NaN).
+    """
+    out = {name: float('nan') for name in RUNNER_MODES_FIELDS}
+    out.update(foot=float(foot), index=float(index), order=0.0, n_stances=0.0)
+    if model is None:
+        return out
+    out.update(order=float(model.order), n_stances=float(model.n_stances))
+    for k, p in enumerate(model.poles, start=1):
+        out.update({f'fn{k}_hz': p.fn_hz, f'zeta{k}': p.zeta, f'se_fn{k}_hz': p.se_fn_hz,
+                    f'se_zeta{k}': p.se_zeta, f'varies{k}': float(p.varies)})
+    return out
+
+
+def decode_runner_modes(dims, data) -> dict:
+    """Decode a runner/modes message by label (CodecError if it is malformed)."""
+    return decode(dims, data, RUNNER_MODES_FIELDS, RUNNER_MODES_REQUIRED)

@@ -170,6 +170,24 @@ COMPARISON = (
     Field('modal_nrmse_pct', '%', 'float', 'the modal fit against the measured one'),
 )
 
+RUNNER_MODES = (
+    Field('foot', '', 'int', '1 or 2 (the foot whose model it is)', required=True),
+    Field('index', '', 'int', 'the stance it follows (estimated after it, or carried over '
+          'from an earlier one)', required=True),
+    Field('order', '', 'int', "the model's underdamped poles (0: fewer than 3 stances yet)",
+          required=True),
+    Field('n_stances', '', 'int', 'the stances it was estimated from (the foot\'s last '
+          '`runner_window`)'),
+    *(Field(name.format(k), unit, kind, f'pole {k} (lowest f_n first): {doc} (NaN beyond '
+            'the order)') for k in range(1, RUNNER_ORDER + 1) for name, unit, kind, doc in (
+        ('fn{}_hz', 'Hz', 'float', 'natural frequency'),
+        ('zeta{}', '', 'float', 'damping ratio'),
+        ('se_fn{}_hz', 'Hz', 'float', 'standard error of the natural frequency'),
+        ('se_zeta{}', '', 'float', 'standard error of the damping ratio'),
+        ('varies{}', '', 'bool', 'estimated per stance (the values: the median over stances)'))),
+)
+RUNNER_MODES_FIELDS = tuple(f.name for f in RUNNER_MODES)
+RUNNER_MODES_REQUIRED = tuple(f.name for f in RUNNER_MODES if f.required)
 
 # --- the study table: a row per recording, plate and foot (`grf-modal batch`'s summary) ------
 
@@ -257,7 +275,8 @@ def markdown(fields: tuple[Field, ...], *, where: bool = False) -> str:
 
 
 TABLES = {'stance': (STANCE, True), 'window': (WINDOW, False),
-          'comparison': (COMPARISON, False), 'summary': (SUMMARY, False)}
+          'comparison': (COMPARISON, False), 'runner': (RUNNER_MODES, False),
+          'summary': (SUMMARY, False)}
 DOC = Path(__file__).resolve().parents[2] / 'docs' / 'messages.md'
 
 

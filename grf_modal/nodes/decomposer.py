@@ -1,7 +1,9 @@
 """decomposer: fit the modal model to every stance/window and publish the modes.
 
 It publishes stance/modes and the fitted curve on model/wrench (at the stance's stamps, offset
-added back, to overlay the raw wrench).
+added back, to overlay the raw wrench), and after each stance its foot's runner model on
+runner/modes (grf_modal.offline.running_runner: estimated in a worker process; a stance's
+runner fields and mode2_pole are under its foot's estimate after the foot's previous stance).
 
 It subscribes before its fit kernels load (15 s on a first run, when numba compiles them):
 windows queue in the subscription's history meanwhile. stance/window and stance/modes are
@@ -33,6 +35,7 @@ from grf_modal.fit.fitting import warm_up
 from grf_modal.io.codec import decode_window
 from grf_modal.io.codec import encode
 from grf_modal.io.codec import modes_fields
+from grf_modal.io.codec import runner_modes_fields
 from grf_modal.io.wrench_cdr import pack
 from grf_modal.ledger import default_path
 from grf_modal.ledger import Ledger
@@ -49,10 +52,13 @@ from grf_modal.nodes.qos import stream_qos
 from grf_modal.params import check
 from grf_modal.params import param
 from grf_modal.offline.rows import fit_row
+from grf_modal.offline.running_runner import RunnerFailed
+from grf_modal.offline.running_runner import RunningRunner
 from grf_modal.stamps import to_ns
 
 
 EARLY_MAX = 8            # tentative fits kept waiting for their windows
+RUNNER_POLL_S = 0.05     # how often the runner's finished estimates are published
 
 
 @dataclass(frozen=True)
@@ -78,6 +84,12 @@ class DecomposerConfig:
                          "the running one ('' = none)")
     modes: str = param('auto', "'auto': with or without the overdamped mode, by BIC; '3': "
                        'always three', choices=MODES)
+    runner: bool = param(True, "estimate each foot's runner model and publish it on "
+                         'runner/modes (a worker process)')
+    runner_window: int = param(60, "a foot's last stances its runner model is estimated "
+                               'from', min=3)
+    runner_every: int = param(5, 'past its 10th stance, re-estimate a foot\'s runner model '
+                              'after every this many', min=1)
 
     def validate(self) -> DecomposerConfig:
         check(self)
@@ -103,6 +115,10 @@ class Decomposer(GrfNode):
                                           cfg.prior_budget_pct)
         self.profile = load_profile(cfg.profile, cfg.prior_budget_pct) if cfg.profile else None
         self.modes_pub = self.matched_publisher(Float64MultiArray, 'stance/modes', stance_qos())
+        self.runner = RunningRunner(window=cfg.runner_window, every=cfg.runner_every) \
+            if cfg.runner else None
+        self.runner_pub = self.matched_publisher(Float64MultiArray, 'runner/modes',
+                                                 stance_qos()) if cfg.runner else None
         self.model_pub = self.matched_publisher(WrenchStamped, 'model/wrench', stream_qos(1000))
         self._early: dict = {}           # (stream, index) -> (tentative window, its fit)
         # first: where both are ready, the executor takes the subscription made first
@@ -110,6 +126,8 @@ class Decomposer(GrfNode):
                                                    self._on_tentative, tentative_qos())
         self.windows = StanceSubscription(self, Float64MultiArray, 'stance/window',
                                           self._on_window, cfg.queue_depth)
+        if self.runner is not None:
+            self.create_timer(RUNNER_POLL_S, self._publish_runner)
         self.get_logger().info(f'fit kernels ready in {warm_up():.2f} s')
         self.get_logger().info(f'fitting stance/window with the {cfg.method} method '
                                f'({len(self.ledger)} stances already published, ledger '
@@ -214,7 +232,11 @@ class Decomposer(GrfNode):
         fitted curve on model/wrench (first fits only: its stamps must not run back).
         """
         row = fit_row(w, fit, identify=False)          # the message has no id_* fields
+        if self.runner is not None:
+            row.update(self.runner.fields(w, fit))
         self.modes_pub.publish(array_msg(encode(modes_fields(row))))
+        if self.runner is not None and not fit.revised:
+            self.runner.add(w, fit)
         if fit.revised:
             self.diagnostics.count('stances_revised')
             self.get_logger().info(f'stance {w.index} revised toward foot {w.foot}\'s '
@@ -235,8 +257,22 @@ class Decomposer(GrfNode):
             for ti, fi in zip(t, curve):
                 self.model_pub.publish(pack(to_ns(ti), float(fi), self.config.frame_id))
 
+    def _publish_runner(self, wait: bool = False):
+        """Publish runner/modes of each runner estimate done (wait: of all), in stance order."""
+        for e in self.runner.ready(wait):
+            if isinstance(e.model, RunnerFailed):
+                self.diagnostics.reject('runner_failures', f'stance {e.index}: runner '
+                                        f'estimate failed ({e.model.reason})')
+                continue
+            self.runner_pub.publish(array_msg(encode(runner_modes_fields(e.foot, e.index,
+                                                                         e.model))))
+            self.diagnostics.count('runner_estimates')
+
     def close(self):
-        self.wait_acked([self.modes_pub], 2.0)
+        if self.runner is not None:
+            self._publish_runner(wait=True)
+            self.runner.close()
+        self.wait_acked([p for p in (self.modes_pub, self.runner_pub) if p is not None], 2.0)
         super().close()
 
 

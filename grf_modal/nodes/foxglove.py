@@ -6,7 +6,8 @@ Each topic is forwarded as a channel with its ros2msg schema and the CDR bytes a
 (raw subscriptions, no decoding: 2.5 kHz costs a copy, not a message object), so Foxglove's ROS
 panels read them as from foxglove_bridge. A JSON channel, /stance/values, carries each stance's
 named values (index, foot, contact, peaks, f_n, zeta, NRMSE, standard errors, the identified
-two-mass LPM) for plot and table panels. config/foxglove_layout.json lays them out.
+two-mass LPM) for plot and table panels, and /runner/values each foot's runner poles (of
+runner/modes). config/foxglove_layout.json lays them out.
 """
 from __future__ import annotations
 
@@ -21,10 +22,13 @@ from grf_modal.errors import ConfigError
 from grf_modal.errors import GrfModalError
 from grf_modal.model.identification import identified_row
 from grf_modal.io.bag_writer import ros2msg_schema
+from grf_modal.errors import CodecError
+from grf_modal.io.codec import decode_runner_modes
 from grf_modal.io.codec import status_name
 from grf_modal.io.results import finite
 from grf_modal.model.modal_model import ModalParams
 from grf_modal.model.modal_model import PARAM_NAMES
+from grf_modal.nodes.messages import array_dims
 from grf_modal.nodes.messages import modes_of
 from grf_modal.nodes.parameters import declare_config
 from grf_modal.nodes.node import GrfNode
@@ -41,8 +45,10 @@ WRENCH = 'geometry_msgs/msg/WrenchStamped'
 ARRAY = 'std_msgs/msg/Float64MultiArray'
 PIPELINE = {'/force_plate/wrench': WRENCH, '/model/wrench': WRENCH, '/lpm/wrench': WRENCH,
             '/stance/window': ARRAY, '/stance/modes': ARRAY, '/lpm/comparison': ARRAY,
-            '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray'}
+            '/runner/modes': ARRAY, '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray'}
 VALUES_TOPIC = '/stance/values'
+RUNNER_TOPIC = '/runner/values'
+PER_STANCE = ('/stance/', '/runner/', '/lpm/comparison')
 VALUE_NAMES = ('index', 'foot', 'touchdown_s', 'liftoff_s', 't0_s', 't1_s', 'offset_N',
                'nrmse_pct',
                'modes_used',
@@ -82,6 +88,12 @@ def stance_values(m: dict) -> dict:
     return finite(out)
 
 
+def runner_values(m: dict) -> dict:
+    """Return the named values of a decoded runner/modes message (NaN as null)."""
+    return finite({k: int(v) if k in ('foot', 'index', 'order', 'n_stances') else v
+                   for k, v in m.items()})
+
+
 class Foxglove(GrfNode):
     NAME = 'foxglove'
 
@@ -98,14 +110,15 @@ class Foxglove(GrfNode):
                 from None
         self.channels, self.subs = {}, {}
         self.values = foxglove.Channel(VALUES_TOPIC, message_encoding='json')
+        self.runner_values = foxglove.Channel(RUNNER_TOPIC, message_encoding='json')
         for topic in cfg.topics:
             if topic in PIPELINE:
                 self._forward(topic, PIPELINE[topic])
         self.create_timer(1.0, self._discover)
         self.get_logger().info(
             f'Foxglove WebSocket server on ws://{cfg.address}:{self.server.port} forwarding '
-            f'{sorted(self.channels)} and {VALUES_TOPIC}; open it in Foxglove (Open connection '
-            f'> Foxglove WebSocket) with config/foxglove_layout.json')
+            f'{sorted(self.channels)}, {VALUES_TOPIC} and {RUNNER_TOPIC}; open it in Foxglove '
+            f'(Open connection > Foxglove WebSocket) with config/foxglove_layout.json')
 
     def _discover(self):
         """Type the configured topics outside the pipeline from the graph, once they appear."""
@@ -131,12 +144,14 @@ class Foxglove(GrfNode):
             self.diagnostics.count(f'forwarded[{topic}]')
             if topic == '/stance/modes':
                 self._values(msg, now)
+            elif topic == '/runner/modes':
+                self._runner_values(msg, now)
 
         def on_sample(data: bytes):       # a stream: what is queued too, in one callback
             now = time.time_ns()
             for msg in (data, *queued(self.subs[topic])):
                 forward(msg, now)
-        if topic.startswith('/stance/') or topic == '/lpm/comparison':
+        if topic.startswith(PER_STANCE):
             self.subs[topic] = StanceSubscription(self, cls, topic,
                                                   lambda data: forward(data, time.time_ns()),
                                                   raw=True)
@@ -150,6 +165,16 @@ class Foxglove(GrfNode):
         m = modes_of(self, msg)
         if m is not None:
             self.values.log(stance_values(m), log_time=now)
+
+    def _runner_values(self, data: bytes, now: int):
+        from rclpy.serialization import deserialize_message
+        msg = deserialize_message(data, Float64MultiArray)
+        try:
+            m = decode_runner_modes(array_dims(msg), msg.data)
+        except CodecError as exc:
+            self.diagnostics.reject('malformed_runner_modes', str(exc))
+            return
+        self.runner_values.log(runner_values(m), log_time=now)
 
     def close(self):
         self.server.stop()

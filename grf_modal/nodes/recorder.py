@@ -7,9 +7,10 @@ Each topic's type is taken from the graph when it appears; chunks are closed and
 flushed every flush_period_s (a SIGKILL loses at most that and the writer's 20 ms);
 SIGINT/SIGTERM close the bag cleanly (summary + metadata.yaml).
 
-Per-stance topics (stance/window, stance/modes, lpm/comparison) are subscribed twice: volatile
-(any publisher, a user's script too) and transient_local (so a publisher that appears later --
-a restarted decomposer -- has what it published before the match delivered from its history);
+Per-stance topics (stance/window, stance/modes, lpm/comparison, runner/modes) are subscribed
+twice: volatile (any publisher, a user's script too) and transient_local (so a publisher that
+appears later -- a restarted decomposer -- has what it published before the match delivered
+from its history);
 a message arriving through both is written once (its bytes are remembered for the last
 SEEN_MAX messages of the topic).
 """
@@ -43,9 +44,10 @@ KNOWN_TYPES = {'force_plate/wrench': 'geometry_msgs/msg/WrenchStamped',
                'stance/window': 'std_msgs/msg/Float64MultiArray',
                'stance/modes': 'std_msgs/msg/Float64MultiArray',
                'lpm/comparison': 'std_msgs/msg/Float64MultiArray',
+               'runner/modes': 'std_msgs/msg/Float64MultiArray',
                '/diagnostics': 'diagnostic_msgs/msg/DiagnosticArray'}
 DEFAULT_TOPICS = list(KNOWN_TYPES)[:-1]
-PER_STANCE = ('stance/window', 'stance/modes', 'lpm/comparison')
+PER_STANCE = ('stance/window', 'stance/modes', 'lpm/comparison', 'runner/modes')
 SEEN_MAX = 4096
 
 

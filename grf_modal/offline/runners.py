@@ -19,7 +19,7 @@ from grf_modal.segment import Stance
 MAX_STANCES = 400          # a foot's stances the runner model is estimated from (the first)
 
 
-def _body(s: Stance, fit: FitResult) -> runner.StanceBody:
+def stance_body(s: Stance, fit: FitResult) -> runner.StanceBody:
     """Give the stance's window, the samples of it within the contact, its thesis fit's body."""
     p = fit.params
     a_od = p.a3 if fit.modes_used == 3 and p.G3 != 0.0 else float('nan')
@@ -50,7 +50,7 @@ class TrialRunner:
         bodies = self.bodies.setdefault(s.foot, [])
         if len(bodies) < MAX_STANCES:
             self.place[(s.stream, s.index)] = len(bodies)
-            bodies.append(_body(s, fit))
+            bodies.append(stance_body(s, fit))
 
     def estimate(self) -> dict[int, runner.RunnerModel | None]:
         """Estimate every foot's model (None for a foot of fewer than 3 stances)."""
@@ -66,7 +66,7 @@ class TrialRunner:
         model = self.models.get(s.foot)
         if model is None or fit is None or fit.params is None or not s.complete:
             return runner_row(None, None, s, fit)
-        b = _body(s, fit)
+        b = stance_body(s, fit)
         values = runner.stance_values(model, self.place.get((s.stream, s.index)), b.t, b.f,
                                       (b.a1, b.w1, b.a_od))
         return runner_row(model, values, s, fit)

@@ -1,0 +1,108 @@
+"""The runner model as the stances come (the live decomposer's runner/modes), without ROS."""
+import numpy as np
+import pytest
+
+from grf_modal.io.codec import decode_runner_modes
+from grf_modal.io.codec import encode
+from grf_modal.io.codec import runner_modes_fields
+from grf_modal.io.recording import Block
+from grf_modal.offline.analysis import analyse_stream
+from grf_modal.offline.rows import runner_row
+from grf_modal.offline.running_runner import FIRST
+from grf_modal.offline.running_runner import RunningRunner
+from grf_modal.offline.runners import TrialRunner
+from grf_modal.synthetic import runner_trial
+
+
+@pytest.fixture(scope='module')
+def trial():
+    """A simulated jog of two shared poles: its fitted stances (live prior) and the offline
+    whole-trial runner models."""
+    t, f, _ = runner_trial('jog', n_steps=60, rate_hz=1000.0, n_shared=2, noise_pct=0.5,
+                           seed=2)
+    whole = TrialRunner()
+    fits = [(r.stance, r.fit) for r in analyse_stream([Block(t, f)], prior='running',
+                                                      runner=whole)]
+    return fits, whole.models
+
+
+def _live(fits, **options):
+    live = RunningRunner(**options)
+    given, estimates = [], []
+    for s, fit in fits:
+        given.append((s, fit, live.model(s.foot), live.fields(s, fit)))
+        live.add(s, fit)
+        estimates += live.ready()
+    estimates += live.ready(wait=True)
+    live.close()
+    return given, estimates
+
+
+def test_every_fitted_stance_is_followed_by_its_foots_estimate(trial):
+    """One estimate per fitted stance, in stance order, of that stance's foot; none after a
+    foot's first stance."""
+    fits, _ = trial
+    _, estimates = _live(fits, worker=False)
+    fitted = [s for s, fit in fits if fit is not None and fit.params is not None and s.complete]
+    assert [(e.foot, e.index) for e in estimates] == [(s.foot, s.index) for s in fitted]
+    for foot in (1, 2):
+        mine = [e for e in estimates if e.foot == foot]
+        assert [e.model is None for e in mine[:2]] == [True, False]
+
+
+def test_after_a_foots_10th_stance_its_poles_lie_within_3_percent_of_the_whole_trial(trial):
+    """From a foot's 10th stance on, the live estimate has the whole trial's order and each
+    pole within 3 % of its f_n."""
+    fits, whole = trial
+    _, estimates = _live(fits, worker=False)
+    for foot in (1, 2):
+        mine = [e for e in estimates if e.foot == foot][FIRST - 1:]
+        assert mine
+        for e in mine:
+            assert e.model.order == whole[foot].order
+            for p, q in zip(e.model.poles, whole[foot].poles):
+                assert abs(p.fn_hz / q.fn_hz - 1) <= 0.03, (e.index, p, q)
+
+
+def test_a_stance_is_given_its_foots_estimate_after_the_foots_previous_stance(trial):
+    """A stance's runner fields are runner_row under the estimate that followed the previous
+    stance of its foot (0 and NaN before one exists): they depend on the stances before it."""
+    fits, _ = trial
+    given, estimates = _live(fits, worker=False)
+    after = {(e.foot, e.index): e.model for e in estimates}
+    last: dict = {}
+    for s, fit, model, fields in given:
+        assert model is last.get(s.foot)
+        if model is None:
+            assert fields.keys() == runner_row(None, None, s, fit).keys()
+            assert fields['mode2_pole'] == 0 and all(
+                np.isnan(v) for k, v in fields.items() if k != 'mode2_pole')
+        else:
+            assert fields['mode2_pole'] >= 1 and np.isfinite(fields['runner_nrmse_pct'])
+        if (s.foot, s.index) in after:
+            last[s.foot] = after[(s.foot, s.index)]
+
+
+def test_a_worker_process_gives_the_same_estimates_as_this_process(trial):
+    """The estimates made in the worker process equal those made in this one, bit for bit."""
+    fits, _ = trial
+    _, here = _live(fits[:30], worker=False)
+    _, there = _live(fits[:30], worker=True)
+    assert [(e.foot, e.index) for e in there] == [(e.foot, e.index) for e in here]
+    assert [e.model.poles if e.model else None for e in there] == \
+        [e.model.poles if e.model else None for e in here]
+
+
+def test_a_runner_modes_message_decodes_to_its_model(trial):
+    """runner/modes by label: foot, index, order, the poles lowest f_n first, NaN beyond."""
+    fits, whole = trial
+    model = whole[1]
+    dims, data = encode(runner_modes_fields(1, 41, model))
+    got = decode_runner_modes(dims, data)
+    assert (got['foot'], got['index'], got['order'], got['n_stances']) == \
+        (1, 41, model.order, model.n_stances)
+    assert [got[f'fn{k}_hz'] for k in range(1, model.order + 1)] == \
+        [p.fn_hz for p in model.poles]
+    assert np.isnan(got[f'fn{model.order + 1}_hz'])
+    none = decode_runner_modes(*encode(runner_modes_fields(2, 3, None)))
+    assert none['order'] == 0 and np.isnan(none['fn1_hz'])
