@@ -5,7 +5,8 @@
 
 Decodes the self-describing Float64MultiArray by its dim labels (see README, "Message layouts"):
 stance, foot, touchdown, contact time, impact and active peaks, mode frequencies, mode 2's
-damping ratio, modes used, NRMSE and fit time; --raw prints the 12 parameters instead.
+damping ratio and the runner pole it holds (mode2_pole), modes used, NRMSE and fit time; --raw
+prints the 12 parameters instead.
 """
 import argparse
 
@@ -22,7 +23,8 @@ COLUMNS = (('stance', 'index', '{:>6.0f}', 1), ('foot', 'foot', '{:>4.0f}', 1),
            ('impact_N', 'impact_peak_N', '{:>8.0f}', 1),
            ('active_N', 'active_peak_N', '{:>8.0f}', 1),
            ('fn1_hz', 'fn1_hz', '{:>6.2f}', 1), ('fn2_hz', 'fn2_hz', '{:>6.1f}', 1),
-           ('zeta2', 'zeta2', '{:>5.2f}', 1), ('modes', 'modes_used', '{:>5.0f}', 1),
+           ('zeta2', 'zeta2', '{:>5.2f}', 1), ('pole', 'mode2_pole', '{:>4.0f}', 1),
+           ('modes', 'modes_used', '{:>5.0f}', 1),
            ('nrmse_pct', 'nrmse_pct', '{:>9.2f}', 1), ('fit_ms', 'fit_ms', '{:>6.1f}', 1),
            ('rev', 'revised', '{:>3.0f}', 1))
 HEADER = ' '.join(f'{h:>{len(fmt.format(0))}}' for h, _, fmt, _ in COLUMNS)

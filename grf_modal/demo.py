@@ -1,7 +1,9 @@
 """The demo: the whole graph on the bundled real data, in separate processes.
 
 recorder + decomposer + segmenter + simulator (compare) + a stance/modes printer, then the
-player at real time (--rate); prints a per-stance table as fits arrive and leaves an MCAP bag.
+player at real time (--rate); prints a per-stance table as fits arrive, then each foot's runner
+poles (its last runner/modes) and a summary per foot and runner pole of mode 2, and leaves an
+MCAP bag.
 """
 from __future__ import annotations
 
@@ -15,12 +17,15 @@ import time
 
 import numpy as np
 
+from grf_modal.errors import GrfModalError
+from grf_modal.io.bag_reader import labelled_arrays
+from grf_modal.io.codec import decode_runner_modes
 from grf_modal.ros.procs import Graph
 from grf_modal.ros.procs import ROOT
 from grf_modal.ros.procs import wait_graph
 
 TOPICS = ['force_plate/wrench', 'stance/window', 'stance/modes', 'model/wrench', 'lpm/wrench',
-          'lpm/comparison']
+          'lpm/comparison', 'runner/modes']
 
 
 def main(argv=None) -> int:
@@ -75,11 +80,12 @@ def main(argv=None) -> int:
             time.sleep(0.2)
         time.sleep(0.5)
         _show(g, shown)
-        _summary(g)
         for name in ('print_modes', 'simulator', 'segmenter', 'decomposer', 'foxglove'):
             if name in g.procs:
                 g.stop(name)
         g.stop('recorder', sig=signal.SIGTERM)
+        _runner(out)
+        _summary(g)
         if g.procs['player'].returncode != 0:
             print(f"player failed: {g.log('player').strip()}", file=sys.stderr)
         print(g.log('recorder').strip().splitlines()[-1].split(']: ')[-1])
@@ -112,22 +118,46 @@ def _all_fitted(g) -> bool:
 SUMMARY = ('contact_ms', 'impact_N', 'active_N', 'fn1_hz', 'fn2_hz', 'zeta2', 'nrmse_pct')
 
 
+def _runner(bag: Path) -> None:
+    """Print each foot's last runner/modes: its poles, lowest f_n first."""
+    last = {}
+    try:
+        for dims, data in labelled_arrays(bag, '/runner/modes'):
+            m = decode_runner_modes(dims, data)
+            last[int(m['foot'])] = m
+    except (GrfModalError, OSError) as exc:
+        print(f'runner/modes not read from the bag: {exc}')
+    for foot, m in sorted(last.items()):
+        poles = ', '.join(
+            f"{m[f'fn{k}_hz']:.2f}+-{m[f'se_fn{k}_hz']:.2f} Hz zeta {m[f'zeta{k}']:.3f}"
+            + (' (varies)' if m[f'varies{k}'] == 1 else '') for k in range(1, int(m['order']) + 1))
+        print(f"runner, foot {foot} (last {int(m['n_stances'])} stances, order "
+              f"{int(m['order'])}): {poles}", flush=True)
+
+
 def _summary(g) -> None:
-    """Mean +- sd per foot of the printed columns (a revised stance: its last row)."""
+    """Mean +- sd per foot and runner pole of mode 2 (mode2_pole) of the printed columns.
+
+    A revised stance counts by its last row; never mean +- sd over two runner poles.
+    """
     lines = _rows(g)
     if len(lines) < 2:
         return
     header = lines[0].split()
     rows = list({x.split()[0]: dict(zip(header, x.split())) for x in lines[1:]}.values())
-    print('per foot (mean +- sd): ' + '  '.join(SUMMARY))
+    print('per foot and runner pole of mode 2 (mean +- sd): ' + '  '.join(SUMMARY))
     for foot in sorted({r['foot'] for r in rows}):
         mine = [r for r in rows if r['foot'] == foot]
-        cells = []
-        for key in SUMMARY:
-            v = np.array([float(r[key]) for r in mine])
-            v = v[np.isfinite(v)]
-            cells.append(f'{v.mean():.3g}+-{v.std():.2g}' if v.size else 'nan')
-        print(f'foot {foot} ({len(mine)} stances): ' + '  '.join(cells), flush=True)
+        for pole in sorted({r['pole'] for r in mine}, key=float):
+            group = [r for r in mine if r['pole'] == pole]
+            cells = []
+            for key in SUMMARY:
+                v = np.array([float(r[key]) for r in group])
+                v = v[np.isfinite(v)]
+                cells.append(f'{v.mean():.3g}+-{v.std():.2g}' if v.size else 'nan')
+            where = f'mode 2 on runner pole {pole}' if pole != '0' else 'no runner model yet'
+            print(f'foot {foot}, {where} ({len(group)} of {len(mine)} stances): '
+                  + '  '.join(cells), flush=True)
 
 
 if __name__ == '__main__':

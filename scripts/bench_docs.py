@@ -28,12 +28,14 @@ BLOCK = re.compile(r'(<!-- generated: (?P<what>.+?) -->\n)(?P<body>.*?)(<!-- end
 
 
 def demo_excerpt(out: str) -> str:
-    """Keep the demo's header, its first three stances, its first revision and its summary."""
+    """Keep the demo's header, its first three stances, its first revision, its runner poles
+    and its summary."""
     lines = [x for x in out.splitlines() if x.strip()]
     head = next(i for i, x in enumerate(lines) if x.startswith('stance '))
     rows = [x for x in lines[head + 1:] if re.match(r'\s+\d+\s', x)]
     revised = [x for x in rows if x.split()[-1] == '1'][:1]
-    summary = lines[next(i for i, x in enumerate(lines) if x.startswith('per foot')):]
+    summary = lines[next(i for i, x in enumerate(lines)
+                         if x.startswith(('runner, foot', 'per foot'))):]
     counters = [re.sub(r'(counters: [^,]+,).*?(, messages\[/stance/modes\].*)', r'\1 ...\2', x)
                 for x in summary if x.startswith('counters:')]
     summary = [x for x in summary if not x.startswith('counters:')]

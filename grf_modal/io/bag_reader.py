@@ -53,6 +53,19 @@ def iter_raw(path, topics=None):
         reader.close()
 
 
+def labelled_arrays(path, topic: str):
+    """Yield (dims, data) of a bag's Float64MultiArray messages on topic, in log-time order.
+
+    dims as (label, size, offset), for grf_modal.io.codec's decoders; rosbags' CDR decoder.
+    """
+    from rosbags.typesys import get_typestore
+    from rosbags.typesys import Stores
+    store = get_typestore(Stores.ROS2_JAZZY)
+    for _, msgtype, _, data in RawBag(path, [topic]):
+        msg = store.deserialize_cdr(data, msgtype)
+        yield [(d.label, int(d.size), int(d.stride)) for d in msg.layout.dim], msg.data
+
+
 def one_line(text: str, limit: int = 160) -> str:
     """Return the first line of a library's message, at most limit characters.
 
