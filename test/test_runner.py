@@ -152,7 +152,9 @@ def test_no_runner_leaves_the_fields_empty_and_the_tail_out():
 
 def test_the_report_and_batch_carry_the_runner_that_fit_gives(tmp_path):
     """report's summary.json and batch's runner.parquet hold fit --json's runner poles; the
-    report's by_mode2_pole counts each foot's fitted stances once, by their mode2_pole."""
+    report's by_mode2_pole counts each foot's fitted stances once, by their mode2_pole, and
+    holds mode 2's values, which the summaries over both components do not; the report draws
+    runner.png."""
     from grf_modal.offline import batch
     import pyarrow.parquet as pq
     fit = json.loads(subprocess.run(
@@ -169,6 +171,10 @@ def test_the_report_and_batch_carry_the_runner_that_fit_gives(tmp_path):
         assert sum(counts.values()) == len(rows)
         for k, n in counts.items():
             assert summary['by_mode2_pole'][foot][k]['share'] == n / len(rows)
+            assert summary['by_mode2_pole'][foot][k]['fn2_hz']['n'] == n
+        assert 'fn2_hz' not in summary['feet'][foot] and 'contact_s' in summary['feet'][foot]
+    assert 'fn2_hz' not in summary['summary'] and 'id_k_leg_per_kg' not in summary['summary']
+    assert (tmp_path / 'report' / 'runner.png').stat().st_size > 10_000
     batch.run_batch([SHORT], tmp_path / 'batch', options={'prior': 'trial'}, workers=1)
     table = pq.read_table(tmp_path / 'batch' / 'runner.parquet').to_pylist()
     want = [(int(foot), k, p['fn_hz'], p['se_fn_hz'], p['source'])

@@ -89,15 +89,22 @@ class Table:
             np.zeros(0, bool)
 
 
-def summary(table: Table, where=None) -> dict:
+MODE2_KEYS = ('G2', 'a2', 'w2', 'p2', 'E2', 'fn2_hz', 'zeta2', *ID_VALUES)   # of mode 2
+
+
+def summary(table: Table, where=None, *, mode2: bool = False) -> dict:
     """Summarise every parameter and feature over the fitted stances.
 
     mean, sd and robust CV (1.4826 MAD / |median|) over fitted stances (and where) of every
     parameter, feature, the NRMSE and the identified LPM's values (over identifiable ones); for
     these also the median relative standard error of one stance's value (median_rel_se) and
-    whether it exceeds UNDETERMINED_REL (undetermined: the modes do not tell it).
+    whether it exceeds UNDETERMINED_REL (undetermined: the modes do not tell it). Mode 2's
+    values and those identified from it (MODE2_KEYS) only with mode2, where the stances share
+    one runner pole of mode 2 (by_mode2_pole): over stances of two components they are no one
+    runner's.
     """
-    keys = [*PARAM_NAMES, 'nrmse_pct', *FEATURE_NAMES, *ID_VALUES]
+    keys = [k for k in (*PARAM_NAMES, 'nrmse_pct', *FEATURE_NAMES, *ID_VALUES)
+            if mode2 or k not in MODE2_KEYS]
     fitted = table.ok if where is None else table.ok & where
     out = {}
     for k in keys:
@@ -106,7 +113,7 @@ def summary(table: Table, where=None) -> dict:
         out[k] = {'mean': float(v.mean()) if v.size else None,
                   'sd': float(v.std(ddof=1)) if v.size > 1 else None, 'robust_cv': robust_cv(v),
                   'n': int(v.size)}
-    for k, se in zip(ID_VALUES, ID_SE):
+    for k, se in zip(ID_VALUES, ID_SE) if mode2 else ():
         value, err = table[k][fitted], table[se][fitted]
         keep = np.isfinite(value) & np.isfinite(err) & (value != 0)
         rel = float(np.median(err[keep] / np.abs(value[keep]))) if keep.any() else None
@@ -119,11 +126,12 @@ def by_foot(table: Table) -> dict:
     """Summarise per foot, with the symmetry index of every feature.
 
     Per-foot summaries (feet 1 and 2 of the segmenter's alternation) and the symmetry index of
-    every feature, 100 (foot 1 - foot 2) / mean of both (%; Robinson et al. 1987).
+    every feature, 100 (foot 1 - foot 2) / mean of both (%; Robinson et al. 1987); mode 2's
+    values per runner pole only (by_mode2_pole).
     """
     feet = {foot: summary(table, table['foot'] == foot) for foot in (1, 2)}
     asymmetry = {}
-    for k in FEATURE_NAMES:
+    for k in (k for k in FEATURE_NAMES if k not in MODE2_KEYS):
         a, b = feet[1][k]['mean'], feet[2][k]['mean']
         ok = a is not None and b is not None and a + b != 0
         asymmetry[k] = 100.0 * (a - b) / (0.5 * (a + b)) if ok else None
@@ -142,7 +150,8 @@ def by_mode2_pole(table: Table) -> dict:
         n = int(mine.sum())
         poles = sorted({int(k) for k in table['mode2_pole'][mine]})
         out[str(foot)] = {str(k): {'share': float(np.sum(table['mode2_pole'][mine] == k)) / n,
-                                   **summary(table, mine & (table['mode2_pole'] == k))}
+                                   **summary(table, mine & (table['mode2_pole'] == k),
+                                             mode2=True)}
                           for k in poles}
     return out
 
@@ -175,7 +184,8 @@ def write_report(path, out_dir, *, workers: int = 0, stance: int = -1,
     """Analyse the recording at path and write its report into out_dir.
 
     It writes stances.csv, stances.json, summary.json and features.png, fig27.png, overlay.png,
-    parameters.png (see _figures) and returns the paths. Rows are written as the stances are
+    parameters.png (see _figures), runner.png (each foot's runner model: its stabilization
+    diagram and BIC per order) and returns the paths. Rows are written as the stances are
     fitted, the fitted stances wait in a spool (grf_modal.offline.spool: beyond the first 2048,
     on disk) for the figures: memory does not grow with the recording. On an error or Ctrl-C
     the tables hold the stances done so far.
@@ -215,6 +225,8 @@ def write_report(path, out_dir, *, workers: int = 0, stance: int = -1,
                                         'summary': summary(table), **by_foot(table),
                                         **mode_selection(table)}, indent=1))
         paths += _figures(fitted, table, out, stance)
+        if any(m is not None for m in runner.models.values()):
+            paths.append(_runner_figure(runner.models, out / 'runner.png'))
     return paths
 
 
@@ -281,19 +293,36 @@ def _per_foot(ax, x, foot, y, err):
         ax.set_ylim(lo - margin, hi + margin)
 
 
+def _per_pole(ax, x, foot, pole, y):
+    """Plot y against x, a colour per foot and a marker per runner pole of mode 2."""
+    for f, color in ((1, 'C0'), (2, 'C1'), (0, '0.5')):
+        for k in sorted({int(v) for v in pole[foot == f]}):
+            on = (foot == f) & (pole == k)
+            ax.plot(x[on], y[on], MARKERS[k % len(MARKERS)], ms=3, color=color,
+                    label=f'foot {f}, pole {k}' if k else f'foot {f}, no runner')
+    ax.legend(fontsize=6)
+
+
+MARKERS = ('x', 'o', 's', '^', 'v', 'D')      # per mode2_pole (0: none)
+
+
 def _features(plt, fitted, table, chosen):
     """Plot what people compare, per foot against touchdown time.
 
-    Contact time, peaks, loading rate, f_n and zeta of the two underdamped modes, the
+    Contact time, peaks, loading rate, f_n and zeta of the two underdamped modes (mode 2's with
+    a marker per runner pole it holds, mode2_pole: never one cloud of two components), the
     identified stiffnesses and mass ratio (with their standard errors) and the NRMSE, per foot
     against touchdown time, in the units of the axis.
     """
     has = np.isfinite(table['G1'])
-    t, foot = table['touchdown_s'][has], table['foot'][has]
+    t, foot, pole = table['touchdown_s'][has], table['foot'][has], table['mode2_pole'][has]
     fig, ax = plt.subplots(3, 4, figsize=(13, 8), sharex=True)
     for a, (name, se, scale, unit) in zip(ax.ravel(), FEATURE_PANELS):
-        _per_foot(a, t, foot, scale * table[name][has],
-                  None if se is None else scale * table[se][has])
+        if name in ('fn2_hz', 'zeta2'):
+            _per_pole(a, t, foot, np.nan_to_num(pole), scale * table[name][has])
+        else:
+            _per_foot(a, t, foot, scale * table[name][has],
+                      None if se is None else scale * table[se][has])
         a.set_title(f'{name} ({unit})' if unit else name, fontsize=9)
         a.grid(alpha=0.3)
     ax[0, 0].legend(fontsize=7)
@@ -375,6 +404,58 @@ def _parameters(plt, fitted, table, chosen):
         a.set_xlabel('stance index')
     fig.tight_layout()
     return fig
+
+
+def _runner_figure(models: dict, path: Path) -> Path:
+    """Draw each foot's runner model: its stabilization diagram and its BIC per order.
+
+    Top: every LSCE candidate pole (f_n against the linear prediction's order, coloured by
+    zeta) and the model's poles (f_n +- 2 standard errors); bottom: the trial's BIC at each
+    runner order tried, the chosen one marked.
+    """
+    import matplotlib
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt
+    feet = [f for f, m in sorted(models.items()) if m is not None]
+    fig, ax = plt.subplots(2, len(feet), figsize=(6 * len(feet), 7), squeeze=False,
+                           gridspec_kw={'height_ratios': [3, 1]})
+    for j, foot in enumerate(feet):
+        m, top, bottom = models[foot], ax[0, j], ax[1, j]
+        if m.stabilization:
+            order, fn, zeta = np.array(m.stabilization).T
+            dots = top.scatter(fn, order, c=zeta, s=10, cmap='viridis', vmin=0, vmax=0.3)
+            fig.colorbar(dots, ax=top, label='zeta of the candidate')
+        for p in m.poles:
+            top.axvspan(p.fn_hz - 2 * p.se_fn_hz, p.fn_hz + 2 * p.se_fn_hz, color='C3', alpha=0.25)
+            top.axvline(p.fn_hz, color='C3', lw=1)
+            top.text(p.fn_hz, top.get_ylim()[1], f' {p.fn_hz:.1f} Hz\n zeta {p.zeta:.3f}'
+                     f'{chr(10) + " varies" if p.varies else ""}'
+                     f'{chr(10) + " " + p.source if p.source != "body" else ""}',
+                     fontsize=7, va='top')
+        top.set_xscale('log')
+        top.set_xlabel('f_n (Hz)')
+        top.set_ylabel('LSCE order')
+        top.set_title(f'foot {foot}: runner poles (red, +- 2 se) on the stabilization diagram',
+                      fontsize=9)
+        orders = sorted(m.bic)
+        bottom.plot(orders, [m.bic[k] for k in orders], 'k.-')
+        if m.order in m.bic:
+            bottom.plot([m.order], [m.bic[m.order]], 'o', color='C3', label='chosen')
+            bottom.legend(fontsize=7)
+            for k in orders:
+                if k > m.order:         # the step that ended the search
+                    why = 'a pole at a bound' if m.bic[k] < m.bic[m.order] else 'BIC rose'
+                    bottom.annotate(f'stopped: {why}', (k, m.bic[k]), fontsize=7,
+                                    xytext=(-4, 6), textcoords='offset points', ha='right')
+        bottom.set_xticks(orders)
+        bottom.set_xlabel('runner order (underdamped poles)')
+        bottom.set_ylabel("trial's BIC")
+        for a in (top, bottom):
+            a.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+    return path
 
 
 def lpm_compare(path, model: str, *, body_mass_kg: float = 0.0) -> list[dict]:
