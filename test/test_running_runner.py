@@ -106,3 +106,39 @@ def test_a_runner_modes_message_decodes_to_its_model(trial):
     assert np.isnan(got[f'fn{model.order + 1}_hz'])
     none = decode_runner_modes(*encode(runner_modes_fields(2, 3, None)))
     assert none['order'] == 0 and np.isnan(none['fn1_hz'])
+
+
+def test_the_worker_ends_when_its_node_is_killed(tmp_path):
+    """A process holding a runner worker is SIGKILLed: the worker exits by itself (it would
+    otherwise wait for jobs forever, an orphan)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+    code = ('import os, sys, time\n'
+            'from grf_modal.offline.running_runner import RunningRunner\n'
+            'r = RunningRunner()\n'
+            'print(r._executor().submit(os.getpid).result(), flush=True)\n'
+            'time.sleep(600)\n')
+    node = subprocess.Popen([sys.executable, '-c', code], stdout=subprocess.PIPE, text=True)
+    try:
+        worker = int(node.stdout.readline())
+        os.kill(node.pid, signal.SIGKILL)
+        node.wait(timeout=10)
+        deadline = time.monotonic() + 15
+        while time.monotonic() < deadline and _alive(worker):
+            time.sleep(0.1)
+        assert not _alive(worker)
+    finally:
+        node.kill()
+
+
+def _alive(pid: int) -> bool:
+    import os
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    with open(f'/proc/{pid}/stat') as fh:           # a zombie is gone, only not reaped
+        return fh.read().rsplit(')', 1)[1].split()[0] != 'Z'

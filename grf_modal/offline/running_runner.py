@@ -15,7 +15,10 @@ from concurrent.futures import Future
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 import multiprocessing
+import os
 import signal
+import threading
+import time
 
 from grf_modal.fit import runner
 from grf_modal.fit.fitting import FitResult
@@ -40,9 +43,21 @@ def _estimate(bodies, plate_modes_hz):
     return runner.estimate(bodies, plate_modes_hz=plate_modes_hz, min_stances=MIN_STANCES)
 
 
-def _quiet() -> None:
-    """Leave Ctrl-C in a terminal (SIGINT to the process group) to the node: it stops us."""
+def _worker_start() -> None:
+    """Start a worker: Ctrl-C is the node's to take, and the worker ends with its node.
+
+    Ctrl-C in a terminal (SIGINT to the process group) is ignored: the node stops the worker;
+    a node killed outright (SIGKILL) leaves the worker reparented, which it sees within a
+    second and exits.
+    """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    parent = os.getppid()
+
+    def watch():
+        while os.getppid() == parent:
+            time.sleep(1.0)
+        os._exit(0)
+    threading.Thread(target=watch, daemon=True).start()
 
 
 def _result(job):
@@ -149,6 +164,6 @@ class RunningRunner:
     def _executor(self):
         if self._pool is None:
             self._pool = ProcessPoolExecutor(
-                1, mp_context=multiprocessing.get_context('spawn'), initializer=_quiet) \
+                1, mp_context=multiprocessing.get_context('spawn'), initializer=_worker_start) \
                 if self._worker else _Now()
         return self._pool
