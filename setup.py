@@ -66,7 +66,7 @@ setup(
     name=PACKAGE,
     version=VERSION,
     packages=find_packages(exclude=['test', 'test.*', 'bench']),
-    package_data={PACKAGE: ['resources/*.json', *AOT_BUILD]},
+    package_data={PACKAGE: ['resources/*.json', 'resources/*.xml', *AOT_BUILD]},
     data_files=[
         ('share/ament_index/resource_index/packages', [f'resource/{PACKAGE}']),
         (f'share/{PACKAGE}', ['package.xml']),

@@ -391,8 +391,8 @@ def test_bag_player_delivers_a_burst_at_one_log_time_whole(tmp_path):
 
 def test_a_burst_does_not_slow_down_the_rest_of_the_replay(tmp_path):
     """1000 samples at one log time, then 3 s at 1 kHz, replayed in real time: the burst waits
-    once for acknowledgements (Fast DDS acknowledges at its 3 s heartbeat) and the replay's
-    clock stands still meanwhile. Were the samples after it due at once to catch up, every
+    once for acknowledgements (Fast DDS acknowledges at the writer's heartbeat) and the
+    replay's clock stands still meanwhile. Were the samples after it due at once to catch up, every
     500 of them would wait again (7 waits here, 63 s for 10 s of data)."""
     from grf_modal.io.bag_writer import BagWriter
     from grf_modal.io.wrench_cdr import pack

@@ -10,6 +10,8 @@ The bag is read as it is replayed, one message ahead: memory does not grow with 
 from __future__ import annotations
 
 from dataclasses import dataclass
+import os
+from pathlib import Path
 import sys
 import time
 
@@ -117,9 +119,10 @@ class BagPlayer(GrfNode):
             pub = self.pubs[topic]
             # A burst (many messages at one log time) must not outrun the history: past half
             # of it, wait until every subscriber acknowledged (rosbag2's --wait-for-all-acked).
-            # The replay's clock stands still meanwhile (up to Fast DDS's 3 s heartbeat): were
-            # the messages after the burst due at once to catch up, each tick would be a burst
-            # again and the replay would crawl at half a history per heartbeat.
+            # The replay's clock stands still meanwhile (up to a heartbeat period: 50 ms with
+            # the shipped profile, Fast DDS's default 3 s): were the messages after the burst
+            # due at once to catch up, each tick would be a burst again and the replay would
+            # crawl at half a history per heartbeat.
             unacked[topic] = unacked.get(topic, 0) + 1
             if unacked[topic] > self.config.qos_depth // 2:
                 held = time.monotonic()
@@ -142,7 +145,18 @@ class BagPlayer(GrfNode):
                             f'{time.monotonic() - self._started:.2f} s')
 
 
+HEARTBEAT_PROFILE = Path(__file__).resolve().parents[1] / 'resources' / 'fastdds_bag_player.xml'
+
+
+PROFILE_VARS = ('FASTRTPS_DEFAULT_PROFILES_FILE', 'FASTDDS_DEFAULT_PROFILES_FILE')
+
+
 def main(args=None):
+    # Fast DDS reads its profiles when rclpy creates the participant: a 50 ms heartbeat, so
+    # that a burst's wait for acknowledgements is not Fast DDS's default 3 s (a user's own
+    # profile file wins)
+    if not any(os.environ.get(k) for k in PROFILE_VARS):
+        os.environ['FASTRTPS_DEFAULT_PROFILES_FILE'] = str(HEARTBEAT_PROFILE)
     sys.exit(run(BagPlayer, args))
 
 
