@@ -49,8 +49,9 @@ def project_shared(t, lens, q0, f0, shared, jacobian, basis):
     return shared_kernels.project_shared(t, lens, q0, f0, shared, jacobian, basis)
 
 
-def own_fit(t, f, lens, own, a_od, has_od, shared, iterations, lo, hi):
-    return shared_kernels.own_fit(t, f, lens, own, a_od, has_od, shared, iterations, lo, hi)
+def own_fit(t, f, lens, own, a_od, has_od, shared, iterations, tol, lo, hi):
+    return shared_kernels.own_fit(t, f, lens, own, a_od, has_od, shared, iterations, tol, lo,
+                                  hi)
 
 
 T = 'f8[:, :, ::1]'           # a C-contiguous 3-d array
@@ -65,7 +66,7 @@ SIGNATURES = {
            f'{B}, {B}, i8, i8)',
     fixed_basis: f'Tuple(({T}, {M}))({M}, {M}, {IV}, {M}, {B}, {V}, {B})',
     project_shared: f'Tuple(({M}, {T}, {T}))({M}, {IV}, {T}, {M}, {M}, {B}, {B})',
-    own_fit: f'Tuple(({M}, {V}))({M}, {M}, {IV}, {M}, {V}, {B}, {M}, i8, {V}, {V})',
+    own_fit: f'Tuple(({M}, {V}))({M}, {M}, {IV}, {M}, {V}, {B}, {M}, i8, f8, {V}, {V})',
 }
 
 

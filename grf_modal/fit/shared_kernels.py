@@ -247,12 +247,13 @@ def _own_state(t, f, L, x, k, shared, X, Q, res, qf):
 
 
 @_jit
-def own_fit(t, f, lens, own, a_od, has_od, shared, iterations, lo, hi):
+def own_fit(t, f, lens, own, a_od, has_od, shared, iterations, tol, lo, hi):
     """Fit each stance's pole 1 (a1, w1) and overdamped rate, the shared poles fixed.
 
     Levenberg-Marquardt, each stance its own 2x2 or 3x3 system and damping (from 1e-3, / 5 on
-    a step that lowers its residual, x 8 on one that does not); bounds lo, hi by clipping.
-    Returns (own (N, 2), a_od (N,)).
+    a step that lowers its residual, x 8 on one that does not), at most iterations steps, done
+    once a step lowers the residual by at most tol times its variance a sample; bounds lo, hi
+    by clipping. Returns (own (N, 2), a_od (N,)).
     """
     N, n = t.shape
     S = shared.shape[0]
@@ -296,6 +297,7 @@ def own_fit(t, f, lens, own, a_od, has_od, shared, iterations, lo, hi):
             Rt = _own_state(t[i], f[i], L, trial, k, shared, Xt, Qt, rest, qft)
             ct = _dot(rest, rest, L)
             if ct < cost:
+                done = cost - ct <= tol * ct / L
                 x[:] = trial
                 R, cost = Rt, ct
                 X, Xt = Xt, X
@@ -303,6 +305,8 @@ def own_fit(t, f, lens, own, a_od, has_od, shared, iterations, lo, hi):
                 res, rest = rest, res
                 qf, qft = qft, qf
                 lam /= 5.0
+                if done:
+                    break
             else:
                 lam *= 8.0
         own_out[i, 0], own_out[i, 1] = x[0], x[1]

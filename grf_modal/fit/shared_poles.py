@@ -24,6 +24,12 @@ FN_MIN_HZ, FN_MAX_HZ = 6.0, 150.0     # where shared poles are looked for
 ZETA_MAX = 0.6                # a shared pole more damped than this is not a mode
 STABLE_REL = 0.03             # a candidate recurs at another order within this of its f_n
 POLISH_ITERATIONS = 8
+# a step that lowers the residual by at most this many times its variance a sample ends a fit
+# (in the trial's BIC, n ln RSS, one sample's variance is one unit): the search's fits, and
+# the joint polish of the chosen model, which the standard errors are taken at
+SEARCH_STOP = 1.0
+JOINT_STOP = 0.01
+OWN_STOP = 0.1        # each stance's own fit (at 1 they stopped short: the search took longer)
 GRID_ZETAS = (0.02, 0.08, 0.2)   # damping ratios of the scan's poles
 
 
@@ -226,7 +232,8 @@ def _bounds(shared):
 def polish(b: Batch, fx: Fixed, shared, iterations=POLISH_ITERATIONS):
     """Polish the shared poles (rows a, w) by Levenberg-Marquardt.
 
-    Amplitudes by variable projection; (shared, residual (N, n), Jacobian (N, 2 S, n)).
+    Amplitudes by variable projection, done at SEARCH_STOP; (shared, residual (N, n), Jacobian
+    (N, 2 S, n)).
     """
     x = np.asarray(shared, dtype=float).ravel().copy()
     lo, hi = _bounds(x.reshape(-1, 2))
@@ -248,7 +255,7 @@ def polish(b: Batch, fx: Fixed, shared, iterations=POLISH_ITERATIONS):
             lam *= 8.0
         else:
             break
-        x, lam, done = trial, lam / 5.0, cost - ct <= 1e-10 * cost
+        x, lam, done = trial, lam / 5.0, cost - ct <= SEARCH_STOP * ct / b.n
         cost = ct
         r, J, _ = project(b, fx, x, jacobian=True)
         if done:
@@ -280,7 +287,7 @@ def refine_own(b: Batch, own, a_od, shared, iterations: int = 6):
     N = own.shape[0]
     o, od = kernels.own_fit(b.t, b.f, b.lens, _c(own, (N, 2)), _c(a_od, (N,)),
                             a_od is not None, _c(shared, (0, 2)).reshape(-1, 2), iterations,
-                            OWN_LO, OWN_HI)
+                            OWN_STOP, OWN_LO, OWN_HI)
     return o, (od if a_od is not None else None)
 
 
@@ -367,9 +374,10 @@ def joint_fit(b: Batch, own, a_od, shared, iterations: int = 30) -> Joint:
 
     Levenberg-Marquardt on all of them (variable projection: amplitudes linear), each stance's
     own parameters eliminated from the normal equations by a Schur complement (as bundle
-    adjustment does), until the residual falls by less than 1e-7 of itself. The overdamped
-    rate moves as ln(-a_od), where its Gauss-Newton model holds far wider than in a_od. own
-    (N, 2) and a_od (N,) may be None (pole 1 shared, no overdamped term).
+    adjustment does), until a step lowers the residual by at most JOINT_STOP times its variance
+    a sample. The overdamped rate moves as ln(-a_od), where its Gauss-Newton model holds far
+    wider than in a_od. own (N, 2) and a_od (N,) may be None (pole 1 shared, no overdamped
+    term).
     """
     shared = np.asarray(shared, dtype=float).reshape(-1, 2)
     N, S = b.t.shape[0], shared.shape[0]
@@ -422,7 +430,7 @@ def joint_fit(b: Batch, own, a_od, shared, iterations: int = 30) -> Joint:
             lam *= 8.0
         else:
             break
-        done = cost - trial[3] <= 1e-7 * cost
+        done = cost - trial[3] <= JOINT_STOP * trial[3] / b.n
         x_o, x_s, (r, Js, q, cost), lam = t_o, t_s, trial, max(lam / 5.0, 1e-9)
         if done:
             break
