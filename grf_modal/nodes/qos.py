@@ -1,12 +1,13 @@
 """QoS of the graph's topics and the per-stance subscription that takes both durabilities."""
 from __future__ import annotations
 
-
 from rclpy.event_handler import SubscriptionEventCallbacks
 from rclpy.qos import DurabilityPolicy
 from rclpy.qos import HistoryPolicy
 from rclpy.qos import QoSProfile
 from rclpy.qos import ReliabilityPolicy
+
+from grf_modal.nodes.messages import message_key
 
 
 def stream_qos(depth: int) -> QoSProfile:
@@ -46,14 +47,14 @@ class StanceSubscription:
     messages arrives twice: the second arrival of a message, by its bytes, through the other
     subscription is dropped (counted as duplicates_dropped); a message repeated through one
     subscription is a real repeat and is passed on. The last 4 * depth distinct messages are
-    remembered.
+    remembered, by a digest of their bytes.
     """
 
     def __init__(self, node, msg_type, topic: str, callback, depth: int = STANCE_DEPTH,
                  raw: bool = False):
         self.node, self.msg_type, self.topic, self.callback = node, msg_type, topic, callback
         self.depth, self.raw = depth, raw
-        self._arrivals: dict = {}          # message bytes -> [arrivals via sub 0, via sub 1]
+        self._arrivals: dict = {}          # message digest -> [arrivals via sub 0, via sub 1]
         self.subs = [node.create_subscription(
             msg_type, topic, lambda m: self._deliver(m, 0), stance_qos(depth), raw=raw,
             event_callbacks=SubscriptionEventCallbacks(incompatible_qos=self._add_volatile))]
@@ -68,7 +69,7 @@ class StanceSubscription:
 
     def _deliver(self, msg, via: int):
         if len(self.subs) > 1:              # only then can a message arrive twice
-            key = msg if self.raw else bytes(msg.data)
+            key = message_key(msg if self.raw else bytes(msg.data))
             seen = self._arrivals.pop(key, [0, 0])
             seen[via] += 1
             self._arrivals[key] = seen      # (re)inserted last: the oldest go first

@@ -11,8 +11,8 @@ Per-stance topics (stance/window, stance/modes, lpm/comparison, runner/modes) ar
 twice: volatile (any publisher, a user's script too) and transient_local (so a publisher that
 appears later -- a restarted decomposer -- has what it published before the match delivered
 from its history);
-a message arriving through both is written once (its bytes are remembered for the last
-SEEN_MAX messages of the topic).
+a message arriving through both is written once (a digest of its bytes is remembered for the
+last SEEN_MAX messages of the topic).
 """
 from __future__ import annotations
 
@@ -31,6 +31,7 @@ from grf_modal.nodes.parameters import declare_config
 from grf_modal.nodes.node import GrfNode
 from grf_modal.nodes.node import JOIN_S
 from grf_modal.nodes.messages import message_class
+from grf_modal.nodes.messages import message_key
 from grf_modal.nodes.qos import offered_qos
 from grf_modal.nodes.node import run
 from grf_modal.nodes.qos import stance_qos
@@ -87,7 +88,7 @@ class Recorder(GrfNode):
             raise ConfigError(f'output: {exc}') from None
         self.wanted = {self.resolve_topic_name(t): t for t in cfg.topics}
         self.subs = {}
-        self.seen: dict[str, OrderedDict] = {}     # per-stance topic -> bytes written lately
+        self.seen: dict[str, OrderedDict] = {}     # per-stance topic -> digests written lately
         self.timer = self.create_timer(cfg.discovery_period_s, self._discover)
         self.get_logger().info(f'recording {sorted(self.wanted)} to {out}')
         for name, given in self.wanted.items():
@@ -134,9 +135,10 @@ class Recorder(GrfNode):
 
     @staticmethod
     def _first_time(seen: OrderedDict, data: bytes) -> bool:
-        if data in seen:                    # the same message through the other subscription
+        key = message_key(data)
+        if key in seen:                     # the same message through the other subscription
             return False
-        seen[data] = None
+        seen[key] = None
         if len(seen) > SEEN_MAX:
             seen.popitem(last=False)
         return True
