@@ -31,7 +31,8 @@ def read(path, **options):
 
 def analyse(path, *, prior: str = 'trial', method: str = 'joint', modes: str = 'auto',
             prior_budget_pct: float = PRIOR_BUDGET_PCT, workers: int = 1, config=None,
-            plate_modes_hz: tuple[float, ...] = (), **options):
+            plate_modes_hz: tuple[float, ...] = (), remove_instrument: bool = False,
+            **options):
     """Segment a recording and fit the modal model to every stance.
 
     Parameters
@@ -53,6 +54,9 @@ def analyse(path, *, prior: str = 'trial', method: str = 'joint', modes: str = '
         The segmenter's levels (N); its defaults otherwise.
     plate_modes_hz : tuple of float
         The plate's known resonances (Hz): runner poles within 5 % are flagged instrument.
+    remove_instrument : bool
+        With the trial prior: each stance fitted again, free, with the part of its force its
+        foot's instrument poles hold removed (the rows are of that force).
     **options
         Reader options (see ``read``).
 
@@ -77,7 +81,7 @@ def analyse(path, *, prior: str = 'trial', method: str = 'joint', modes: str = '
     from grf_modal.offline.runners import TrialRunner
     blocks = [Block(path.t, path.fz)] if isinstance(path, Recording) else \
         open_recording(path, **options)
-    runner = TrialRunner(plate_modes_hz=plate_modes_hz)
+    runner = TrialRunner(plate_modes_hz=plate_modes_hz, remove_instrument=remove_instrument)
     rows = [r.row() for r in analyse_stream(blocks, config=config, method=method,
                                             workers=workers, prior=prior, modes=modes,
                                             prior_budget_pct=prior_budget_pct, runner=runner)]

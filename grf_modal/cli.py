@@ -158,8 +158,10 @@ def analysis(args, **options):
     bar = progress_for(stream, passes=2 if args.prior == 'trial' and not profile else 1)
     on_priors = (lambda priors: save_profile(args.save_profile, priors, args.path)) \
         if args.save_profile else None
-    runner = None if args.no_runner else TrialRunner(plate_modes_hz=args.plate_modes_hz,
-                                                     one_foot=args.foot is not None)
+    _check_remove_instrument(args, profile)
+    runner = None if args.no_runner else TrialRunner(
+        plate_modes_hz=args.plate_modes_hz, one_foot=args.foot is not None,
+        remove_instrument=args.remove_instrument)
     results = analyse_stream(stream, config=segmenter_config(args),
                              workers=workers(args.workers), prior=args.prior, modes=args.modes,
                              prior_budget_pct=args.prior_budget, progress=bar,
@@ -292,13 +294,14 @@ def cmd_batch(args) -> int:
     from grf_modal.offline.batch import MISSING_FILE
     from grf_modal.offline.batch import run_batch
     from grf_modal.offline.batch import STATUS_FILE_ERROR
+    _check_remove_instrument(args)
     n_workers = workers(args.workers)
     from grf_modal.offline import meta
     from grf_modal.offline.batch import RESERVED
     options = {'reader': reader_options(args), 'config': segmenter_config(args),
                'method': args.method, 'prior': args.prior, 'modes': args.modes,
                'plate_modes_hz': args.plate_modes_hz, 'runner': not args.no_runner,
-               'plates': args.plates}
+               'remove_instrument': args.remove_instrument, 'plates': args.plates}
     study = meta.read(args.meta, args.meta_from_name, reserved=RESERVED)
     bar, start, new = None, time.perf_counter(), []
 
@@ -438,12 +441,20 @@ def cmd_bag_repair(args) -> int:
     return 0
 
 
+def _check_remove_instrument(args, profile=None) -> None:
+    if args.remove_instrument and (args.prior != 'trial' or getattr(args, 'no_runner', False)
+                                   or profile):
+        raise GrfModalError('--remove-instrument needs --prior trial and the runner model')
+
+
 def cmd_report(args) -> int:
     from grf_modal.offline.report import write_report
+    _check_remove_instrument(args)
     paths = write_report(args.path, args.out, workers=workers(args.workers), stance=args.stance,
                          method=args.method, options=reader_options(args),
                          config=segmenter_config(args), prior=args.prior, modes=args.modes,
-                         prior_budget_pct=args.prior_budget, plate_modes_hz=args.plate_modes_hz)
+                         prior_budget_pct=args.prior_budget, plate_modes_hz=args.plate_modes_hz,
+                         remove_instrument=args.remove_instrument)
     for p in paths:
         print(p)
     return 0

@@ -84,6 +84,9 @@ def _prior_option(p) -> None:
                    "flagged instrument")
     p.add_argument('--no-runner', action='store_true',
                    help="skip the runner model (each foot's shared modes)")
+    p.add_argument('--remove-instrument', action='store_true',
+                   help="with --prior trial: fit each stance again, free, with the part of its "
+                   "force its foot's instrument-flagged runner poles hold removed")
 
 
 def _hz_list(text: str) -> tuple[float, ...]:

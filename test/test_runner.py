@@ -193,9 +193,10 @@ def test_the_python_api_gives_the_runner_of_fit_json(bundled):
     assert list(table['mode2_pole']) == [r['mode2_pole'] for r in bundled['stances']]
 
 
-def _model_stances(seed, noise_pct=0.5, n=24, rate_hz=1000.0):
+def _model_stances(seed, noise_pct=0.5, n=24, rate_hz=1000.0, parts=None):
     """Stances exactly of the runner model (pole 1 per stance, 21 and 36 Hz shared, no
-    overdamped term), white noise of noise_pct % of the 1800 N peak; (stance bodies, truth)."""
+    overdamped term), white noise of noise_pct % of the 1800 N peak; (stance bodies, truth).
+    parts (a list): gets each stance's 36 Hz component."""
     rng = np.random.default_rng(seed)
     truth = ((21.0, 0.15), (36.0, 0.03))
     out = []
@@ -207,8 +208,11 @@ def _model_stances(seed, noise_pct=0.5, n=24, rate_hz=1000.0):
         f *= 1800.0 / f.max()
         for amp, (fn, z) in zip((220.0, 70.0), truth):
             wn = 2 * np.pi * fn
-            f += amp * rng.uniform(0.7, 1.3) * np.exp(-z * wn * t) * np.sin(
+            part = amp * rng.uniform(0.7, 1.3) * np.exp(-z * wn * t) * np.sin(
                 wn * np.sqrt(1 - z * z) * t + rng.uniform(-0.3, 0.3))
+            f += part
+        if parts is not None:
+            parts.append(part)
         f += rng.normal(0.0, noise_pct / 100 * 1800.0, f.size)
         out.append(runner.StanceBody(t - t[0], f, a1, np.pi / tc, float('nan')))
     return out, truth
@@ -275,3 +279,32 @@ def test_the_estimate_uses_only_the_samples_within_the_contact():
         padded.append(runner.StanceBody(t, np.r_[0.0, s.f, 0.0], s.a1, s.w1, s.a_od,
                                         slice(1, t.size - 1)))
     assert runner.estimate(padded).poles == runner.estimate(stances).poles
+
+
+def test_with_the_instrument_removed_mode_2_holds_the_bodys_pole_on_both_feet():
+    """The bundled trial with the part of each stance's force its foot's instrument pole
+    (~36 Hz, flagged) holds removed and fitted again free: mode 2 is on the body's ~21-23 Hz
+    pole for >= 90 % of each foot's stances (as is, foot 1's is on the instrument's for 38 of
+    47)."""
+    from grf_modal import analyse
+    table = analyse(DATA, remove_instrument=True)
+    runner = table.attrs['runner']
+    for foot in (1, 2):
+        poles = runner[str(foot)]['poles']
+        body = [k for k, p in enumerate(poles, start=1)
+                if p['source'] == 'body' and 15.0 <= p['fn_hz'] <= 30.0]
+        assert len(body) == 1
+        mine = table[(table['foot'] == foot) & (table['status'] == 'ok')]
+        assert np.mean(mine['mode2_pole'] == body[0]) >= 0.9
+
+
+def test_the_instrument_part_of_a_stance_is_its_declared_plate_poles_share():
+    """Simulated stances of the runner model, the 36 Hz pole declared a plate mode: the part
+    removed is that pole's component, to within the noise (0.5 % of the peak)."""
+    parts: list = []
+    stances, _ = _model_stances(seed=6, n=12, parts=parts)
+    model = runner.estimate(stances, plate_modes_hz=(36.0,))
+    assert [p.source for p in model.poles if not p.varies] == ['body', 'instrument']
+    for i, (s, true) in enumerate(zip(stances, parts)):
+        part = runner.instrument_part(model, i, s.t, s.f)
+        assert np.sqrt(np.mean((part - true) ** 2)) <= 0.005 * 1800.0

@@ -309,6 +309,22 @@ def stance_values(model: RunnerModel, i: int | None, t, f, start=None):
     return poles, a_od, stance_fit(poles, a_od, t, f)[1]
 
 
+def instrument_part(model: RunnerModel, i: int | None, t, f, start=None) -> NDArray[np.float64]:
+    """Give the part of a stance's force (N, at t) that the model's instrument poles hold.
+
+    The runner model's least squares on the window (stance_values' i and start), summed over
+    the poles flagged instrument (zeros where none is).
+    """
+    poles, a_od, _ = stance_values(model, i, t, f, start)
+    X = design(poles, a_od, t)
+    coef, *_ = np.linalg.lstsq(X, f, rcond=None)
+    part = np.zeros_like(np.asarray(f, dtype=float))
+    for k, p in enumerate(model.poles):       # poles and the columns' pairs: lowest f_n first
+        if p.source == 'instrument':
+            part += X[:, 2 * k:2 * k + 2] @ coef[2 * k:2 * k + 2]
+    return part
+
+
 def flag_instrument(models: dict, *, zeta_max: float = INSTRUMENT_ZETA) -> dict:
     """Flag instrument the shared poles found under both feet at one f_n.
 

@@ -242,7 +242,11 @@ def analyse_stream(blocks, *, config: SegmenterConfig | None = None, method: str
                 on_priors(priors)
             total = 2 * count['fitted']
             second = job(second_pass=True)
-            for (s, _), result in _in_order(iter(spool), second, pool, workers):
+            items = iter(spool)
+            if runner.remove_instrument:      # the instrument's part removed, fitted free
+                priors = {}
+                items = ((runner.without_instrument(s), None) for s, _ in spool)
+            for (s, _), result in _in_order(items, second, pool, workers):
                 done = fitted(s, result)
                 report(total)
                 yield replace(done, runner=runner.row(s, done.fit)) if runner.on else done

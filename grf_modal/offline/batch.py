@@ -104,7 +104,8 @@ def _kinds(meta_kinds: dict | None = None) -> dict[str, str]:
 _KIND = {str: 'string', int: 'int64', float: 'float64'}    # of a summary's values
 MISSING = 'missing-'           # key prefix of a recording that cannot be read to be hashed
 # analyse_file's options, not analyse_stream's
-FILE_OPTIONS = ('reader', 'plate_modes_hz', 'runner', 'plates', 'meta', 'meta_kinds')
+FILE_OPTIONS = ('reader', 'plate_modes_hz', 'runner', 'remove_instrument', 'plates', 'meta',
+                'meta_kinds')
 RUNNER_KINDS = {'source': 'string', 'plate': 'string', 'foot': 'int64', 'pole': 'int64',
                 'fn_hz': 'float64', 'zeta': 'float64', 'se_fn_hz': 'float64', 'se_zeta': 'float64',
                 'varies': 'bool', 'pole_source': 'string', 'order': 'int64',
@@ -187,7 +188,8 @@ def _analyse_plates(path: str, options: dict, base: dict, summary: dict, write) 
     planned = plan(path, options.get('plates', 'auto'), options.get('reader', {}))
     for plate in planned:
         runner = TrialRunner(plate_modes_hz=options.get('plate_modes_hz', ()),
-                             on=options.get('runner', True), one_foot=bool(plate.foot))
+                             on=options.get('runner', True), one_foot=bool(plate.foot),
+                             remove_instrument=options.get('remove_instrument', False))
         cfg = replace(config, foot=plate.foot) if plate.foot else config
         done = {'plate': plate.name, 'foot': plate.foot, 'stances': 0, 'fitted': 0}
         plates.append(done)

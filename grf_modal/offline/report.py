@@ -180,7 +180,8 @@ def write_report(path, out_dir, *, workers: int = 0, stance: int = -1,
                  method: str = 'joint', options: dict | None = None,
                  config: SegmenterConfig | None = None, prior: str = 'trial',
                  prior_budget_pct: float = PRIOR_BUDGET_PCT,
-                 modes: str = 'auto', plate_modes_hz: tuple[float, ...] = ()) -> list[Path]:
+                 modes: str = 'auto', plate_modes_hz: tuple[float, ...] = (),
+                 remove_instrument: bool = False) -> list[Path]:
     """Analyse the recording at path and write its report into out_dir.
 
     It writes stances.csv, stances.json, summary.json and features.png, fig27.png, overlay.png,
@@ -194,7 +195,7 @@ def write_report(path, out_dir, *, workers: int = 0, stance: int = -1,
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     bar = progress_for(stream, passes=2 if prior == 'trial' else 1)
-    runner = TrialRunner(plate_modes_hz=plate_modes_hz)
+    runner = TrialRunner(plate_modes_hz=plate_modes_hz, remove_instrument=remove_instrument)
     results = analyse_stream(stream, config=config, method=method, workers=workers,
                              progress=bar, prior=prior, modes=modes,
                              prior_budget_pct=prior_budget_pct, runner=runner)

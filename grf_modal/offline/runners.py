@@ -8,6 +8,8 @@ same stances: the mean vertical force over whole strides / g (impulse-momentum).
 """
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 
 from grf_modal.fit.fitting import FitResult
@@ -32,12 +34,14 @@ class TrialRunner:
     """The stances of a trial, per foot, and their runner models once estimated."""
 
     def __init__(self, *, plate_modes_hz: tuple[float, ...] = (), on: bool = True,
-                 one_foot: bool = False):
+                 one_foot: bool = False, remove_instrument: bool = False):
         self.on = on                  # off: takes nothing, estimates nothing
         self.plate_modes_hz = tuple(plate_modes_hz)
+        self.remove_instrument = remove_instrument and on   # see without_instrument
         self.bodies: dict[int, list] = {}           # foot -> StanceBody
         self.place: dict[tuple, int] = {}            # (stream, index) -> its place in bodies
         self.models: dict[int, runner.RunnerModel | None] = {}
+        self._starts: dict[tuple, tuple] = {}     # past MAX_STANCES, with remove_instrument
         self._strides = _Strides(1 if one_foot else 2)
 
     def add(self, s: Stance, fit: FitResult | None) -> None:
@@ -51,6 +55,9 @@ class TrialRunner:
         if len(bodies) < MAX_STANCES:
             self.place[(s.stream, s.index)] = len(bodies)
             bodies.append(stance_body(s, fit))
+        elif self.remove_instrument:     # its own pole 1 to start from, for without_instrument
+            b = stance_body(s, fit)
+            self._starts[(s.stream, s.index)] = (b.a1, b.w1, b.a_od)
 
     def estimate(self) -> dict[int, runner.RunnerModel | None]:
         """Estimate every foot's model (None for a foot of fewer than 3 stances)."""
@@ -70,6 +77,22 @@ class TrialRunner:
         values = runner.stance_values(model, self.place.get((s.stream, s.index)), b.t, b.f,
                                       (b.a1, b.w1, b.a_od))
         return runner_row(model, values, s, fit)
+
+    def without_instrument(self, s: Stance) -> Stance:
+        """Give the stance with the part of its force its foot's instrument poles hold removed.
+
+        The analysis' second pass fits that force (free: neither the first pass's consensus nor
+        its free fit was of it) where remove_instrument; the stance as it is where its foot has
+        no instrument pole or no model, or the stance had no first-pass fit.
+        """
+        model = self.models.get(s.foot)
+        key = (s.stream, s.index)
+        i, start = self.place.get(key), self._starts.get(key)
+        if model is None or (i is None and start is None) or \
+                not any(p.source == 'instrument' for p in model.poles):
+            return s
+        part = runner.instrument_part(model, i, s.t - s.t[0], s.fz, start)
+        return replace(s, fz=s.fz - part)
 
     @property
     def body_mass_kg(self) -> float:
