@@ -28,6 +28,19 @@ def test_csv_bad_row_is_refused_with_its_line_when_strict(tmp_path):
         read_recording(p, strict=True)
 
 
+def test_a_byte_that_is_not_text_is_refused_with_its_line_after_the_rows_before_it(tmp_path):
+    """A non-UTF-8 byte on line 4 of a CSV (the first block of text): the error names line 4,
+    and a stream of the file yields the rows before it first."""
+    from grf_modal.io.recording import open_recording
+    p = tmp_path / 'binary.csv'
+    p.write_bytes(b'time_s,fz_N\n0.0,1\n0.001,2\n\xff\xfe,3\n0.003,4\n')
+    got = []
+    with pytest.raises(DataError, match=r'binary.csv: not a text file \(line 4\)'):
+        for block in open_recording(p):
+            got.append(block.fz)
+    assert np.concatenate(got).tolist() == [1.0, 2.0]
+
+
 def test_csv_bad_row_is_skipped_and_the_stances_around_it_are_kept(tmp_path, treadmill):
     """One corrupt line in the middle of a stance of the bundled trial: skipped, reported in
     one line with its line number, and the same stances are found (the lost sample is a

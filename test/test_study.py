@@ -69,6 +69,26 @@ def test_batch_rows_are_grf_modal_fit_rows_and_a_bad_file_is_a_row(recordings, t
     assert (out / 'files.csv').read_text().count('\n') == 6
 
 
+def test_a_recording_that_fails_half_way_keeps_its_rows_up_to_the_failure(tmp_path):
+    """The bundled trial with a line that is not text at 70 % of it: batch gives the rows that
+    `grf-modal fit` gives of the file cut just before that line (both passes of the trial
+    prior over the stances before it), then its file_error row."""
+    src = (ROOT / 'data' / 'dryft_treadmill' / 'dryft_treadmill_run_1000Hz.csv').read_bytes() \
+        .split(b'\n')
+    k = int(0.7 * len(src))
+    broken, cut = tmp_path / 'broken.csv', tmp_path / 'cut.csv'
+    broken.write_bytes(b'\n'.join(src[:k] + [b'\xff\xfe'] + src[k + 1:]))
+    cut.write_bytes(b'\n'.join(src[:k]) + b'\n')
+    out = tmp_path / 'out'
+    files = batch.run_batch([broken], out, options=OPTIONS, workers=1)
+    assert files[0]['status'] == 'file_error' and f'(line {k + 1})' in files[0]['error']
+    rows = dataset(out)
+    assert rows[-1]['status'] == 'file_error'
+    expected = fit_rows(cut)
+    assert len(rows) - 1 == len(expected) >= 50
+    assert all(same(a, b) for a, b in zip(rows[:-1], expected))
+
+
 def test_resume_skips_content_already_in_the_output_whatever_its_name(recordings, tmp_path):
     d, _ = recordings
     out = tmp_path / 'out'

@@ -54,8 +54,13 @@ class RowReader:
         self.bytes_read += len(raw)
         try:
             text = raw.decode()
-        except UnicodeDecodeError:
-            raise DataError(f'{self.name}: not a text file (line {self.line})') from None
+        except UnicodeDecodeError as exc:
+            line = self.line + raw.count(b'\n', 0, exc.start)    # the line of the bad byte
+            cut = raw.rfind(b'\n', 0, exc.start) + 1
+            self.bytes_read -= len(raw)
+            if cut:                                  # the rows before it, then the error
+                yield from self._parse(raw[:cut], final=False)
+            raise DataError(f'{self.name}: not a text file (line {line})') from None
         lines = text.splitlines()
         first, self.line = self.line, self.line + len(lines)
         try:

@@ -20,6 +20,7 @@ import signal
 from typing import Iterator
 
 from grf_modal import heap
+from grf_modal.errors import GrfModalError
 from grf_modal.offline import interrupt
 from grf_modal.fit.consensus import PRIOR_MODES
 from grf_modal.fit.consensus import RunningConsensus
@@ -229,13 +230,17 @@ def analyse_stream(blocks, *, config: SegmenterConfig | None = None, method: str
             runner.estimate()
             return
         trial = TrialConsensus()
+        failed = None
         with Spool() as spool:     # each stance and its free fit, waiting for the second pass
-            for s, result in _in_order(found(stances), job(free_only=True), pool, workers):
-                fit = fitted(s, result).fit
-                trial.add(s.foot, fit)
-                runner.add(s, fit)
-                spool.append((s, fit.free_fit if fit is not None else None))
-                report()
+            try:
+                for s, result in _in_order(found(stances), job(free_only=True), pool, workers):
+                    fit = fitted(s, result).fit
+                    trial.add(s.foot, fit)
+                    runner.add(s, fit)
+                    spool.append((s, fit.free_fit if fit is not None else None))
+                    report()
+            except (GrfModalError, OSError) as exc:
+                failed = exc       # a file that fails half-way: its stances so far go on
             priors = trial.priors(prior_budget_pct)
             runner.estimate()
             if on_priors is not None:
@@ -250,6 +255,8 @@ def analyse_stream(blocks, *, config: SegmenterConfig | None = None, method: str
                 done = fitted(s, result)
                 report(total)
                 yield replace(done, runner=runner.row(s, done.fit)) if runner.on else done
+        if failed is not None:
+            raise failed
 
 
 def analyse(rec: Recording, **options) -> list[StanceFit]:
