@@ -52,7 +52,8 @@ def draw(table, figure, x: str, by: str, out: Path) -> Path:
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt
     name, value, low, high = figure
-    fig, ax = plt.subplots(figsize=(6.4, 4.2))
+    fig, ax = plt.subplots(figsize=(7.6, 4.2))
+    fig.subplots_adjust(left=0.1, right=0.74, bottom=0.12, top=0.91)   # the legend beside
     groups = table.groupby([by, 'foot'] if by else ['foot'], sort=True)
     for key, g in groups:
         key = key if isinstance(key, tuple) else (key,)
@@ -73,10 +74,11 @@ def draw(table, figure, x: str, by: str, out: Path) -> Path:
     ax.set_xlabel(x)
     ax.set_ylabel(f'{name}' + (f' ({unit})' if unit else ''))
     ax.set_title(f'{name} against {x}' + (f', by {by}' if by else ''))
-    ax.legend(fontsize='small')
-    fig.tight_layout()
+    # a fixed layout, the legend outside the axes: tight_layout and the legend's search for
+    # the best place had been half of a figure's time; PNG compression level 1 a tenth
+    ax.legend(fontsize='small', loc='upper left', bbox_to_anchor=(1.01, 1.0))
     path = out / f'{name}.png'
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=110, pil_kwargs={'compress_level': 1})
     plt.close(fig)
     return path
 
