@@ -57,7 +57,7 @@ def one_run(tmp: Path, csv: Path, last: int, tentative: bool, py_spy: str = ''):
     try:
         g.start('recorder', f'output:={bag}',
                 'topics:=["force_plate/wrench","stance/window","stance/modes"]')
-        g.start('decomposer', 'publish_model:=false')
+        g.start('decomposer', 'publish_model:=false', *DECOMPOSER)
         g.start('segmenter', f'publish_tentative:={str(tentative).lower()}')
         wait_graph(g.env, {'/force_plate/wrench': 2, '/stance/window': 1, '/stance/modes': 1,
                            '/stance/tentative': 1})
@@ -160,9 +160,14 @@ def trials(tmp: Path, names) -> dict:
     return out
 
 
+DECOMPOSER: list = []          # --decomposer's parameters
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--runs', type=int, default=3)
+    ap.add_argument('--decomposer', default='', metavar='PARAMS',
+                    help="the decomposer's parameters, space-separated (e.g. runner:=false)")
     ap.add_argument('--cases', default='trial,sprint')
     ap.add_argument('--no-tentative', action='store_true',
                     help='also run without stance/tentative (the fit after confirmation)')
@@ -170,6 +175,7 @@ def main():
                     help="profile every process of each run with this py-spy executable and "
                          "print each one's hottest functions")
     args = ap.parse_args()
+    DECOMPOSER.extend(args.decomposer.split())
     tmp = Path(tempfile.mkdtemp(prefix='grf_latency_'))
     confirm_ms = 1e3 * SegmenterConfig().liftoff_confirm_s
     print(f'liftoff sample -> stance/modes, 2 kHz, real time, 4 processes, kernels: '
