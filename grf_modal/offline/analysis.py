@@ -230,17 +230,9 @@ def analyse_stream(blocks, *, config: SegmenterConfig | None = None, method: str
             runner.estimate()
             return
         trial = TrialConsensus()
-        failed = None
         with Spool() as spool:     # each stance and its free fit, waiting for the second pass
-            try:
-                for s, result in _in_order(found(stances), job(free_only=True), pool, workers):
-                    fit = fitted(s, result).fit
-                    trial.add(s.foot, fit)
-                    runner.add(s, fit)
-                    spool.append((s, fit.free_fit if fit is not None else None))
-                    report()
-            except (GrfModalError, OSError) as exc:
-                failed = exc       # a file that fails half-way: its stances so far go on
+            failed = _first_pass(_in_order(found(stances), job(free_only=True), pool, workers),
+                                 fitted, report, trial, runner, spool)
             priors = trial.priors(prior_budget_pct)
             runner.estimate()
             if on_priors is not None:
@@ -257,6 +249,24 @@ def analyse_stream(blocks, *, config: SegmenterConfig | None = None, method: str
                 yield replace(done, runner=runner.row(s, done.fit)) if runner.on else done
         if failed is not None:
             raise failed
+
+
+def _first_pass(results, fitted, report, trial: TrialConsensus, runner: TrialRunner, spool):
+    """Take the first pass's free fits into the trial's consensus, the runner and the spool.
+
+    Give the error of a recording that fails half-way (its stances so far go on to the second
+    pass), else None.
+    """
+    try:
+        for s, result in results:
+            fit = fitted(s, result).fit
+            trial.add(s.foot, fit)
+            runner.add(s, fit)
+            spool.append((s, fit.free_fit if fit is not None else None))
+            report()
+    except (GrfModalError, OSError) as exc:
+        return exc
+    return None
 
 
 def analyse(rec: Recording, **options) -> list[StanceFit]:
