@@ -28,27 +28,9 @@ from grf_modal.ros.procs import Graph
 from grf_modal.ros.procs import wait_graph
 from grf_modal.segment import segment
 from grf_modal.synthetic import resample
+from graphs import read_bags
 
 TOOLS = ('losetup', 'mkfs.ext4', 'mount', 'umount', 'fsfreeze')
-
-
-def read_bag(bag: Path):
-    """(wrench stamps ns, touchdowns of the stance/modes first fits) with mcap's reader."""
-    from mcap.reader import make_reader
-    from mcap_ros2.decoder import DecoderFactory
-    stamps, touchdowns = [], set()
-    for path in sorted(bag.glob('*.mcap')):
-        with path.open('rb') as fh:
-            reader = make_reader(fh, decoder_factories=[DecoderFactory()])
-            for _, ch, _, msg in reader.iter_decoded_messages(
-                    topics=['/force_plate/wrench', '/stance/modes']):
-                if ch.topic == '/force_plate/wrench':
-                    stamps.append(msg.header.stamp.sec * 1_000_000_000
-                                  + msg.header.stamp.nanosec)
-                else:
-                    field = {d.label: msg.data[d.stride] for d in msg.layout.dim}
-                    touchdowns.add(field['touchdown_s'])
-    return np.array(stamps, dtype=np.int64), touchdowns
 
 
 def run(cmd):
@@ -111,7 +93,8 @@ def main():
                 if frozen:
                     subprocess.run(['fsfreeze', '-u', str(mnt)])
                 g.close()
-            stamps, touchdowns = read_bag(bag)
+            stamps, fits = read_bags([bag])
+            touchdowns = {t for t, _ in fits}
         finally:
             subprocess.run(['umount', str(mnt)], capture_output=True)
             subprocess.run(['losetup', '-d', loop], capture_output=True)

@@ -24,48 +24,27 @@ import time
 import numpy as np
 
 from grf_modal.io.bag_repair import repair_bag
-from grf_modal.io.csv_reader import read_csv
-from grf_modal.io.csv_reader import write_csv
-from grf_modal.io.recording import default_recording_path
 from grf_modal.ros.procs import Graph
-from grf_modal.ros.procs import wait_graph
 from grf_modal.segment import segment
-from grf_modal.synthetic import long_run
+from graphs import read_bags
+from graphs import start_six
+from graphs import TOPICS
+from graphs import trial_2k
 
 MATCH_S = 0.005
 KILLED = ('segmenter', 'decomposer', 'simulator', 'recorder', 'foxglove')
-TOPICS = ['force_plate/wrench', 'stance/window', 'stance/modes', 'model/wrench', 'lpm/wrench',
-          'lpm/comparison', 'runner/modes']
 
 
-def read_bags(bags):
-    """(wrench stamps ns, [(touchdown_s, message data)] of first fits, rosbags' message count).
-
-    mcap's reader (and decoder) and rosbags each open every bag.
-    """
-    from mcap.reader import make_reader
-    from mcap_ros2.decoder import DecoderFactory
+def rosbags_count(bags) -> int:
+    """Give the messages rosbags reads in the bags."""
     from rosbags.highlevel import AnyReader
     from rosbags.typesys import get_typestore
     from rosbags.typesys import Stores
-    stamps, fits, count = [], [], 0
+    count = 0
     for bag in bags:
-        for path in sorted(bag.glob('*.mcap')):
-            with path.open('rb') as fh:
-                reader = make_reader(fh, decoder_factories=[DecoderFactory()])
-                for _, ch, _, msg in reader.iter_decoded_messages(
-                        topics=['/force_plate/wrench', '/stance/modes']):
-                    if ch.topic == '/force_plate/wrench':
-                        stamps.append(msg.header.stamp.sec * 1_000_000_000
-                                      + msg.header.stamp.nanosec)
-                        continue
-                    field = {d.label: msg.data[d.stride] for d in msg.layout.dim}
-                    if field['revised'] == 0:
-                        fits.append((field['touchdown_s'],
-                                     np.asarray(msg.data, dtype=float).tobytes()))
         with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
             count += reader.message_count
-    return np.array(stamps, dtype=np.int64), fits, count
+    return count
 
 
 def segmenter_gap(logs) -> tuple[float, float]:
@@ -92,28 +71,17 @@ def main():
     ap.add_argument('--down', type=float, default=2.0, help='seconds each node stays down')
     ap.add_argument('--keep', default='', help='keep the logs and bags in this directory')
     args = ap.parse_args()
-    rec = read_csv(default_recording_path())
     with tempfile.TemporaryDirectory(prefix='grf_bench_kills_') as tmp:
         tmp = Path(args.keep or tmp)
         tmp.mkdir(parents=True, exist_ok=True)
-        blocks = list(long_run(rec.t, rec.fz, 60.0 * args.minutes, rate_hz=2000.0))
         path = tmp / 'kills_2000Hz.csv'
-        write_csv(path, np.concatenate([b[0] for b in blocks]),
-                  np.concatenate([b[1] for b in blocks]))
-        rec = read_csv(path)
+        rec = trial_2k(path, 60.0 * args.minutes)
         expected = [s for s in segment(rec.t, rec.fz) if s.complete]
         bags = [tmp / 'bag1', tmp / 'bag2']
         downtime = {}
         g = Graph(tmp)
         try:
-            g.start('recorder', f'output:={bags[0]}', f'topics:={TOPICS}'.replace("'", '"'))
-            g.start('foxglove', 'port:=0')
-            g.start('simulator')
-            g.start('decomposer')
-            g.start('segmenter')
-            wait_graph(g.env, {'/force_plate/wrench': 3, '/stance/window': 2,
-                               '/stance/modes': 3})
-            g.start('player', f'file:={path}', 'wait_for_subscribers:=3')
+            start_six(g, bags[0], path)
             start = time.monotonic()
             span = 60.0 * args.minutes
             for k, node in enumerate(KILLED):
@@ -144,7 +112,8 @@ def main():
             g.close()
         logs = {name: g.log(name) for name in ('segmenter', 'segmenter2')}
         report = repair_bag(bags[0])
-        stamps, fits, count = read_bags(bags)
+        stamps, fits = read_bags(bags)
+        count = rosbags_count(bags)
     unique = set(fits)           # a message in both bags (the second's history) is one
     touch = np.array(sorted(t for t, _ in unique))
     # a restarted segmenter's baseline, and so its edges, may differ by a sample from the

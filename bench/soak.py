@@ -21,17 +21,13 @@ import time
 
 import numpy as np
 
-from grf_modal.io.csv_reader import read_csv
-from grf_modal.io.csv_reader import write_csv
-from grf_modal.io.recording import default_recording_path
 from grf_modal.ros.procs import Graph
-from grf_modal.ros.procs import wait_graph
 from grf_modal.segment import segment
-from grf_modal.synthetic import long_run
+from graphs import read_bags
+from graphs import start_six
+from graphs import trial_2k
 
 NODES = ('recorder', 'foxglove', 'simulator', 'decomposer', 'segmenter', 'player')
-TOPICS = ['force_plate/wrench', 'stance/window', 'stance/modes', 'model/wrench', 'lpm/wrench',
-          'lpm/comparison']
 
 
 def rss_mb(pid: int) -> float:
@@ -59,57 +55,27 @@ def sampler(procs, samples, stop):
         samples.append((time.monotonic() - start, row))
 
 
-def read_bag(bag: Path):
-    """(wrench stamps ns, stance/modes indices) of a bag, with mcap's reader."""
-    from mcap.reader import make_reader
-    from mcap_ros2.decoder import DecoderFactory
-    stamps, indices = [], set()
-    for path in sorted(bag.glob('*.mcap')):
-        with path.open('rb') as fh:
-            reader = make_reader(fh, decoder_factories=[DecoderFactory()])
-            for _, ch, _, msg in reader.iter_decoded_messages(
-                    topics=['/force_plate/wrench', '/stance/modes']):
-                if ch.topic == '/force_plate/wrench':
-                    stamps.append(msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec)
-                else:
-                    field = {d.label: msg.data[d.stride] for d in msg.layout.dim}
-                    indices.add(int(field['index']))
-    return np.array(stamps, dtype=np.int64), indices
-
-
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--minutes', type=float, default=60.0)
     args = ap.parse_args()
-    rec = read_csv(default_recording_path())
     with tempfile.TemporaryDirectory(prefix='grf_bench_soak_') as tmp:
         tmp = Path(tmp)
-        blocks = list(long_run(rec.t, rec.fz, 60.0 * args.minutes, rate_hz=2000.0))
-        t = np.concatenate([b[0] for b in blocks])
-        f = np.concatenate([b[1] for b in blocks])
         path = tmp / 'soak_2000Hz.csv'
-        write_csv(path, t, f)
-        rec = read_csv(path)
-        expected = {s.index for s in segment(rec.t, rec.fz) if s.complete}
+        rec = trial_2k(path, 60.0 * args.minutes)
+        stances = [s for s in segment(rec.t, rec.fz) if s.complete]
+        expected = {s.touchdown_s for s in stances}
         bag = tmp / 'bag'
         g = Graph(tmp)
         samples, stop = [], threading.Event()
         try:
-            g.start('recorder', f'output:={bag}', f'topics:={TOPICS}'.replace("'", '"'))
-            g.start('foxglove', 'port:=0')
-            g.start('simulator')
-            g.start('decomposer')
-            g.start('segmenter')
-            wait_graph(g.env, {'/force_plate/wrench': 3, '/stance/window': 2,
-                               '/stance/modes': 3})
-            g.start('player', f'file:={path}', 'wait_for_subscribers:=3')
+            start_six(g, bag, path)
             thread = threading.Thread(target=sampler, args=(g.procs, samples, stop))
             thread.start()
             start = time.monotonic()
             code = g.wait('player', timeout=60.0 * args.minutes * 1.5 + 120)
             wall = time.monotonic() - start
-            last = max(expected)
-            g.wait_for_log('decomposer', f'stance {last}:', timeout=120)
+            g.wait_for_log('decomposer', f'stance {stances[-1].index}:', timeout=120)
             stop.set()
             thread.join()
             for name in ('segmenter', 'decomposer', 'simulator', 'foxglove'):
@@ -118,13 +84,14 @@ def main():
         finally:
             stop.set()
             g.close()
-        stamps, indices = read_bag(bag)
+        stamps, fits = read_bags([bag])
+    touched = {t for t, _ in fits}
     want = np.rint(rec.t * 1e9).astype(np.int64)
     print(f'{args.minutes:g} min at 2 kHz ({want.size} samples, {len(expected)} stances), '
           f'played in {wall:.0f} s (player exit {code})')
     print(f'samples in the bag: {stamps.size} ({np.unique(stamps).size} distinct), missing '
           f'{np.setdiff1d(want, stamps).size}; stances with stance/modes: '
-          f'{len(indices & expected)} of {len(expected)}, missing {len(expected - indices)}')
+          f'{len(touched & expected)} of {len(expected)}, missing {len(expected - touched)}')
     first = next((row for s, row in samples if s >= 60.0), samples[0][1] if samples else {})
     end = samples[-1][1] if samples else {}
     minutes = (samples[-1][0] - 60.0) / 60.0 if samples else float('nan')

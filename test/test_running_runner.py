@@ -134,6 +134,33 @@ def test_the_worker_ends_when_its_node_is_killed(tmp_path):
         node.kill()
 
 
+def test_the_worker_ends_when_its_node_is_killed_while_it_starts(tmp_path):
+    """The node is SIGKILLed right after it asked for its worker (which takes ~1 s to start):
+    the worker, reparented before it ever ran, exits too."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+    code = ('import os, sys, time\n'
+            'from grf_modal.offline.running_runner import RunningRunner\n'
+            'r = RunningRunner()\n'
+            'r._executor().submit(os.getpid)\n'
+            'print(*r._pool._processes, flush=True)\n'
+            'time.sleep(600)\n')
+    node = subprocess.Popen([sys.executable, '-c', code], stdout=subprocess.PIPE, text=True)
+    try:
+        workers = [int(p) for p in node.stdout.readline().split()]
+        os.kill(node.pid, signal.SIGKILL)
+        node.wait(timeout=10)
+        deadline = time.monotonic() + 20
+        while time.monotonic() < deadline and any(map(_alive, workers)):
+            time.sleep(0.1)
+        assert workers and not any(map(_alive, workers))
+    finally:
+        node.kill()
+
+
 def _alive(pid: int) -> bool:
     import os
     try:

@@ -43,15 +43,14 @@ def _estimate(bodies, plate_modes_hz):
     return runner.estimate(bodies, plate_modes_hz=plate_modes_hz, min_stances=MIN_STANCES)
 
 
-def _worker_start() -> None:
-    """Start a worker: Ctrl-C is the node's to take, and the worker ends with its node.
+def _worker_start(parent: int) -> None:
+    """Start a worker of the node of pid parent: Ctrl-C is the node's, the worker ends with it.
 
     Ctrl-C in a terminal (SIGINT to the process group) is ignored: the node stops the worker;
     a node killed outright (SIGKILL) leaves the worker reparented, which it sees within a
-    second and exits.
+    second and exits (at once if the node died while the worker started).
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    parent = os.getppid()
 
     def watch():
         while os.getppid() == parent:
@@ -164,6 +163,7 @@ class RunningRunner:
     def _executor(self):
         if self._pool is None:
             self._pool = ProcessPoolExecutor(
-                1, mp_context=multiprocessing.get_context('spawn'), initializer=_worker_start) \
+                1, mp_context=multiprocessing.get_context('spawn'), initializer=_worker_start,
+                initargs=(os.getpid(),)) \
                 if self._worker else _Now()
         return self._pool
