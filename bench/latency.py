@@ -12,11 +12,13 @@ more where the force lingers near the liftoff level), `beyond`, the latency less
 processes and DDS add), `window`, the liftoff sample to stance/window less the confirmation
 (the segmenter and one hop, by the recorder's receive times), `fit`, the fit's wall time, and
 `early`, the share of stances the decomposer fitted from stance/tentative (during the
-confirmation). Then the cores each process used while the player played (its CPU time over
-the wall time). --no-tentative runs the segmenter with publish_tentative:=false (the fit
-after the confirmation), in the same invocation, for the ratio; --py-spy profiles every
-process. Run it with another install's interpreter (a plain pip install: numba's JIT) to time
-that install.
+confirmation), and `late`, how much later than the confirmation the confirming sample itself
+reached the recorder after the liftoff sample (the stream's pacing and its hop: a share of
+`beyond` that no node after the player can take back). Then the cores each process used while
+the player played (its CPU time over the wall time). --no-tentative runs the segmenter with
+publish_tentative:=false (the fit after the confirmation), in the same invocation, for the
+ratio; --py-spy profiles every process. Run it with another install's interpreter (a plain
+pip install: numba's JIT) to time that install.
 
     python bench/latency.py [--runs 3] [--cases trial,sprint] [--no-tentative] [--py-spy EXE]
 """
@@ -109,10 +111,16 @@ def one_run(tmp: Path, csv: Path, last: int, tentative: bool, py_spy: str = ''):
     for liftoff_s, fit_ms, recv_modes, index in modes:
         i = int(np.searchsorted(stamps, round(liftoff_s * 1e9) - 1))   # first at/after liftoff
         rows.append((index, (recv_modes - recv[i]) * 1e-6, (windows[liftoff_s] - recv[i]) * 1e-6,
-                     fit_ms))
+                     fit_ms, i))
     early = count.get('fitted_before_confirmed', 0.0) / max(1.0, len(modes))
-    index, lat, window, fit = (np.array(c) for c in zip(*rows))
-    return index.astype(int), lat, window, fit, early, cpu
+    index, lat, window, fit, at = (np.array(c) for c in zip(*rows))
+
+    def late(conf_ms):
+        """The confirming samples' arrival after their liftoff samples' (ms), less conf_ms."""
+        j = np.searchsorted(stamps, stamps[at] + np.round(conf_ms * 1e6).astype(np.int64))
+        j = np.minimum(j, stamps.size - 1)
+        return (recv[j] - recv[at]) * 1e-6 - conf_ms
+    return index.astype(int), lat, window, fit, early, cpu, late
 
 
 def hot_frames(path: Path, n: int = 8) -> list[str]:
@@ -182,24 +190,27 @@ def main():
           f'{search.SOURCE}; liftoff_confirm_s {confirm_ms:.0f} ms')
     print(f'{"case":7} {"tentative":>9} {"run":>3} {"stances":>7} {"p50 ms":>7} {"p99 ms":>7} '
           f'{"max ms":>7} | {"confirm":>7} {"max":>5} | {"beyond":>6} {"p99":>5} {"max":>5} | '
-          f'{"window":>6} {"p99":>5} | {"fit":>5} {"p99":>5} | {"early":>5}')
+          f'{"window":>6} {"p99":>5} | {"fit":>5} {"p99":>5} | {"early":>5} | {"late":>5} '
+          f'{"p99":>5}')
     cores = []
     for name, (csv, last, confirmation) in trials(tmp, args.cases.split(',')).items():
         for tentative in (True, False) if args.no_tentative else (True,):
             for k in range(args.runs):
                 run = tmp / f'{name}_{tentative}_{k}'
-                index, lat, window, fit, early, cpu = one_run(run, csv, last, tentative,
-                                                              args.py_spy)
+                index, lat, window, fit, early, cpu, late = one_run(run, csv, last, tentative,
+                                                                    args.py_spy)
                 cores.append(cpu)
                 conf = np.array([confirmation[i] for i in index])
                 beyond = lat - conf
+                stream = late(conf)
                 p = lambda x, q: np.percentile(x, q)             # noqa: E731
                 print(f'{name:7} {str(tentative):>9} {k:>3} {lat.size:>7} {p(lat, 50):>7.1f} '
                       f'{p(lat, 99):>7.1f} {lat.max():>7.1f} | {p(conf, 99):>7.1f} '
                       f'{conf.max():>5.1f} | {p(beyond, 50):>6.1f} {p(beyond, 99):>5.1f} '
                       f'{beyond.max():>5.1f} | {p(window - conf, 50):>6.1f} '
                       f'{p(window - conf, 99):>5.1f} | {p(fit, 50):>5.1f} {p(fit, 99):>5.1f} | '
-                      f'{100 * early:>4.0f}%', flush=True)
+                      f'{100 * early:>4.0f}% | {p(stream, 50):>5.1f} {p(stream, 99):>5.1f}',
+                      flush=True)
                 print('  slowest: ' + '; '.join(
                     f'stance {index[i]} {lat[i]:.1f} ms (confirmation {conf[i]:.1f}, fit '
                     f'{fit[i]:.1f})' for i in np.argsort(lat)[::-1][:3]))
