@@ -108,55 +108,42 @@ def test_a_runner_modes_message_decodes_to_its_model(trial):
     assert none['order'] == 0 and np.isnan(none['fn1_hz'])
 
 
-def test_the_worker_ends_when_its_node_is_killed(tmp_path):
+def test_the_worker_ends_when_its_node_is_killed():
     """A process holding a runner worker is SIGKILLed: the worker exits by itself (it would
     otherwise wait for jobs forever, an orphan)."""
-    import os
-    import signal
-    import subprocess
-    import sys
-    import time
-    code = ('import os, sys, time\n'
-            'from grf_modal.offline.running_runner import RunningRunner\n'
-            'r = RunningRunner()\n'
-            'print(r._executor().submit(os.getpid).result(), flush=True)\n'
-            'time.sleep(600)\n')
-    node = subprocess.Popen([sys.executable, '-c', code], stdout=subprocess.PIPE, text=True)
-    try:
-        worker = int(node.stdout.readline())
-        os.kill(node.pid, signal.SIGKILL)
-        node.wait(timeout=10)
-        deadline = time.monotonic() + 15
-        while time.monotonic() < deadline and _alive(worker):
-            time.sleep(0.1)
-        assert not _alive(worker)
-    finally:
-        node.kill()
+    assert not _workers_left_by_a_killed_node('.result()')
 
 
-def test_the_worker_ends_when_its_node_is_killed_while_it_starts(tmp_path):
+def test_the_worker_ends_when_its_node_is_killed_while_it_starts():
     """The node is SIGKILLed right after it asked for its worker (which takes ~1 s to start):
     the worker, reparented before it ever ran, exits too."""
+    assert not _workers_left_by_a_killed_node('')
+
+
+def _workers_left_by_a_killed_node(wait: str) -> list[int]:
+    """SIGKILL a process once it submitted a job to its runner worker (and, with wait
+    '.result()', had the answer); give its workers still alive 20 s later."""
     import os
     import signal
     import subprocess
     import sys
     import time
-    code = ('import os, sys, time\n'
+    code = ('import os, time\n'
             'from grf_modal.offline.running_runner import RunningRunner\n'
             'r = RunningRunner()\n'
-            'r._executor().submit(os.getpid)\n'
+            f'r._executor().submit(os.getpid){wait}\n'
             'print(*r._pool._processes, flush=True)\n'
             'time.sleep(600)\n')
     node = subprocess.Popen([sys.executable, '-c', code], stdout=subprocess.PIPE, text=True)
     try:
         workers = [int(p) for p in node.stdout.readline().split()]
+        assert workers
         os.kill(node.pid, signal.SIGKILL)
         node.wait(timeout=10)
         deadline = time.monotonic() + 20
         while time.monotonic() < deadline and any(map(_alive, workers)):
             time.sleep(0.1)
-        assert workers and not any(map(_alive, workers))
+        return [w for w in workers if _alive(w)]
     finally:
         node.kill()
 
