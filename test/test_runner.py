@@ -228,10 +228,10 @@ def test_the_joint_polish_reaches_the_optimum_the_alternation_only_approaches():
     start = np.array([shared_poles.pole(1.03 * fn, zeta) for fn, zeta in truth])
     joint = shared_poles.joint_fit(b, own, None, start)
     rss = float(np.sum(joint.r ** 2))
-    *_, r_two, _ = shared_poles.fit_shared(b, own, None, start)
+    *_, r_two = shared_poles.fit_shared(b, own, None, start)
     o, sh = joint.own, joint.shared
     for _ in range(15):
-        o, _, sh, r_more, _ = shared_poles.fit_shared(b, o, None, sh)
+        o, _, sh, r_more = shared_poles.fit_shared(b, o, None, sh)
     variance = (0.005 * 1800.0) ** 2
     assert rss - float(np.sum(r_more ** 2)) <= 1e-3 * variance * len(stances)
     assert float(np.sum(r_two ** 2)) > rss

@@ -132,7 +132,7 @@ class RunnerModel:
 # --- the estimate ------------------------------------------------------------------------------
 
 def _orders(b, own, a_od, overdamped: bool, max_order: int):
-    """Add shared poles while the trial's BIC falls; ((own, a_od, shared, r, J), bic, diagram).
+    """Add shared poles while the trial's BIC falls; ((own, a_od, shared, r), bic, diagram).
 
     Each step adds the scan's best pole (from a grid and the stable LSCE candidates) and
     polishes them all; a step whose polished poles include one pinned at zero damping
@@ -144,8 +144,7 @@ def _orders(b, own, a_od, overdamped: bool, max_order: int):
     fx = sp.fixed(b, own, a_od)
     candidates, diagram = sp.candidates(b, fx, max_order)
     cand = sp.candidate_columns(b, np.vstack([sp.grid(), np.asarray(candidates).reshape(-1, 2)]))
-    none = np.empty((N, 0, fx.f0.shape[1]))
-    cur = (own, a_od, np.empty((0, 2)), fx.f0, none)
+    cur = (own, a_od, np.empty((0, 2)), fx.f0)
     bic = {1: sp.bic(cur[3], sp.n_params(N, 0, True, overdamped), b.n)}
     for order in range(2, max_order + 1):
         o, od, shared = cur[0], cur[1], cur[2]
@@ -168,16 +167,16 @@ def _terms(b, fit, overdamped: bool):
     (own, a_od, shared, overdamped, own_varies): a shared pole 1 (the stances' median to
     start) is the first row of shared.
     """
-    own, a_od, shared, resid, J = fit
+    own, a_od, shared, resid = fit
     N, S = own.shape[0], len(shared)
     if overdamped:
         alt = sp.fit_shared(b, own, None, shared) if S else \
-            (own, None, shared, sp.fixed(b, own, None).f0, J)
+            (own, None, shared, sp.fixed(b, own, None).f0)
         if sp.bic(alt[3], sp.n_params(N, S, True, False), b.n) < \
                 sp.bic(resid, sp.n_params(N, S, True, True), b.n):
-            overdamped, (own, a_od, shared, resid, J) = False, alt
+            overdamped, (own, a_od, shared, resid) = False, alt
     start = np.vstack([np.median(own, axis=0)[None, :], shared])
-    both, r_c, _ = sp.polish(b, sp.fixed(b, None, a_od), start)
+    both, r_c = sp.polish(b, sp.fixed(b, None, a_od), start)
     if sp.bic(r_c, sp.n_params(N, S, False, overdamped), b.n) < \
             sp.bic(resid, sp.n_params(N, S, True, overdamped), b.n):
         return own, a_od, both, overdamped, False

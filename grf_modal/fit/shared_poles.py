@@ -3,10 +3,10 @@
 A foot's stances as one padded batch; variable projection of the shared poles beside each
 stance's fixed columns (Kaufman's Jacobian); candidate poles by least-squares complex
 exponential (LSCE) over all records and by a scan; a Levenberg-Marquardt polish of the shared
-poles and one of each stance's own pole 1 and overdamped rate, all stances at once; the
-cluster-robust covariance. The evaluations of the batch are compiled
-(grf_modal.fit.shared_kernels, loaded by grf_modal.fit.search); grf_modal.fit.runner puts them
-together.
+poles and one of each stance's own pole 1 and overdamped rate, all stances at once; the joint
+polish of both (a Schur complement) and the cluster-robust covariance at its optimum. The
+evaluations of the batch are compiled (grf_modal.fit.shared_kernels, loaded by
+grf_modal.fit.search); grf_modal.fit.runner puts them together.
 """
 from __future__ import annotations
 
@@ -232,8 +232,7 @@ def _bounds(shared):
 def polish(b: Batch, fx: Fixed, shared, iterations=POLISH_ITERATIONS):
     """Polish the shared poles (rows a, w) by Levenberg-Marquardt.
 
-    Amplitudes by variable projection, done at SEARCH_STOP; (shared, residual (N, n), Jacobian
-    (N, 2 S, n)).
+    Amplitudes by variable projection, done at SEARCH_STOP; (shared, residual (N, n)).
     """
     x = np.asarray(shared, dtype=float).ravel().copy()
     lo, hi = _bounds(x.reshape(-1, 2))
@@ -256,11 +255,11 @@ def polish(b: Batch, fx: Fixed, shared, iterations=POLISH_ITERATIONS):
         else:
             break
         x, lam, done = trial, lam / 5.0, cost - ct <= SEARCH_STOP * ct / b.n
-        cost = ct
-        r, J, _ = project(b, fx, x, jacobian=True)
+        cost, r = ct, rt
         if done:
             break
-    return x.reshape(-1, 2), r, J
+        _, J, _ = project(b, fx, x, jacobian=True)
+    return x.reshape(-1, 2), r
 
 
 def pole_se(a, w, cov2):
@@ -309,7 +308,7 @@ class Joint:
     cov: NDArray[np.float64]
 
 
-def _own_jacobian(b: Batch, own, a_od, shared, r, Js, q):
+def _own_jacobian(b: Batch, own, a_od, shared, r, q):
     """Kaufman's Jacobian (N, k, n) of the residual in each stance's own pole 1 and rate.
 
     The amplitudes of the whole model from its orthonormal basis q (N, m, n): the columns X
@@ -396,9 +395,9 @@ def joint_fit(b: Batch, own, a_od, shared, iterations: int = 30) -> Joint:
         r, Js, q = project(b, fixed(b, o, od), x_s.reshape(-1, 2), jacobian=True, basis=True)
         return r, Js, q, float(np.sum(r * r))
 
-    def jacobian(x_o, x_s, r, Js, q):
+    def jacobian(x_o, x_s, r, q):
         o, od = unpack(x_o)
-        Jo = _own_jacobian(b, o, od, x_s.reshape(-1, 2), r, Js, q)
+        Jo = _own_jacobian(b, o, od, x_s.reshape(-1, 2), r, q)
         if od is not None:
             Jo[:, -1] *= od[:, None]                     # d/d ln(-a_od) = a_od d/d a_od
         return Jo
@@ -410,7 +409,7 @@ def joint_fit(b: Batch, own, a_od, shared, iterations: int = 30) -> Joint:
     r, Js, q, cost = state(x_o, x_s)
     lam = 1e-3
     for _ in range(iterations):
-        Jo = jacobian(x_o, x_s, r, Js, q)
+        Jo = jacobian(x_o, x_s, r, q)
         for _ in range(8):
             free = np.ones(x_o.shape, dtype=bool)
             bound = x_o
@@ -436,7 +435,7 @@ def joint_fit(b: Batch, own, a_od, shared, iterations: int = 30) -> Joint:
             break
     cov = np.zeros((2 * S, 2 * S))
     if S:
-        Sm, _, _, h = _schur(jacobian(x_o, x_s, r, Js, q), Js, r, 0.0)
+        Sm, _, _, h = _schur(jacobian(x_o, x_s, r, q), Js, r, 0.0)
         bread = np.linalg.pinv(Sm)
         cov = bread @ (h.T @ h * (N / max(N - 1, 1))) @ bread
     return Joint(*unpack(x_o), x_s.reshape(-1, 2), r, cov)
@@ -448,11 +447,11 @@ def bic(r, k: int, n: int) -> float:
 
 
 def fit_shared(b, own, a_od, shared, rounds: int = 2):
-    """Polish the shared poles and each stance's pole 1 in turn; (own, a_od, shared, r, J)."""
+    """Polish the shared poles and each stance's pole 1 in turn; (own, a_od, shared, r)."""
     fx = fixed(b, own, a_od)
-    shared, r, J = polish(b, fx, shared)
+    shared, r = polish(b, fx, shared)
     for _ in range(rounds):
         own, a_od = refine_own(b, own, a_od, shared)
         fx = fixed(b, own, a_od)
-        shared, r, J = polish(b, fx, shared)
-    return own, a_od, shared, r, J
+        shared, r = polish(b, fx, shared)
+    return own, a_od, shared, r

@@ -30,6 +30,20 @@ def stance_body(s: Stance, fit: FitResult) -> runner.StanceBody:
     return runner.StanceBody(s.t - s.t[0], s.fz, p.a1, p.w1, a_od, inner)
 
 
+def runner_fields(model: runner.RunnerModel | None, s: Stance, fit: FitResult | None,
+                  i: int | None = None) -> dict:
+    """Give a stance's runner fields and mode2_pole under model (NaN and 0 without one).
+
+    i: the stance's place among those model was estimated from; None: its own pole 1 and
+    overdamped rate fitted with the shared poles fixed, from its thesis fit's.
+    """
+    if model is None or fit is None or fit.params is None or not s.complete:
+        return runner_row(None, None, s, fit)
+    b = stance_body(s, fit)
+    return runner_row(model, runner.stance_values(model, i, b.t, b.f, (b.a1, b.w1, b.a_od)),
+                      s, fit)
+
+
 class TrialRunner:
     """The stances of a trial, per foot, and their runner models once estimated."""
 
@@ -70,13 +84,8 @@ class TrialRunner:
 
     def row(self, s: Stance, fit: FitResult | None) -> dict:
         """Give the stance's runner fields under its foot's model."""
-        model = self.models.get(s.foot)
-        if model is None or fit is None or fit.params is None or not s.complete:
-            return runner_row(None, None, s, fit)
-        b = stance_body(s, fit)
-        values = runner.stance_values(model, self.place.get((s.stream, s.index)), b.t, b.f,
-                                      (b.a1, b.w1, b.a_od))
-        return runner_row(model, values, s, fit)
+        return runner_fields(self.models.get(s.foot), s, fit,
+                             self.place.get((s.stream, s.index)))
 
     def without_instrument(self, s: Stance) -> Stance:
         """Give the stance with the part of its force its foot's instrument poles hold removed.

@@ -22,7 +22,7 @@ import time
 
 from grf_modal.fit import runner
 from grf_modal.fit.fitting import FitResult
-from grf_modal.offline.rows import runner_row
+from grf_modal.offline.runners import runner_fields
 from grf_modal.offline.runners import stance_body
 from grf_modal.segment import Stance
 
@@ -60,7 +60,7 @@ def _worker_start(parent: int) -> None:
 
 
 def _result(job):
-    """Give a job's model, or None (and the failure, once) when it failed."""
+    """Give a job's model (None: too few stances), or a RunnerFailed where the job failed."""
     try:
         return job.result()
     except Exception as exc:          # a broken worker: the node goes on without the runner
@@ -113,12 +113,7 @@ class RunningRunner:
 
     def fields(self, s: Stance, fit: FitResult | None) -> dict:
         """Give the stance's runner fields and mode2_pole under its foot's current estimate."""
-        model = self.model(s.foot)
-        if model is None or fit is None or fit.params is None or not s.complete:
-            return runner_row(None, None, s, fit)
-        b = stance_body(s, fit)
-        return runner_row(model, runner.stance_values(model, None, b.t, b.f,
-                                                      (b.a1, b.w1, b.a_od)), s, fit)
+        return runner_fields(self.model(s.foot), s, fit)
 
     def add(self, s: Stance, fit: FitResult | None) -> None:
         """Take a published stance (in stance order): re-estimate its foot's model when due.
