@@ -1,6 +1,6 @@
 """A plain rclpy subscriber of std_msgs/String topics (argv: topic names) that prints
-`subscribed` once every subscription exists, then `count <topic> <n>` for every topic on SIGINT
-(used by test_faults.py to count a replay)."""
+`subscribed` once every subscription exists, then, on SIGINT, `count <topic> <n>` for every
+topic once it has taken every message delivered (used by test_faults.py to count a replay)."""
 import signal
 import sys
 
@@ -23,6 +23,11 @@ def main():
     signal.signal(signal.SIGINT, lambda *_: stop.__setitem__(0, True))
     while not stop[0]:
         rclpy.spin_once(node, timeout_sec=0.05)
+    while True:      # what DDS has delivered (a publisher's acknowledged messages) is counted
+        before = sum(counts.values())
+        rclpy.spin_once(node, timeout_sec=0.1)
+        if sum(counts.values()) == before:
+            break
     for topic, n in counts.items():
         print(f'count {topic} {n}', flush=True)
     node.destroy_node()
