@@ -193,12 +193,12 @@ def test_the_python_api_gives_the_runner_of_fit_json(bundled):
     assert list(table['mode2_pole']) == [r['mode2_pole'] for r in bundled['stances']]
 
 
-def _model_stances(seed, noise_pct=0.5, n=24, rate_hz=1000.0, parts=None):
-    """Stances exactly of the runner model (pole 1 per stance, 21 and 36 Hz shared, no
-    overdamped term), white noise of noise_pct % of the 1800 N peak; (stance bodies, truth).
-    parts (a list): gets each stance's 36 Hz component."""
+def _model_stances(seed, noise_pct=0.5, n=24, rate_hz=1000.0, parts=None,
+                   truth=((21.0, 0.15), (36.0, 0.03))):
+    """Stances exactly of the runner model (pole 1 per stance, the truth's poles shared: by
+    default 21 and 36 Hz, no overdamped term), white noise of noise_pct % of the 1800 N peak;
+    (stance bodies, truth). parts (a list): gets each stance's last component."""
     rng = np.random.default_rng(seed)
-    truth = ((21.0, 0.15), (36.0, 0.03))
     out = []
     for _ in range(n):
         tc = 0.25 * rng.uniform(0.96, 1.04)
@@ -216,6 +216,36 @@ def _model_stances(seed, noise_pct=0.5, n=24, rate_hz=1000.0, parts=None):
         f += rng.normal(0.0, noise_pct / 100 * 1800.0, f.size)
         out.append(runner.StanceBody(t - t[0], f, a1, np.pi / tc, float('nan')))
     return out, truth
+
+
+def test_bin_means_keep_the_pole_of_a_damped_exponential():
+    """Averaged over bins of 4 samples (2 kHz to 500 Hz), e^{s t} is e^{s t} at the bins'
+    centres times one constant (to rounding): the poles of a sum of modes do not move."""
+    t = np.arange(0, 0.25, 5e-4)
+    s = -30.0 + 1j * 2 * np.pi * 36.0
+    tb, fb = shared_poles.bin_means(t, np.exp(s * t).real, 500.0)
+    _, fi = shared_poles.bin_means(t, np.exp(s * t).imag, 500.0)
+    ratio = (fb + 1j * fi) / np.exp(s * (tb + 1.5 * 5e-4))
+    assert tb.size == t.size // 4 and tb[0] == 0.0
+    np.testing.assert_allclose(ratio, ratio[0], rtol=1e-9)
+
+
+def test_bin_means_keep_the_evidence_thinning_threw_away():
+    """A weak pole (70 N under 2 % noise of a 3000 N peak, 55 Hz) in 20 sprint stances at
+    2 kHz is found on both feet, as it was not when 3 of 4 samples were dropped (order 2)."""
+    t, f, truth = runner_trial('sprint', rate_hz=2000.0, n_shared=2, noise_pct=2.0, seed=0,
+                               n_steps=40)
+    runner, _ = _runner_of(t, f)
+    assert runner.models[1].order == 3
+
+
+def test_a_plate_pole_of_zero_damping_is_kept():
+    """An undamped shared pole (a plate's, 36 Hz, 9 cycles a window) is a mode: the model
+    keeps it, at zero damping, beside the body's."""
+    stances, truth = _model_stances(seed=6, truth=((21.0, 0.15), (36.0, 0.0)))
+    m = runner.estimate(stances)
+    assert m.order == 3
+    assert abs(m.poles[-1].fn_hz / 36.0 - 1) <= 0.01 and m.poles[-1].zeta <= 0.005
 
 
 def test_the_joint_polish_reaches_the_optimum_the_alternation_only_approaches():

@@ -51,7 +51,11 @@ from grf_modal.fit.shared_poles import natural
 MAX_ORDER = 5                 # underdamped poles, pole 1 included
 INSTRUMENT_ZETA = 0.05        # below it, a pole common to both feet may be the instrument's
 PLATE_MODE_REL = 0.05         # a pole within 5 % of a declared plate mode is the instrument's
-BOUND_ZETA = 1e-3            # a shared pole polished to below this is pinned at a = 0: not a mode
+BOUND_ZETA = 1e-3            # a shared pole polished to below this is pinned at a = 0
+# a pole pinned at a = 0 is a mode (the plate's lightly damped one) only where a window holds
+# this many of its cycles; over fewer, an undamped sinusoid with free amplitudes per stance
+# stands in for the shape that mode 1 leaves, not for a mode
+MIN_CYCLES = 5.0
 
 
 @dataclass(frozen=True)
@@ -136,11 +140,12 @@ def _orders(b, own, a_od, overdamped: bool, max_order: int):
 
     Each step adds the scan's best pole (from a grid and the stable LSCE candidates) and
     polishes them all; a step whose polished poles include one pinned at zero damping
-    (BOUND_ZETA), more damped than a mode (ZETA_MAX) or outside FN_MIN_HZ..FN_MAX_HZ (a pole
-    standing in for a transient at the window's edges) ends the search, as a BIC that does not
-    fall does.
+    (BOUND_ZETA) with fewer than MIN_CYCLES cycles in the median window, more damped than a
+    mode (ZETA_MAX) or outside FN_MIN_HZ..FN_MAX_HZ (a pole standing in for a transient at the
+    window's edges) ends the search, as a BIC that does not fall does.
     """
     N = own.shape[0]
+    duration = float(np.median(b.lens) * (b.t[0, 1] - b.t[0, 0]))
     fx = sp.fixed(b, own, a_od)
     candidates, diagram = sp.candidates(b, fx, max_order)
     cand = sp.candidate_columns(b, np.vstack([sp.grid(), np.asarray(candidates).reshape(-1, 2)]))
@@ -153,7 +158,8 @@ def _orders(b, own, a_od, overdamped: bool, max_order: int):
         nxt = sp.fit_shared(b, o, od, start)
         bic[order] = sp.bic(nxt[3], sp.n_params(N, order - 1, True, overdamped), b.n)
         fn, zeta = natural(*nxt[2].T)
-        pinned = np.any((zeta < BOUND_ZETA) | (zeta > sp.ZETA_MAX) | (fn < sp.FN_MIN_HZ)
+        shape = (zeta < BOUND_ZETA) & (fn * duration < MIN_CYCLES)
+        pinned = np.any(shape | (zeta > sp.ZETA_MAX) | (fn < sp.FN_MIN_HZ)
                         | (fn > sp.FN_MAX_HZ))
         if pinned or bic[order] >= bic[order - 1]:
             break

@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 from grf_modal.fit.search import runner_kernels as kernels
 
 TWO_PI = 2.0 * np.pi
-RUNNER_RATE_HZ = 500.0        # samples above this rate are thinned for the estimate
+RUNNER_RATE_HZ = 500.0        # samples above this rate are averaged in bins for the estimate
 LSCE_RATE_HZ = 400.0          # rate of the linear prediction (poles up to FN_MAX_HZ)
 FN_MIN_HZ, FN_MAX_HZ = 6.0, 150.0     # where shared poles are looked for
 ZETA_MAX = 0.6                # a shared pole more damped than this is not a mode
@@ -59,15 +59,23 @@ class Batch:
         return int(self.lens.sum())
 
 
-def thin(t, f, rate_hz):
-    """Keep every k-th sample, k the whole ratio of the window's rate to rate_hz."""
+def bin_means(t, f, rate_hz):
+    """Average the window over bins of k samples, k the whole ratio of its rate to rate_hz.
+
+    (bin centres s from the first's, bin means; a last partial bin is dropped). A damped
+    exponential e^{s t} averaged over a bin is e^{s t} times a constant at the bin's centre,
+    so the poles of a sum of modes stay where they are, while the noise variance a sample
+    falls k times: the estimate keeps all the samples' evidence, at the cost of 1/k of them.
+    """
     rate = (t.size - 1) / (t[-1] - t[0]) if t[-1] > t[0] else rate_hz
     k = max(1, int(rate / rate_hz + 1e-6))
-    return t[::k], f[::k]
+    m = t.size // k
+    tb = t[:m * k].reshape(m, k).mean(axis=1)
+    return tb - tb[0], f[:m * k].reshape(m, k).mean(axis=1)
 
 
 def batch(windows, rate_hz=RUNNER_RATE_HZ) -> Batch:
-    thinned = [thin(t, f, rate_hz) for t, f in windows]
+    thinned = [bin_means(t, f, rate_hz) for t, f in windows]
     n = max(t.size for t, _ in thinned)
     tt, ff = np.zeros((len(thinned), n)), np.zeros((len(thinned), n))
     for i, (t, f) in enumerate(thinned):
