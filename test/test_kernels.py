@@ -90,6 +90,10 @@ def test_the_runner_kernels_built_ahead_of_time_are_the_jits_and_load_no_scipy()
     for x, y in zip(aot.project_shared(b.t, b.lens, q, f0, shared, True, True),
                     shared_kernels.project_shared(b.t, b.lens, q, f0, shared, True, True)):
         assert np.array_equal(x, y)
+    lo, hi = sp._bounds(shared)
+    for x, y in zip(aot.polish_shared(b.t, b.lens, q, f0, shared, 8, 1.0, lo, hi),
+                    shared_kernels.polish_shared(b.t, b.lens, q, f0, shared, 8, 1.0, lo, hi)):
+        assert np.array_equal(x, y)
     if search.SOURCE != 'aot':
         pytest.fail('the ahead-of-time build does not match its source: run python -m '
                     'grf_modal.fit.aot')

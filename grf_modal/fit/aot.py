@@ -1,7 +1,7 @@
 """Build the fit kernels ahead of time for this machine's CPU.
 
 ``python -m grf_modal.fit.aot [--force]`` (scripts/setup.sh) compiles
-grf_modal.fit.search_kernels's three entry points and grf_modal.fit.shared_kernels' three (the
+grf_modal.fit.search_kernels's three entry points and grf_modal.fit.shared_kernels' four (the
 runner model's) into grf_modal/fit/_search_aot, an extension
 module for this machine's CPU (as numba's JIT compiles them), with a stamp beside it (the
 source's SHA-256 and the CPU's signature): grf_modal.fit.search uses the build only while both
@@ -49,6 +49,10 @@ def project_shared(t, lens, q0, f0, shared, jacobian, basis):
     return shared_kernels.project_shared(t, lens, q0, f0, shared, jacobian, basis)
 
 
+def polish_shared(t, lens, q0, f0, shared, iterations, tol, lo, hi):
+    return shared_kernels.polish_shared(t, lens, q0, f0, shared, iterations, tol, lo, hi)
+
+
 def own_fit(t, f, lens, own, a_od, has_od, shared, iterations, tol, lo, hi):
     return shared_kernels.own_fit(t, f, lens, own, a_od, has_od, shared, iterations, tol, lo,
                                   hi)
@@ -66,6 +70,7 @@ SIGNATURES = {
            f'{B}, {B}, i8, i8)',
     fixed_basis: f'Tuple(({T}, {M}))({M}, {M}, {IV}, {M}, {B}, {V}, {B})',
     project_shared: f'Tuple(({M}, {T}, {T}))({M}, {IV}, {T}, {M}, {M}, {B}, {B})',
+    polish_shared: f'Tuple(({M}, {M}))({M}, {IV}, {T}, {M}, {M}, i8, f8, {V}, {V})',
     own_fit: f'Tuple(({M}, {V}))({M}, {M}, {IV}, {M}, {V}, {B}, {M}, i8, f8, {V}, {V})',
 }
 

@@ -148,7 +148,7 @@ def _orders(b, own, a_od, overdamped: bool, max_order: int):
     duration = float(np.median(b.lens) * (b.t[0, 1] - b.t[0, 0]))
     fx = sp.fixed(b, own, a_od)
     candidates, diagram = sp.candidates(b, fx, max_order)
-    cand = sp.candidate_columns(b, np.vstack([sp.grid(), np.asarray(candidates).reshape(-1, 2)]))
+    cand = sp.candidate_columns(b, candidates)
     cur = (own, a_od, np.empty((0, 2)), fx.f0)
     bic = {1: sp.bic(cur[3], sp.n_params(N, 0, True, overdamped), b.n)}
     for order in range(2, max_order + 1):

@@ -9,6 +9,7 @@ columns); a column that is numerically in the span of the ones before it is drop
 * fixed_basis -- each stance's own columns (pole 1, the overdamped term, the offset): their
   basis and the force they leave;
 * project_shared -- the shared poles beside them: the residual and Kaufman's Jacobian in the poles;
+* polish_shared -- the shared poles by Levenberg-Marquardt on project_shared;
 * own_fit -- each stance's pole 1 and overdamped rate by Levenberg-Marquardt, the shared poles
   fixed.
 """
@@ -313,3 +314,71 @@ def own_fit(t, f, lens, own, a_od, has_od, shared, iterations, tol, lo, hi):
         if has_od:
             od_out[i] = x[2]
     return own_out, od_out
+
+
+@_jit
+def polish_shared(t, lens, Q0, f0, shared, iterations, tol, lo, hi):
+    """Polish the shared poles (rows a, w) beside each stance's basis by Levenberg-Marquardt.
+
+    Amplitudes by variable projection (project_shared); damping from 1e-3 on the normal
+    equations' diagonal, / 5 on a step that lowers the residual, x 8 (up to 8 times) on one
+    that does not; at most iterations steps, done once a step lowers the residual by at most
+    tol times its variance a sample; bounds lo, hi (2 S,) by clipping. Returns (shared (S, 2),
+    residual (N, n)).
+    """
+    N, n = t.shape
+    P = 2 * shared.shape[0]
+    samples = 0
+    for i in range(N):
+        samples += lens[i]
+    x = np.empty(P)
+    for p in range(P):
+        x[p] = min(max(shared.ravel()[p], lo[p]), hi[p])
+    r, J, _ = project_shared(t, lens, Q0, f0, x.reshape(-1, 2), True, False)
+    cost = _sum_sq(r, lens)
+    lam = 1e-3
+    A, g, M, trial = np.zeros((P, P)), np.zeros(P), np.zeros((P, P)), np.zeros(P)
+    for _ in range(iterations):
+        A[:] = 0.0
+        g[:] = 0.0
+        for i in range(N):
+            L = lens[i]
+            for p in range(P):
+                g[p] += _dot(J[i, p], r[i], L)
+                for q in range(p + 1):
+                    A[p, q] += _dot(J[i, p], J[i, q], L)
+        for p in range(P):
+            for q in range(p):
+                A[q, p] = A[p, q]
+        moved = False
+        for _ in range(8):
+            M[:] = A
+            for p in range(P):
+                M[p, p] += lam * (A[p, p] if A[p, p] > 0.0 else 1.0)
+            step = _spd_solve(M, -g, P)
+            for p in range(P):
+                trial[p] = min(max(x[p] + step[p], lo[p]), hi[p])
+            rt, _, _ = project_shared(t, lens, Q0, f0, trial.reshape(-1, 2), False, False)
+            ct = _sum_sq(rt, lens)
+            if ct < cost:
+                moved = True
+                break
+            lam *= 8.0
+        if not moved:
+            break
+        done = cost - ct <= tol * ct / samples
+        x[:] = trial
+        lam /= 5.0
+        cost, r = ct, rt
+        if done:
+            break
+        _, J, _ = project_shared(t, lens, Q0, f0, x.reshape(-1, 2), True, False)
+    return x.reshape(-1, 2).copy(), r
+
+
+@_jit
+def _sum_sq(r, lens):
+    acc = 0.0
+    for i in range(r.shape[0]):
+        acc += _dot(r[i], r[i], lens[i])
+    return acc

@@ -11,6 +11,7 @@ grf_modal.fit.search); grf_modal.fit.runner puts them together.
 from __future__ import annotations
 
 from dataclasses import dataclass
+import functools
 
 import numpy as np
 from numpy.typing import NDArray
@@ -134,26 +135,29 @@ def n_params(n_stances: int, n_shared: int, own_varies: bool, overdamped: bool) 
 
 # --- candidate poles: LSCE over all stances ---------------------------------------------------
 
-def lsce_poles(records, rate_hz: float, order: int) -> NDArray[np.complex128]:
-    """Poles (1/s, complex) of one linear prediction of `order` shared by all records.
+def lsce_poles(records, rate_hz: float, orders) -> list[NDArray[np.complex128]]:
+    """Poles (1/s, complex) of one linear prediction shared by all records, at each order.
 
     The least-squares complex exponential method: every record r(n) = -sum_j c_j r(n - j),
     the same c for all, solved as one stacked least squares; its roots z give the poles
-    rate_hz ln z.
+    rate_hz ln z. The orders' predictions are nested, so one QR of the stacked rows (each
+    record's samples from the highest order on, a record too short for it left out) solves
+    them all.
     """
-    rows, rhs = [], []
-    for r in records:
-        if r.size <= 2 * order:
-            continue
-        h = np.lib.stride_tricks.sliding_window_view(r, order + 1)
-        rows.append(h[:, :-1][:, ::-1])
-        rhs.append(h[:, -1])
+    P = max(orders)
+    rows = [np.lib.stride_tricks.sliding_window_view(r, P + 1)[:, ::-1] for r in records
+            if r.size > 2 * P]                       # rows r(n), r(n - 1), ..., r(n - P)
     if not rows:
-        return np.array([], dtype=complex)
-    c, *_ = np.linalg.lstsq(np.vstack(rows), -np.concatenate(rhs), rcond=None)
-    z = np.roots(np.r_[1.0, c])
-    z = z[np.abs(z) > 0]
-    return np.log(z.astype(complex)) * rate_hz
+        return [np.array([], dtype=complex) for _ in orders]
+    A = np.vstack(rows)
+    R = np.linalg.qr(np.hstack([A[:, 1:], A[:, :1]]), mode='r')   # lags first, then r(n)
+    out = []
+    for p in orders:
+        c = -np.linalg.solve(R[:p, :p], R[:p, P])
+        z = np.roots(np.r_[1.0, c])
+        z = z[np.abs(z) > 0]
+        out.append(np.log(z.astype(complex)) * rate_hz)
+    return out
 
 
 def candidates(b: Batch, fx: Fixed, max_order: int):
@@ -167,8 +171,9 @@ def candidates(b: Batch, fx: Fixed, max_order: int):
     records = [fx.f0[i, :b.lens[i]:k] for i in range(b.t.shape[0])]
     rate /= k
     diagram = []
-    for p in range(2, 2 * max_order + 8, 2):
-        for s in lsce_poles(records, rate, p):
+    orders = range(2, 2 * max_order + 8, 2)
+    for p, poles in zip(orders, lsce_poles(records, rate, orders)):
+        for s in poles:
             fn, z = natural(s.real, abs(s.imag))
             if s.imag > 0 and FN_MIN_HZ <= fn <= min(FN_MAX_HZ, rate / 2.5) and 0 < z < ZETA_MAX:
                 diagram.append((p, float(fn), float(z)))
@@ -203,13 +208,24 @@ class Candidates:
 
 
 def candidate_columns(b: Batch, poles) -> Candidates:
-    c = np.asarray(poles, dtype=float).reshape(-1, 2)
+    """Give the scan's candidates: the grid's (cached per sample interval) and poles."""
     n = b.t.shape[1]
-    stamps = np.arange(n) * float(np.median(b.t[:, 1] - b.t[:, 0]))
-    e = np.exp(np.outer(stamps, c[:, 0] + 1j * c[:, 1]))                # (n, C)
-    x = np.stack([e.imag, e.real], axis=-1).reshape(n, -1)             # (n, 2 C)
-    outer = np.einsum('nca,ncb->ncab', x.reshape(n, -1, 2), x.reshape(n, -1, 2))
-    return Candidates(c, x, np.cumsum(outer, axis=0))
+    dt = float(f'{np.median(b.t[:, 1] - b.t[:, 0]):.9g}')
+    g = _grid_columns(dt, -(-n // 256) * 256)
+    c = _columns(np.asarray(poles, dtype=float).reshape(-1, 2), dt, n)
+    return Candidates(np.vstack([g.poles, c.poles]), np.hstack([g.x[:n], c.x]),
+                      np.concatenate([g.cum[:n], c.cum], axis=1))
+
+
+@functools.lru_cache(maxsize=4)
+def _grid_columns(dt: float, n: int) -> Candidates:
+    return _columns(grid(), dt, n)
+
+
+def _columns(c, dt: float, n: int) -> Candidates:
+    e = np.exp(np.outer(np.arange(n) * dt, c[:, 0] + 1j * c[:, 1]))       # (n, C)
+    x = np.stack([e.imag, e.real], axis=-1)                              # (n, C, 2)
+    return Candidates(c, x.reshape(n, -1), np.cumsum(x[..., :, None] * x[..., None, :], axis=0))
 
 
 def scan(b: Batch, fx: Fixed, shared, cand: Candidates) -> int:
@@ -221,12 +237,16 @@ def scan(b: Batch, fx: Fixed, shared, cand: Candidates) -> int:
     r, _, basis = project(b, fx, shared, basis=True)
     N, m, n = basis.shape
     p = (basis.reshape(N * m, n) @ cand.x).reshape(N, m, -1, 2)
-    g = (r @ cand.x).reshape(N, -1, 2)                             # x'r (r is orthogonal to
-    ends = b.lens - 1                                              # the basis)
-    gram = cand.cum[ends] - np.einsum('imca,imcb->icab', p, p)     # (N, C, 2, 2)
-    gram += 1e-12 * np.trace(gram, axis1=-2, axis2=-1)[..., None, None] * np.eye(2)
-    sol = np.linalg.solve(gram, g[..., None])[..., 0]
-    return int(np.argmax(np.sum(g * sol, axis=(0, 2))))
+    g = (r @ cand.x).reshape(N, -1, 2)                 # x'r (r is orthogonal to the basis)
+    cum = cand.cum[b.lens - 1]                         # (N, C, 2, 2): each window's x'x
+    s, c = p[..., 0], p[..., 1]
+    a = cum[..., 0, 0] - np.einsum('imc,imc->ic', s, s)       # the 2x2 Gram matrix of the
+    o = cum[..., 0, 1] - np.einsum('imc,imc->ic', s, c)       # columns orthogonalised
+    d = cum[..., 1, 1] - np.einsum('imc,imc->ic', c, c)
+    a, d = a + 1e-12 * (a + d), d + 1e-12 * (a + d)
+    g0, g1 = g[..., 0], g[..., 1]
+    gain = (d * g0 * g0 - 2.0 * o * g0 * g1 + a * g1 * g1) / (a * d - o * o)
+    return int(np.argmax(gain.sum(axis=0)))
 
 
 # --- the polish --------------------------------------------------------------------------------
@@ -240,34 +260,15 @@ def _bounds(shared):
 def polish(b: Batch, fx: Fixed, shared, iterations=POLISH_ITERATIONS):
     """Polish the shared poles (rows a, w) by Levenberg-Marquardt.
 
-    Amplitudes by variable projection, done at SEARCH_STOP; (shared, residual (N, n)).
+    Amplitudes by variable projection, done at SEARCH_STOP (compiled:
+    grf_modal.fit.shared_kernels.polish_shared); (shared, residual (N, n)).
     """
-    x = np.asarray(shared, dtype=float).ravel().copy()
-    lo, hi = _bounds(x.reshape(-1, 2))
-    x = np.clip(x, lo, hi)
-    r, J, _ = project(b, fx, x, jacobian=True)
-    cost = float(np.sum(r * r))
-    lam = 1e-3
-    for _ in range(iterations):
-        A = np.einsum('isn,itn->st', J, J)
-        g = np.einsum('isn,in->s', J, r)
-        d = np.diag(A).copy()
-        d[d <= 0] = 1.0
-        for _ in range(8):
-            trial = np.clip(x + np.linalg.solve(A + lam * np.diag(d), -g), lo, hi)
-            rt, _, _ = project(b, fx, trial)
-            ct = float(np.sum(rt * rt))
-            if ct < cost:
-                break
-            lam *= 8.0
-        else:
-            break
-        x, lam, done = trial, lam / 5.0, cost - ct <= SEARCH_STOP * ct / b.n
-        cost, r = ct, rt
-        if done:
-            break
-        _, J, _ = project(b, fx, x, jacobian=True)
-    return x.reshape(-1, 2), r
+    shared = _c(shared, (0, 2)).reshape(-1, 2)
+    if not shared.size:
+        return shared, fx.f0
+    lo, hi = _bounds(shared)
+    return kernels.polish_shared(b.t, b.lens, fx.q, fx.f0, shared, iterations, SEARCH_STOP,
+                                 lo, hi)
 
 
 def pole_se(a, w, cov2):
