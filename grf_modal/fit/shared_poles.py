@@ -337,8 +337,7 @@ def _own_jacobian(b: Batch, own, a_od, shared, r, q):
         e = np.exp(a * b.t) * mask
         cols += [e * np.sin(w * b.t), e * np.cos(w * b.t)]
     X = np.stack(cols, axis=1)                                      # (N, m, n)
-    G = np.einsum('imn,ijn->imj', q, X)
-    coef = np.linalg.solve(G, np.einsum('imn,in->im', q, b.f - r)[..., None])[..., 0]
+    coef = np.linalg.solve(q @ X.transpose(0, 2, 1), q @ (b.f - r)[..., None])[..., 0]
     if own is not None:
         A, B = coef[:, :1], coef[:, 1:2]
         d_own += [b.t * (A * s + B * c), b.t * (A * c - B * s)]
@@ -346,31 +345,51 @@ def _own_jacobian(b: Batch, own, a_od, shared, r, q):
         j = 2 if own is not None else 0
         d_own.append(b.t * coef[:, j:j + 1] * X[:, j])
     d = np.stack(d_own, axis=1) if d_own else np.zeros((N, 0, n))
-    return -(d - np.einsum('ikm,imn->ikn', np.einsum('ikn,imn->ikm', d, q), q))
+    return -(d - (d @ q.transpose(0, 2, 1)) @ q)
 
 
-def _schur(Jo, Js, r, lam: float, free=None):
+@dataclass(frozen=True)
+class _Normal:
+    """The normal equations' blocks of one Jacobian: own (o) and shared (s) parameters.
+
+    Per stance A_oo (N, k, k), A_os (N, k, 2 S), g_o (N, k), g_s (N, 2 S); A_ss (2 S, 2 S)
+    summed over stances. Made once a Jacobian: every damping and bound tried reuses them.
+    """
+
+    A_oo: NDArray[np.float64]
+    A_os: NDArray[np.float64]
+    g_o: NDArray[np.float64]
+    g_s: NDArray[np.float64]
+    A_ss: NDArray[np.float64]
+
+
+def _normal(Jo, Js, r) -> _Normal:
+    JoT, JsT = Jo.transpose(0, 2, 1), Js.transpose(0, 2, 1)
+    S2 = Js.shape[1]
+    flat = Js.transpose(1, 0, 2).reshape(S2, -1)
+    return _Normal(Jo @ JoT, Jo @ JsT, (Jo @ r[..., None])[..., 0],
+                   (Js @ r[..., None])[..., 0], flat @ flat.T)
+
+
+def _schur(nq: _Normal, lam: float, free=None):
     """Give the damped normal equations with every stance's own parameters eliminated.
 
     free (N, k): the own parameters that may move (the others held where they are). (Schur
     complement (2 S, 2 S), its right-hand side, a function of the shared step giving every
     stance's own step, each stance's profile score (N, 2 S)).
     """
-    k = Jo.shape[1]
+    k = nq.A_oo.shape[1]
+    A_oo, A_os, g_o = nq.A_oo, nq.A_os, nq.g_o
     if free is not None:
-        Jo = Jo * free[..., None]
-    A_oo = np.einsum('ikn,iln->ikl', Jo, Jo)
-    A_os = np.einsum('ikn,isn->iks', Jo, Js)
-    g_o = np.einsum('ikn,in->ik', Jo, r)
-    g_s = np.einsum('isn,in->is', Js, r)
-    A_ss = np.einsum('isn,itn->st', Js, Js)
+        f = free.astype(float)
+        A_oo, A_os, g_o = A_oo * f[:, :, None] * f[:, None, :], A_os * f[..., None], g_o * f
     d_o = np.maximum(np.einsum('ijj->ij', A_oo), 1e-30)
     held = np.eye(k) * (~free)[:, None, :] if free is not None else 0.0
     M = np.linalg.inv(A_oo + lam * np.eye(k) * d_o[:, None, :] + held) if k else A_oo
     MA = M @ A_os                                                   # (N, k, 2 S)
-    S = A_ss - np.einsum('iks,ikt->st', A_os, MA)
-    S += lam * np.diag(np.maximum(np.diag(A_ss), 1e-30))
-    h = g_s - np.einsum('iks,ik->is', MA, g_o)
+    S = nq.A_ss - np.einsum('iks,ikt->st', A_os, MA)
+    S += lam * np.diag(np.maximum(np.diag(nq.A_ss), 1e-30))
+    h = nq.g_s - np.einsum('iks,ik->is', MA, g_o)
 
     def own_step(ds):
         return -np.einsum('ikl,il->ik', M, g_o) - MA @ ds
@@ -418,12 +437,12 @@ def joint_fit(b: Batch, own, a_od, shared, iterations: int = 30) -> Joint:
     r, Js, q, cost = state(x_o, x_s)
     lam = 1e-3
     for _ in range(iterations):
-        Jo = jacobian(x_o, x_s, r, q)
+        nq = _normal(jacobian(x_o, x_s, r, q), Js, r)
         for _ in range(8):
             free = np.ones(x_o.shape, dtype=bool)
             bound = x_o
             for _ in range(2):      # an own parameter the step takes past a bound goes to it
-                Sm, rhs, own_step, _ = _schur(Jo, Js, r, lam, free)
+                Sm, rhs, own_step, _ = _schur(nq, lam, free)
                 ds = np.linalg.solve(Sm, rhs) if S else np.zeros(0)
                 t_o = np.where(free, x_o + own_step(ds), bound)
                 out = (t_o < lo_o) | (t_o > hi_o)
@@ -444,7 +463,7 @@ def joint_fit(b: Batch, own, a_od, shared, iterations: int = 30) -> Joint:
             break
     cov = np.zeros((2 * S, 2 * S))
     if S:
-        Sm, _, _, h = _schur(jacobian(x_o, x_s, r, q), Js, r, 0.0)
+        Sm, _, _, h = _schur(_normal(jacobian(x_o, x_s, r, q), Js, r), 0.0)
         bread = np.linalg.pinv(Sm)
         cov = bread @ (h.T @ h * (N / max(N - 1, 1))) @ bread
     return Joint(*unpack(x_o), x_s.reshape(-1, 2), r, cov)
