@@ -14,11 +14,14 @@ processes and DDS add), `window`, the liftoff sample to stance/window less the c
 `early`, the share of stances the decomposer fitted from stance/tentative (during the
 confirmation), and `late`, how much later than the confirmation the confirming sample itself
 reached the recorder after the liftoff sample (the stream's pacing and its hop: a share of
-`beyond` that no node after the player can take back). Then the cores each process used while
-the player played (its CPU time over the wall time). --no-tentative runs the segmenter with
-publish_tentative:=false (the fit after the confirmation), in the same invocation, for the
-ratio; --py-spy profiles every process. Run it with another install's interpreter (a plain
-pip install: numba's JIT) to time that install.
+`beyond` that no node after the player can take back); then where `beyond` goes, by the
+publish times the recorder keeps (when each message was sent): `seg`, from the player's
+sending of the confirming sample to the segmenter's of the window, `dec`, from there to the
+decomposer's of stance/modes, `rec`, from there to the recorder's reception. Then the cores
+each process used while the player played (its CPU time over the wall time). --no-tentative
+runs the segmenter with publish_tentative:=false (the fit after the confirmation), in the same
+invocation, for the ratio; --py-spy profiles every process. Run it with another install's
+interpreter (a plain pip install: numba's JIT) to time that install.
 
     python bench/latency.py [--runs 3] [--cases trial,sprint] [--no-tentative] [--py-spy EXE]
 """
@@ -89,7 +92,7 @@ def one_run(tmp: Path, csv: Path, last: int, tentative: bool, py_spy: str = ''):
         g.close()
     counters = re.findall(r'counters: (.*)', g.log('decomposer'))[-1]
     count = {k: float(v) for k, v in (x.split('=') for x in counters.split(', '))}
-    wrench_stamp, wrench_recv, modes, windows = [], [], [], {}
+    wrench_stamp, wrench_recv, wrench_sent, modes, windows = [], [], [], [], {}
     for path in sorted(bag.glob('*.mcap')):
         with path.open('rb') as fh:
             reader = make_reader(fh, decoder_factories=[DecoderFactory()])
@@ -97,29 +100,35 @@ def one_run(tmp: Path, csv: Path, last: int, tentative: bool, py_spy: str = ''):
                 if channel.topic == '/force_plate/wrench':
                     wrench_stamp.append(msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec)
                     wrench_recv.append(message.log_time)
+                    wrench_sent.append(message.publish_time)
                 elif channel.topic == '/stance/window':
                     f = {d.label: msg.data[d.stride] for d in msg.layout.dim}
-                    windows[f['liftoff_s']] = message.log_time
+                    windows[f['liftoff_s']] = (message.log_time, message.publish_time)
                 else:
                     f = {d.label: msg.data[d.stride] for d in msg.layout.dim}
                     if f.get('revised', 0.0) != 1.0:     # a revision is not a stance's latency
                         modes.append((f['liftoff_s'], f['fit_ms'], message.log_time,
-                                      int(f['index'])))
+                                      int(f['index']), message.publish_time))
     order = np.argsort(wrench_stamp)
     stamps, recv = np.asarray(wrench_stamp)[order], np.asarray(wrench_recv)[order]
+    sent = np.asarray(wrench_sent)[order]
     rows = []
-    for liftoff_s, fit_ms, recv_modes, index in modes:
+    for liftoff_s, fit_ms, recv_modes, index, sent_modes in modes:
         i = int(np.searchsorted(stamps, round(liftoff_s * 1e9) - 1))   # first at/after liftoff
-        rows.append((index, (recv_modes - recv[i]) * 1e-6, (windows[liftoff_s] - recv[i]) * 1e-6,
-                     fit_ms, i))
+        recv_window, sent_window = windows[liftoff_s]
+        rows.append((index, (recv_modes - recv[i]) * 1e-6, (recv_window - recv[i]) * 1e-6,
+                     fit_ms, i, sent_window, sent_modes, recv_modes))
     early = count.get('fitted_before_confirmed', 0.0) / max(1.0, len(modes))
-    index, lat, window, fit, at = (np.array(c) for c in zip(*rows))
+    index, lat, window, fit, at, sent_w, sent_m, recv_m = (np.array(c) for c in zip(*rows))
 
     def late(conf_ms):
-        """The confirming samples' arrival after their liftoff samples' (ms), less conf_ms."""
+        """The confirming sample's arrival after the liftoff sample's (ms), less conf_ms; and
+        the hops after the player sent it (ms, by the publish times the recorder kept): to the
+        segmenter's window, to the decomposer's stance/modes, to the recorder."""
         j = np.searchsorted(stamps, stamps[at] + np.round(conf_ms * 1e6).astype(np.int64))
         j = np.minimum(j, stamps.size - 1)
-        return (recv[j] - recv[at]) * 1e-6 - conf_ms
+        return (recv[j] - recv[at]) * 1e-6 - conf_ms, \
+            ((sent_w - sent[j]) * 1e-6, (sent_m - sent_w) * 1e-6, (recv_m - sent_m) * 1e-6)
     return index.astype(int), lat, window, fit, early, cpu, late
 
 
@@ -191,7 +200,7 @@ def main():
     print(f'{"case":7} {"tentative":>9} {"run":>3} {"stances":>7} {"p50 ms":>7} {"p99 ms":>7} '
           f'{"max ms":>7} | {"confirm":>7} {"max":>5} | {"beyond":>6} {"p99":>5} {"max":>5} | '
           f'{"window":>6} {"p99":>5} | {"fit":>5} {"p99":>5} | {"early":>5} | {"late":>5} '
-          f'{"p99":>5}')
+          f'{"p99":>5} | {"seg":>4} {"p99":>5} | {"dec":>4} {"p99":>5} | {"rec":>4} {"p99":>5}')
     cores = []
     for name, (csv, last, confirmation) in trials(tmp, args.cases.split(',')).items():
         for tentative in (True, False) if args.no_tentative else (True,):
@@ -202,14 +211,15 @@ def main():
                 cores.append(cpu)
                 conf = np.array([confirmation[i] for i in index])
                 beyond = lat - conf
-                stream = late(conf)
+                stream, hops = late(conf)
                 p = lambda x, q: np.percentile(x, q)             # noqa: E731
                 print(f'{name:7} {str(tentative):>9} {k:>3} {lat.size:>7} {p(lat, 50):>7.1f} '
                       f'{p(lat, 99):>7.1f} {lat.max():>7.1f} | {p(conf, 99):>7.1f} '
                       f'{conf.max():>5.1f} | {p(beyond, 50):>6.1f} {p(beyond, 99):>5.1f} '
                       f'{beyond.max():>5.1f} | {p(window - conf, 50):>6.1f} '
                       f'{p(window - conf, 99):>5.1f} | {p(fit, 50):>5.1f} {p(fit, 99):>5.1f} | '
-                      f'{100 * early:>4.0f}% | {p(stream, 50):>5.1f} {p(stream, 99):>5.1f}',
+                      f'{100 * early:>4.0f}% | {p(stream, 50):>5.1f} {p(stream, 99):>5.1f} | '
+                      + ' | '.join(f'{p(h, 50):>4.1f} {p(h, 99):>5.1f}' for h in hops),
                       flush=True)
                 print('  slowest: ' + '; '.join(
                     f'stance {index[i]} {lat[i]:.1f} ms (confirmation {conf[i]:.1f}, fit '

@@ -137,7 +137,7 @@ def test_runner_modes_follow_every_stance_and_settle_on_the_whole_trials_poles(
     """One runner/modes message per fitted stance, of its foot (order 0 after its first);
     from a foot's 10th stance on, the whole trial's order, its lightly damped pole (the
     plate's, zeta < 0.05) within 3 % of the offline whole-trial f_n and every pole within 15 %
-    (the body's poles of the first 10-30 stances of this real trial lie up to 13 % from the
+    (the body's poles of the first 10-30 stances of this real trial lie up to 14 % from the
     whole trial's: they drift, where on simulated trials they settle within 3 %,
     test_running_runner)."""
     bag, _ = live_bag
@@ -241,6 +241,18 @@ def test_recorded_counts_equal_published_counts(live_bag):
     n_model = sum(d.size for m in windows for d in m.layout.dim if d.label == 't_s'
                   and not int(m.data[[x.label for x in m.layout.dim].index('flags')]) & 3)
     assert by_topic['/model/wrench'] == n_model
+
+
+def test_each_message_is_recorded_at_its_reception_with_its_sending_time(live_bag):
+    """As rosbag2 records: a message's MCAP publish_time is when its publisher sent it and its
+    log_time when the middleware received it (rmw's source and received timestamps), never
+    before the sending and within a second of it (one machine's clock)."""
+    bag, _ = live_bag
+    with open(next(bag.glob('*.mcap')), 'rb') as fh:
+        times = [(m.publish_time, m.log_time) for _, _, m in make_reader(fh).iter_messages()]
+    sent, received = np.array(times, dtype=np.int64).T
+    assert np.all(sent <= received) and np.all(received - sent < 1_000_000_000)
+    assert np.mean(sent < received) > 0.99
 
 
 def test_replaying_the_bag_reproduces_stances_and_fits(live_bag, tmp_path):

@@ -112,11 +112,16 @@ class BagWriter:
                                                 schema_id=schema)
         self.topics[name] = _Topic(name, msgtype, channel, qos=qos)
 
-    def write(self, topic: str, data: bytes, log_time_ns: int) -> None:
-        """Append one CDR-serialized message received at log_time_ns."""
+    def write(self, topic: str, data: bytes, log_time_ns: int,
+              publish_time_ns: int | None = None) -> None:
+        """Append one CDR-serialized message received at log_time_ns, sent at publish_time_ns.
+
+        (publish_time_ns: the log time where not given.)
+        """
         t = self.topics[topic]
         self._writer.add_message(channel_id=t.channel_id, log_time=log_time_ns, data=data,
-                                 publish_time=log_time_ns, sequence=t.count)
+                                 publish_time=log_time_ns if publish_time_ns is None
+                                 else publish_time_ns, sequence=t.count)
         t.count += 1
         self._count += 1
         self._start = log_time_ns if self._start is None else min(self._start, log_time_ns)
@@ -187,7 +192,10 @@ class BagWriterThread:
             self.bag.add_topic(name, msgtype, qos)
 
     def put(self, topic: str, messages: list[tuple[bytes, int]]) -> bool:
-        """Queue (CDR bytes, log time in ns) messages of topic; False if refused (queue full)."""
+        """Queue messages of topic; False if refused (queue full).
+
+        Each (CDR bytes, log time ns) or (CDR bytes, log time ns, publish time ns).
+        """
         with self._count_lock:
             if self._queued + len(messages) > self.max_queued:
                 self.dropped += len(messages)
@@ -224,8 +232,8 @@ class BagWriterThread:
         with self._lock:
             while self._queue:
                 topic, messages = self._queue.popleft()
-                for data, log_time_ns in messages:
-                    self.bag.write(topic, data, log_time_ns)
+                for data, *times in messages:
+                    self.bag.write(topic, data, *times)
                 with self._count_lock:
                     self._queued -= len(messages)
             self.bag.flush_if_due()

@@ -48,16 +48,19 @@ class GrfNode(Node):
         self.streams: StreamThread | None = None
         self._on_stream_error = None             # set by run(), which starts the stream thread
 
-    def stream_subscription(self, msg_type, topic: str, on_batch, qos, raw: bool = True):
+    def stream_subscription(self, msg_type, topic: str, on_batch, qos, raw: bool = True,
+                            with_info: bool = False):
         """Subscribe to a high-rate topic outside the executor (grf_modal.nodes.stream).
 
-        on_batch(messages) runs in the stream thread, with each batch of waiting messages.
+        on_batch(messages) runs in the stream thread, with each batch of waiting messages
+        (with_info: each with its rmw message info).
         """
         if self.streams is None:
             self.streams = StreamThread(self)
             if self._on_stream_error is not None:      # made after run() started the node
                 self.streams.start(self._on_stream_error)
-        return self.streams.subscribe(msg_type, topic, on_batch, qos, raw=raw)
+        return self.streams.subscribe(msg_type, topic, on_batch, qos, raw=raw,
+                                      with_info=with_info)
 
     def start_streams(self, on_error) -> None:
         """Start the stream thread, now or once made; on_error(text) if it fails."""

@@ -95,13 +95,14 @@ def offered_qos(node, topic: str, depth: int) -> QoSProfile:
     return qos
 
 
-def queued(sub, limit: int = 256):
+def queued(sub, limit: int = 256, with_info: bool = False):
     """Take the messages already waiting in subscription sub (up to limit) at once.
 
     rclpy's executors take one message per wait of their wait set, and that wait, not the
     callback, is most of the cost of a 2.5 kHz stream (~100 us a message). A callback that
     drains the queue pays it once per batch. This uses the take rclpy's own executor uses
-    (Subscription.handle.take_message); where that is missing nothing is drained.
+    (Subscription.handle.take_message); where that is missing nothing is drained. with_info:
+    each as (message, its rmw message info: source_timestamp and received_timestamp, ns).
     """
     take = getattr(sub.handle, 'take_message', None)
     if take is None:
@@ -111,4 +112,4 @@ def queued(sub, limit: int = 256):
             info = take(sub.msg_type, sub.raw)
         if info is None:
             return
-        yield info[0]
+        yield info if with_info else info[0]

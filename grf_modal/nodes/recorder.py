@@ -121,14 +121,24 @@ class Recorder(GrfNode):
 
     def _subscription(self, cls, name, qos):
         return self.stream_subscription(cls, name, lambda batch: self._on_batch(name, batch),
-                                        qos)
+                                        qos, with_info=True)
 
-    def _on_batch(self, topic, batch: list[bytes]):
-        clock = self.get_clock()
+    def _on_batch(self, topic, batch: list[tuple[bytes, dict]]):
+        """Queue a batch of (CDR bytes, message info) for the bag, each message once.
+
+        Its log time is when the middleware received it and its publish time when it was sent
+        (rmw's received and source timestamps, as rosbag2 records them; the node's clock where
+        the middleware gives none).
+        """
+        now = self.get_clock().now().nanoseconds
         seen = self.seen.get(topic)
         if seen is not None:
-            batch = [data for data in batch if self._first_time(seen, data)]
-        if not self.bag.put(topic, [(data, clock.now().nanoseconds) for data in batch]):
+            batch = [(data, info) for data, info in batch if self._first_time(seen, data)]
+        stamped = []
+        for data, info in batch:
+            received = info.get('received_timestamp') or now
+            stamped.append((data, received, info.get('source_timestamp') or received))
+        if not self.bag.put(topic, stamped):
             self.get_logger().error(
                 f'{topic}: {len(batch)} message(s) dropped: {self.config.max_queued} wait for '
                 'the disk (counted in /diagnostics)', throttle_duration_sec=1.0)

@@ -36,18 +36,22 @@ class StreamThread:
                                       use_global_arguments=False)
         self._wake = GuardCondition(None, None, context=parent.context)
         self._lock = threading.Lock()
-        self._subs: list = []            # (subscription, callback of a list of messages)
+        self._subs: list = []            # (subscription, callback of a list of messages, info)
         self._changed = True
         self._stopping = False
         self._thread: threading.Thread | None = None
 
-    def subscribe(self, msg_type, topic: str, on_batch, qos, raw: bool = True):
-        """Subscribe to topic (as parent resolves it); on_batch(messages) in the thread."""
+    def subscribe(self, msg_type, topic: str, on_batch, qos, raw: bool = True,
+                  with_info: bool = False):
+        """Subscribe to topic (as parent resolves it); on_batch(messages) in the thread.
+
+        with_info: each message as (message, its rmw message info) (grf_modal.nodes.qos.queued).
+        """
         sub = self.node.create_subscription(
             msg_type, self.parent.resolve_topic_name(topic), lambda _: None, qos, raw=raw,
             event_callbacks=SubscriptionEventCallbacks(use_default_callbacks=False))
         with self._lock:
-            self._subs.append((sub, on_batch))
+            self._subs.append((sub, on_batch, with_info))
             self._changed = True
         self._wake.trigger()
         return sub
@@ -79,14 +83,14 @@ class StreamThread:
                         subs, self._changed = list(self._subs), False
                     wait_set = _rclpy.WaitSet(len(subs), 1, 0, 0, 0, 0, context.handle)
                 wait_set.clear_entities()
-                for sub, _ in subs:
+                for sub, _, _ in subs:
                     wait_set.add_subscription(sub.handle)
                 wait_set.add_guard_condition(self._wake.handle)
                 wait_set.wait(WAIT_NS)
                 ready = wait_set.get_ready_entities('subscription')
-                for sub, on_batch in subs:
+                for sub, on_batch, with_info in subs:
                     if sub.handle.pointer in ready:
-                        batch = list(queued(sub, BATCH_MAX))
+                        batch = list(queued(sub, BATCH_MAX, with_info))
                         if batch:
                             on_batch(batch)
         except BaseException as exc:     # the node can no longer do its job
