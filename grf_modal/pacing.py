@@ -51,6 +51,15 @@ class StreamPacer:
             n += 1
             yield item
 
+    def wait_s(self) -> float:
+        """Give the seconds until the next item is due (0: due now, or rate 0; inf: none)."""
+        if self._head is None:
+            return math.inf
+        if self.rate <= 0:
+            return 0.0
+        due = self._t0 + (self._head[0] - self._first) / self.rate
+        return max(0.0, due - time.monotonic())
+
     @property
     def done(self) -> bool:
         return self._head is None

@@ -51,3 +51,16 @@ def test_rate_zero_releases_at_most_a_burst_per_call(clock):
     pacer = StreamPacer(stream(), rate=0.0, burst=30)
     assert [len(list(pacer.due())) for _ in range(4)] == [30, 30, 30, 10]
     assert pacer.released == 100 and pacer.done
+
+
+def test_wait_s_is_the_time_until_the_next_item_is_due(clock):
+    """Item 1 is due 0.01 s into the stream, 0.005 s at rate 2; none left: inf; rate 0: now."""
+    pacer = StreamPacer(stream(n=2), rate=2.0)
+    assert list(pacer.due()) == [0]
+    assert pacer.wait_s() == pytest.approx(0.005, abs=1e-9)
+    clock[0] += 0.0025
+    assert pacer.wait_s() == pytest.approx(0.0025, abs=1e-9)
+    clock[0] += 0.005
+    assert pacer.wait_s() == 0.0 and list(pacer.due()) == [1]
+    assert pacer.wait_s() == float('inf')
+    assert StreamPacer(stream(), rate=0.0).wait_s() == 0.0

@@ -4,8 +4,9 @@ header.stamp = the data's own time + start_offset_s; force in N, z up, frame for
 The file is read as it plays (bounded memory for any length). One player per plate of a
 multi-plate recording (plate parameter), each in its own namespace
 (-r __ns:=/plate1), feeds one pipeline per plate.
-Samples are released by the clock from a 500 Hz timer (every sample due is published in the
-tick), which holds 2.5 kHz where one message per timer tick cannot.
+Samples are released by the clock from a pacing thread that sleeps until each is due
+(grf_modal.nodes.players.SamplePlayer), which holds 2.5 kHz where one message per timer tick
+cannot.
 """
 from __future__ import annotations
 
@@ -28,7 +29,7 @@ from grf_modal.nodes.node import run
 from grf_modal.nodes.players import SamplePlayer
 from grf_modal.nodes.qos import stream_qos
 from grf_modal.nodes.players import SubscriberGate
-from grf_modal.nodes.players import TICK_S
+from grf_modal.nodes.players import GATE_S
 from grf_modal.params import check
 from grf_modal.params import param
 
@@ -82,7 +83,7 @@ class Player(GrfNode):
                                    cfg.wait_timeout_s)
         self._lap, self._lap_s, self._span = 0, 0.0, [math.inf, -math.inf, 0]
         self.samples: SamplePlayer | None = None       # from the moment the gate opens
-        self.timer = self.create_timer(TICK_S, self._tick)
+        self.timer = self.create_timer(GATE_S, self._tick)
 
     def _open(self):
         return open_recording(self.path, **plate_options(self.path, self.config.plate))
@@ -113,19 +114,23 @@ class Player(GrfNode):
             if not self.gate.ready():
                 return
             self.samples = SamplePlayer(self, self.pub, self._samples, cfg.rate, cfg.frame_id,
-                                        cfg.start_delay_s)
-        self.samples.publish_due(cfg.start_offset_s + self._lap_s)
+                                        cfg.start_delay_s, cfg.start_offset_s)
         if self.samples.done:
             if cfg.loop:
                 first, last, n = self._span
                 period = (last - first) / max(n - 1, 1)
                 self._lap += 1
                 self._lap_s += last - first + period      # stamps go on increasing
-                self.samples.pacer.restart()
+                self.samples.restart(cfg.start_offset_s + self._lap_s)
                 self.get_logger().info(f'lap {self._lap + 1}: stamps from '
                                        f'{first + self._lap_s:.6f} s')
             elif cfg.exit_at_end:
                 self.samples.finish('finished')
+
+    def close(self):
+        if self.samples is not None:
+            self.samples.stop()
+        super().close()
 
 
 def main(args=None):

@@ -1,8 +1,8 @@
 """Publish samples at their own timing: the subscriber gate and the sample player."""
 from __future__ import annotations
 
+import threading
 import time
-
 
 from grf_modal.io.wrench_cdr import pack
 from grf_modal.stamps import to_ns
@@ -10,6 +10,8 @@ from grf_modal.pacing import StreamPacer
 
 
 TICK_S = 0.002          # pacing timers' period (s): every sample due is published per tick
+GATE_S = 0.02           # the players' timer (s): the subscriber gate, a lap's end, the finish
+PACE_MAX_S = 0.05       # the pacing thread's longest sleep (s): how soon a stop is seen
 
 
 class SubscriberGate:
@@ -50,25 +52,58 @@ class SamplePlayer:
     """Force-plate samples published as WrenchStamped CDR bytes at their own timing.
 
     Force-plate samples published on pub as WrenchStamped CDR bytes at their own timing (a
-    StreamPacer polled by a TICK_S timer: every sample due per tick), read one ahead from
-    make() -- an iterable of (t s, fz N) -- so a recording of any length plays in bounded
-    memory; for the player and the simulator's runner mode.
+    StreamPacer), stamped t + offset_s, read one ahead from make() -- an iterable of (t s,
+    fz N) -- so a recording of any length plays in bounded memory; for the player and the
+    simulator's runner mode. They are published from a thread of its own that sleeps until
+    the next sample is due: an rclpy timer wakes through the executor's wait set, every 2 ms
+    at best, and its samples went out in bursts up to ~4 ms late (`bench/latency.py`'s
+    `late`). The node's timer only watches for the end (done) and restarts a lap (restart).
     """
 
     def __init__(self, node, pub, make, rate: float, frame_id: str,
-                 start_delay_s: float = 0.0):
+                 start_delay_s: float = 0.0, offset_s: float = 0.0):
         self.node, self.pub, self.frame_id = node, pub, frame_id
         self.pacer = StreamPacer(lambda: ((t, (t, f)) for t, f in make()), rate,
                                  start_delay_s=start_delay_s)
+        self.offset_s = offset_s
         self.started = time.monotonic()
         self.published = 0
+        node.diagnostics.counters.setdefault('samples_out', 0)   # before the thread counts
+        self._lock = threading.Lock()        # the pacer and offset: the thread and restart()
+        self._wake = threading.Event()
+        self._stopping = False
+        self._thread = threading.Thread(target=self._run, daemon=True, name='pacer')
+        self._thread.start()
 
-    def publish_due(self, offset_s: float = 0.0) -> None:
-        """Publish the samples due now, stamped t + offset_s."""
-        for t, f in self.pacer.due():
-            self.pub.publish(pack(to_ns(t + offset_s), float(f), self.frame_id))
-            self.published += 1
-            self.node.diagnostics.count('samples_out')
+    def _run(self) -> None:
+        try:
+            while not self._stopping:
+                self._wake.clear()
+                with self._lock:
+                    for t, f in self.pacer.due():
+                        self.pub.publish(pack(to_ns(t + self.offset_s), float(f),
+                                              self.frame_id))
+                        self.published += 1
+                        self.node.diagnostics.counters['samples_out'] += 1
+                    wait = self.pacer.wait_s()
+                if wait > 0:
+                    self._wake.wait(min(wait, PACE_MAX_S))
+        except Exception as exc:            # the node is going down under it
+            if not self._stopping:
+                self.node.get_logger().error(f'pacing thread: {exc!r}')
+
+    def restart(self, offset_s: float) -> None:
+        """Play the stream again from its start (a new lap), stamped t + offset_s."""
+        with self._lock:
+            self.pacer.restart()
+            self.offset_s = offset_s
+        self._wake.set()
+
+    def stop(self, timeout_s: float = 1.0) -> None:
+        """Stop publishing (the thread ends; nothing is published after)."""
+        self._stopping = True
+        self._wake.set()
+        self._thread.join(timeout_s)
 
     @property
     def done(self) -> bool:
@@ -82,6 +117,7 @@ class SamplePlayer:
         """
         if self.node.finished.done():
             return
+        self.stop()
         elapsed = time.monotonic() - self.started
         self.node.diagnostics.counters['achieved_rate_hz'] = self.published / max(elapsed,
                                                                                   1e-9)

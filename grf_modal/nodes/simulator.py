@@ -45,7 +45,7 @@ from grf_modal.nodes.qos import stance_qos
 from grf_modal.nodes.qos import StanceSubscription
 from grf_modal.nodes.qos import stream_qos
 from grf_modal.nodes.players import SubscriberGate
-from grf_modal.nodes.players import TICK_S
+from grf_modal.nodes.players import GATE_S
 from grf_modal.params import check
 from grf_modal.params import param
 from grf_modal.stamps import to_ns
@@ -91,6 +91,7 @@ class Simulator(GrfNode):
         super().__init__('simulator')
         self.config = cfg = declare_config(self, SimulatorConfig)
         self.model = get_model(cfg.model) if cfg.model != IDENTIFIED else None
+        self.samples: SamplePlayer | None = None     # the runner mode's, once its gate opens
         if cfg.mode == 'runner':
             self._start_runner()
         else:
@@ -118,9 +119,8 @@ class Simulator(GrfNode):
         self.pub = self.create_publisher(WrenchStamped, 'force_plate/wrench',
                                          stream_qos(cfg.qos_depth))
         self.gate = SubscriberGate(self, [self.pub], cfg.wait_for_subscribers, 15.0)
-        self.samples: SamplePlayer | None = None       # from the moment the gate opens
         self.diagnostics.counters['stances_simulated'] = self.n_stances
-        self.create_timer(TICK_S, self._tick)
+        self.create_timer(GATE_S, self._tick)
 
     def _tick(self):
         if self.samples is None:
@@ -129,7 +129,6 @@ class Simulator(GrfNode):
             self.samples = SamplePlayer(self, self.pub,
                                         lambda: zip(self.t.tolist(), self.f.tolist()),
                                         self.config.rate, self.config.frame_id)
-        self.samples.publish_due()
         if self.samples.done:
             self.samples.finish(f'runner finished: {self.n_stances} stances')
 
@@ -217,6 +216,11 @@ class Simulator(GrfNode):
                           (index, touchdown, lpm_nrmse, self.modal.pop(index))))
         self.cmp_pub.publish(array_msg(encode(fields)))
         self.diagnostics.count('comparisons')
+
+    def close(self):
+        if self.samples is not None:
+            self.samples.stop()
+        super().close()
 
 
 def main(args=None):
