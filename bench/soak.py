@@ -93,16 +93,16 @@ def main():
           f'{np.setdiff1d(want, stamps).size}; stances with stance/modes: '
           f'{len(touched & expected)} of {len(expected)}, missing {len(expected - touched)}')
     first = next((row for s, row in samples if s >= 60.0), samples[0][1] if samples else {})
-    end = samples[-1][1] if samples else {}
-    minutes = (samples[-1][0] - 60.0) / 60.0 if samples else float('nan')
-    print(f'{"node":12} {"RSS at 1 min":>12} {"RSS at end":>11} {"growth MB":>10} '
+    print(f'{"node":12} {"RSS at 1 min":>12} {"RSS at last":>11} {"growth MB":>10} '
           f'{"MB/min":>7} {"CPU %":>6}')
     for name in NODES:
-        if name in first and name in end:
-            grow = end[name][0] - first[name][0]
-            cpu = 100.0 * end[name][1] / samples[-1][0]
-            print(f'{name:12} {first[name][0]:>12.1f} {end[name][0]:>11.1f} {grow:>10.1f} '
-                  f'{grow / max(minutes, 1e-9):>7.2f} {cpu:>6.1f}')
+        alive = [(s, row[name]) for s, row in samples if name in row and
+                 np.isfinite(row[name][0])]       # the player exits at the end of the file
+        if name in first and alive:
+            (at, last), span = alive[-1], (alive[-1][0] - 60.0) / 60.0
+            grow = last[0] - first[name][0]
+            print(f'{name:12} {first[name][0]:>12.1f} {last[0]:>11.1f} {grow:>10.1f} '
+                  f'{grow / max(span, 1e-9):>7.2f} {100.0 * last[1] / at:>6.1f}')
     return 0
 
 
