@@ -117,6 +117,8 @@ class Decomposer(GrfNode):
         self.modes_pub = self.matched_publisher(Float64MultiArray, 'stance/modes', stance_qos())
         self.runner = RunningRunner(window=cfg.runner_window, every=cfg.runner_every) \
             if cfg.runner else None
+        if self.runner is not None:
+            self.runner.start()
         self.runner_pub = self.matched_publisher(Float64MultiArray, 'runner/modes',
                                                  stance_qos()) if cfg.runner else None
         self.model_pub = self.matched_publisher(WrenchStamped, 'model/wrench', stream_qos(1000))

@@ -3,7 +3,8 @@
 After each stance of a foot, its runner model (grf_modal.fit.runner.estimate) is re-estimated
 from the foot's last `window` stances -- after each of its first FIRST stances from the second
 on (MIN_STANCES), then after every `every`-th, the estimate carried over between -- in a worker
-process, so that the next stances' fits do not wait for it. A stance's runner fields and
+process at a lower CPU priority, started with its node, so that the next stances' fits do not
+wait for it. A stance's runner fields and
 mode2_pole are computed under its foot's estimate after the foot's previous stance (waited for
 if it is not done yet, which at a foot's stride of 0.5 s or more it is): what a stance is given
 depends on the stances before it, never on timing.
@@ -20,6 +21,8 @@ import signal
 import threading
 import time
 
+import numpy as np
+
 from grf_modal.fit import runner
 from grf_modal.fit.fitting import FitResult
 from grf_modal.offline.runners import runner_fields
@@ -28,6 +31,10 @@ from grf_modal.segment import Stance
 
 FIRST = 10          # a foot's stances after each of which the model is re-estimated
 MIN_STANCES = 2     # the first estimate: early, so that a foot's third stance has a mode2_pole
+# the worker's CPU priority below the node's: an estimate has a stride to finish in, a
+# stance's fit milliseconds (at the same priority, on two cores, the estimates took the CPU
+# that the stream's nodes needed)
+WORKER_NICE = 10
 
 
 @dataclass(frozen=True)
@@ -51,12 +58,21 @@ def _worker_start(parent: int) -> None:
     second and exits (at once if the node died while the worker started).
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    os.nice(WORKER_NICE)
 
     def watch():
         while os.getppid() == parent:
             time.sleep(1.0)
         os._exit(0)
     threading.Thread(target=watch, daemon=True).start()
+
+
+def _warm() -> None:
+    """Load the runner's kernels (compiled, or numba's JIT) with an estimate of three stances."""
+    t = np.arange(100) / 500.0
+    runner.estimate([runner.StanceBody(t, (1.0 + 0.1 * k) * np.sin(np.pi * t / t[-1])
+                                       + 0.1 * np.sin(60.0 * np.pi * t), -1.0, np.pi / t[-1],
+                                       float('nan')) for k in range(3)])
 
 
 def _result(job):
@@ -104,6 +120,11 @@ class RunningRunner:
         self._pending: deque = deque()               # (foot, index, job) in stance order
         self._worker = worker
         self._pool = None
+
+    def start(self) -> None:
+        """Start the worker now and load its kernels, so that the first estimate does not
+        wait for them (a spawned worker imports and loads for 1-2 s, numba's JIT longer)."""
+        self._executor().submit(_warm)
 
     def model(self, foot: int) -> runner.RunnerModel | None:
         """Give the foot's estimate after its last stance (waits for it; None: none yet)."""
