@@ -122,8 +122,11 @@ class RunningRunner:
         self._pool = None
 
     def start(self) -> None:
-        """Start the worker now and load its kernels, so that the first estimate does not
-        wait for them (a spawned worker imports and loads for 1-2 s, numba's JIT longer)."""
+        """Start the worker now and load its kernels.
+
+        So that the first estimate does not wait for them: a spawned worker imports and loads
+        for 1-2 s, numba's JIT longer.
+        """
         self._executor().submit(_warm)
 
     def model(self, foot: int) -> runner.RunnerModel | None:
