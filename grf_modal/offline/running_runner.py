@@ -3,11 +3,10 @@
 After each stance of a foot, its runner model (grf_modal.fit.runner.estimate) is re-estimated
 from the foot's last `window` stances -- after each of its first FIRST stances from the second
 on (MIN_STANCES), then after every `every`-th, the estimate carried over between -- in a worker
-process at a lower CPU priority, started with its node, so that the next stances' fits do not
-wait for it. A stance's runner fields and
-mode2_pole are computed under its foot's estimate after the foot's previous stance (waited for
-if it is not done yet, which at a foot's stride of 0.5 s or more it is): what a stance is given
-depends on the stances before it, never on timing.
+process started with its node, so that the next stances' fits do not wait for it. A stance's
+runner fields and mode2_pole are computed under its foot's estimate after the foot's previous
+stance (waited for if it is not done yet, which at a foot's stride of 0.5 s or more it
+mostly is): what a stance is given depends on the stances before it, never on timing.
 """
 from __future__ import annotations
 
@@ -31,10 +30,6 @@ from grf_modal.segment import Stance
 
 FIRST = 10          # a foot's stances after each of which the model is re-estimated
 MIN_STANCES = 2     # the first estimate: early, so that a foot's third stance has a mode2_pole
-# the worker's CPU priority below the node's: an estimate has a stride to finish in, a
-# stance's fit milliseconds (at the same priority, on two cores, the estimates took the CPU
-# that the stream's nodes needed)
-WORKER_NICE = 10
 
 
 @dataclass(frozen=True)
@@ -58,7 +53,6 @@ def _worker_start(parent: int) -> None:
     second and exits (at once if the node died while the worker started).
     """
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    os.nice(WORKER_NICE)
 
     def watch():
         while os.getppid() == parent:
