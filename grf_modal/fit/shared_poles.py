@@ -76,12 +76,12 @@ def bin_means(t, f, rate_hz):
 
 
 def batch(windows, rate_hz=RUNNER_RATE_HZ) -> Batch:
-    thinned = [bin_means(t, f, rate_hz) for t, f in windows]
-    n = max(t.size for t, _ in thinned)
-    tt, ff = np.zeros((len(thinned), n)), np.zeros((len(thinned), n))
-    for i, (t, f) in enumerate(thinned):
+    binned = [bin_means(t, f, rate_hz) for t, f in windows]
+    n = max(t.size for t, _ in binned)
+    tt, ff = np.zeros((len(binned), n)), np.zeros((len(binned), n))
+    for i, (t, f) in enumerate(binned):
         tt[i, :t.size], ff[i, :t.size] = t, f
-    return Batch(tt, ff, np.array([t.size for t, _ in thinned], dtype=np.int64))
+    return Batch(tt, ff, np.array([t.size for t, _ in binned], dtype=np.int64))
 
 
 @dataclass(frozen=True)
