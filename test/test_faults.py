@@ -132,16 +132,50 @@ sys.exit(run(BrokenStream))
 """
 
 
+BROKEN_PACER_NODE = """
+import sys
+from geometry_msgs.msg import WrenchStamped
+from grf_modal.nodes.node import GrfNode
+from grf_modal.nodes.node import run
+from grf_modal.nodes.players import SamplePlayer
+from grf_modal.nodes.qos import stream_qos
+
+
+class BrokenPacer(GrfNode):
+    NAME = 'broken_pacer'
+
+    def __init__(self):
+        super().__init__('broken_pacer')
+        self.pub = self.create_publisher(WrenchStamped, 'force_plate/wrench', stream_qos(10))
+        self.samples = None
+        self.create_timer(0.05, self._tick)
+
+    def _tick(self):
+        if self.samples is None:        # as the player makes it: from its timer
+            self.samples = SamplePlayer(self, self.pub, self._samples, 1.0, 'force_plate')
+
+    def _samples(self):
+        yield 0.0, 1.0
+        yield 0.001, 1.0
+        raise RuntimeError('a bug in a recording reader')
+
+
+sys.exit(run(BrokenPacer))
+"""
+
+
 @pytest.mark.parametrize('code,error,where', [
     (BROKEN_NODE, 'in a callback: RuntimeError: a bug in a callback', 'in _tick'),
     (BROKEN_STREAM_NODE, 'in its stream thread: RuntimeError: a bug in a stream callback',
-     'in _on_batch')], ids=['executor', 'stream_thread'])
+     'in _on_batch'),
+    (BROKEN_PACER_NODE, 'in its pacing thread: RuntimeError: a bug in a recording reader',
+     'in _samples')], ids=['executor', 'stream_thread', 'pacing_thread'])
 def test_an_exception_in_a_callback_ends_the_node_with_exit_code_1(tmp_path, code, error,
                                                                    where):
-    """A callback of the executor, or of the stream thread (grf_modal.nodes.stream: a
-    high-rate subscription outside the executor), raises: the node logs the error with its
-    traceback, closes in order (final counters) and exits 1, instead of sitting idle until
-    stopped."""
+    """A callback of the executor, of the stream thread (grf_modal.nodes.stream: a
+    high-rate subscription outside the executor) or of a player's pacing thread raises: the
+    node logs the error with its traceback, closes in order (final counters) and exits 1,
+    instead of sitting idle until stopped."""
     script = tmp_path / 'broken.py'
     script.write_text(code)
     g = Graph(tmp_path)

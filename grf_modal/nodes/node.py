@@ -68,6 +68,16 @@ class GrfNode(Node):
         if self.streams is not None:
             self.streams.start(on_error)
 
+    def thread_failed(self, reason: str) -> None:
+        """End the node as a failed callback does (exit 1): a thread of its own raised.
+
+        reason: grf_modal.errors.stopped_by's. Before run() started the node, only logged.
+        """
+        if self._on_stream_error is not None:
+            self._on_stream_error(reason)
+        else:
+            self.get_logger().error(reason)
+
     def on_config(self, config) -> None:
         """React to a run-time parameter change once it is accepted (a hook)."""
 
@@ -124,12 +134,12 @@ def run(node_cls, args=None) -> int:
     executor.shutdown(), which destroys what a running wait uses. close() then runs while the
     context is still valid (final stances, diagnostics, the bag summary), and only then is
     rclpy shut down. A ConfigError at start-up ends with exit code 2; an exception in a
-    callback (of the executor or of the stream thread) is logged with its traceback and ends
-    the node at once, still closed in order, with exit code 1 (it never sits idle until
-    stopped). SIGUSR1 writes every thread's stack to stderr (Graph.stop asks for it before it
-    kills a node). Once built (its fit kernels warmed up), the node's objects are frozen out
-    of the collector (heap.freeze): a full collection then scans only what the stream
-    allocates.
+    callback (of the executor, of the stream thread or of a player's pacing thread) is logged
+    with its traceback and ends the node at once, still closed in order, with exit code 1 (it
+    never sits idle until stopped). SIGUSR1 writes every thread's stack to stderr (Graph.stop
+    asks for it before it kills a node). Once built (its fit kernels warmed up), the node's
+    objects are frozen out of the collector (heap.freeze): a full collection then scans only
+    what the stream allocates.
     """
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     faulthandler.register(signal.SIGUSR1, all_threads=True)   # every thread's stack, to stderr
@@ -165,8 +175,8 @@ def run(node_cls, args=None) -> int:
         stop.set()
 
     spinner = threading.Thread(target=spin, daemon=True)
+    node.start_streams(fail)             # first: a callback's threads can report a failure
     spinner.start()
-    node.start_streams(fail)
     node.finished.add_done_callback(lambda _: stop.set())
     try:
         while not signalled and not stop.wait(0.1):

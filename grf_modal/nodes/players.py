@@ -4,6 +4,7 @@ from __future__ import annotations
 import threading
 import time
 
+from grf_modal.errors import stopped_by
 from grf_modal.io.wrench_cdr import pack
 from grf_modal.stamps import to_ns
 from grf_modal.pacing import StreamPacer
@@ -84,13 +85,13 @@ class SamplePlayer:
                         self.pub.publish(pack(to_ns(t + self.offset_s), float(f),
                                               self.frame_id))
                         self.published += 1
-                        self.node.diagnostics.counters['samples_out'] += 1
+                        self.node.diagnostics.count('samples_out')
                     wait = self.pacer.wait_s()
                 if wait > 0:
                     self._wake.wait(min(wait, PACE_MAX_S))
-        except Exception as exc:            # the node is going down under it
+        except Exception as exc:       # a reader's bug, or the node going down under it
             if not self._stopping:
-                self.node.get_logger().error(f'pacing thread: {exc!r}')
+                self.node.thread_failed(stopped_by('in its pacing thread', exc))
 
     def restart(self, offset_s: float) -> None:
         """Play the stream again from its start (a new lap), stamped t + offset_s."""
