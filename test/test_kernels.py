@@ -82,8 +82,10 @@ def test_the_runner_kernels_built_ahead_of_time_are_the_jits_and_load_no_scipy()
     a_od = np.full(N, -50.0)
     shared = np.array([sp.pole(21.0, 0.15)])
     for name, args in (('fixed_basis', (b.t, b.f, b.lens, own, True, a_od, True)),
-                       ('own_fit', (b.t, b.f, b.lens, own, a_od, True, shared, 6, sp.OWN_STOP,
-                                    sp.OWN_LO, sp.OWN_HI))):
+                       ('own_fit', (b.t, b.f, b.lens, own, True, a_od, True, False, shared, 6,
+                                    sp.OWN_STOP, sp.OWN_LO, sp.OWN_HI)),
+                       ('own_fit', (b.t, b.f, b.lens, own, False, a_od, True, True, shared, 6,
+                                    sp.OWN_STOP, sp.OWN_LO, sp.OWN_HI))):
         for x, y in zip(getattr(aot, name)(*args), getattr(shared_kernels, name)(*args)):
             assert np.array_equal(x, y)
     q, f0 = aot.fixed_basis(b.t, b.f, b.lens, own, True, a_od, True)

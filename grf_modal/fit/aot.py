@@ -53,9 +53,9 @@ def polish_shared(t, lens, q0, f0, shared, iterations, tol, lo, hi):
     return shared_kernels.polish_shared(t, lens, q0, f0, shared, iterations, tol, lo, hi)
 
 
-def own_fit(t, f, lens, own, a_od, has_od, shared, iterations, tol, lo, hi):
-    return shared_kernels.own_fit(t, f, lens, own, a_od, has_od, shared, iterations, tol, lo,
-                                  hi)
+def own_fit(t, f, lens, own, has_own, a_od, has_od, log_rate, shared, iterations, tol, lo, hi):
+    return shared_kernels.own_fit(t, f, lens, own, has_own, a_od, has_od, log_rate, shared,
+                                  iterations, tol, lo, hi)
 
 
 T = 'f8[:, :, ::1]'           # a C-contiguous 3-d array
@@ -71,7 +71,8 @@ SIGNATURES = {
     fixed_basis: f'Tuple(({T}, {M}))({M}, {M}, {IV}, {M}, {B}, {V}, {B})',
     project_shared: f'Tuple(({M}, {T}, {T}))({M}, {IV}, {T}, {M}, {M}, {B}, {B})',
     polish_shared: f'Tuple(({M}, {M}))({M}, {IV}, {T}, {M}, {M}, i8, f8, {V}, {V})',
-    own_fit: f'Tuple(({M}, {V}))({M}, {M}, {IV}, {M}, {V}, {B}, {M}, i8, f8, {V}, {V})',
+    own_fit: f'Tuple(({M}, {V}))({M}, {M}, {IV}, {M}, {B}, {V}, {B}, {B}, {M}, i8, f8, {V}, '
+             f'{V})',
 }
 
 

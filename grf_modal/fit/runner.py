@@ -24,16 +24,16 @@ The estimate:
    polished pole sits at a bound;
 4. whether pole 1 varies per stance, and whether the overdamped term stays, are decided by the
    same BIC;
-5. the chosen model is polished jointly -- the shared poles and every stance's own pole 1 and
-   overdamped rate at once, Levenberg-Marquardt with the stances' own parameters eliminated by
-   a Schur complement, as bundle adjustment does -- where the alternation of step 3 stops
-   short of the optimum (left there, it biased the poles by several standard errors);
+5. the chosen model is polished jointly -- Levenberg-Marquardt on the shared poles with every
+   stance's own pole 1 and overdamped rate profiled out, the step through a Schur complement,
+   as bundle adjustment does -- where the alternation of step 3 stops short of the optimum
+   (left there, it biased the poles by several standard errors);
    standard errors of the shared poles are cluster-robust at that optimum (a sandwich over
    stances of each stance's profile score: the stance-to-stance variation of the residual
    enters, not only the noise within a stance, and each stance's own parameters are profiled
    out);
-6. a pole at one f_n under both feet (within 2 standard errors) with zeta below
-   INSTRUMENT_ZETA, or within PLATE_MODE_REL of a declared plate mode, is flagged
+6. a pole at one f_n under both feet (within 2 standard errors, or SAME_POLE_REL) with zeta
+   below INSTRUMENT_ZETA, or within PLATE_MODE_REL of a declared plate mode, is flagged
    ``instrument``; the others ``body``.
 """
 from __future__ import annotations
@@ -51,6 +51,10 @@ from grf_modal.fit.shared_poles import natural
 MAX_ORDER = 5                 # underdamped poles, pole 1 included
 INSTRUMENT_ZETA = 0.05        # below it, a pole common to both feet may be the instrument's
 PLATE_MODE_REL = 0.05         # a pole within 5 % of a declared plate mode is the instrument's
+# two feet's poles this close in f_n are one mode whatever their standard errors: modal
+# analysis's usual frequency tolerance (a plate's mode shifts a little with where it is
+# loaded, and the errors shrink with every stance added, a test by them alone with them)
+SAME_POLE_REL = 0.01
 BOUND_ZETA = 1e-3            # a shared pole polished to below this is pinned at a = 0
 # a pole pinned at a = 0 is a mode (the plate's lightly damped one) only where a window holds
 # this many of its cycles; over fewer, an undamped sinusoid with free amplitudes per stance
@@ -333,8 +337,8 @@ def instrument_part(model: RunnerModel, i: int | None, t, f, start=None) -> NDAr
 def flag_instrument(models: dict, *, zeta_max: float = INSTRUMENT_ZETA) -> dict:
     """Flag instrument the shared poles found under both feet at one f_n.
 
-    One f_n: within 2 standard errors of the difference; both damped below zeta_max. models:
-    foot -> RunnerModel.
+    One f_n: within 2 standard errors of the difference or SAME_POLE_REL of f_n; both damped
+    below zeta_max. models: foot -> RunnerModel.
     """
     feet = [k for k, m in models.items() if m is not None]
     if len(feet) != 2:
@@ -343,7 +347,8 @@ def flag_instrument(models: dict, *, zeta_max: float = INSTRUMENT_ZETA) -> dict:
 
     def same(p, q):
         both = not p.varies and not q.varies and max(p.zeta, q.zeta) < zeta_max
-        return both and abs(p.fn_hz - q.fn_hz) <= 2.0 * np.hypot(p.se_fn_hz, q.se_fn_hz)
+        near = max(2.0 * np.hypot(p.se_fn_hz, q.se_fn_hz), SAME_POLE_REL * max(p.fn_hz, q.fn_hz))
+        return both and abs(p.fn_hz - q.fn_hz) <= near
 
     def flagged(m, other):
         poles = tuple(replace(p, source='instrument') if any(same(p, q) for q in other.poles)

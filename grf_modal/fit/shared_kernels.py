@@ -10,8 +10,8 @@ columns); a column that is numerically in the span of the ones before it is drop
   basis and the force they leave;
 * project_shared -- the shared poles beside them: the residual and Kaufman's Jacobian in the poles;
 * polish_shared -- the shared poles by Levenberg-Marquardt on project_shared;
-* own_fit -- each stance's pole 1 and overdamped rate by Levenberg-Marquardt, the shared poles
-  fixed.
+* own_fit -- each stance's pole 1 and overdamped rate (or the rate alone) by
+  Levenberg-Marquardt, the shared poles fixed.
 """
 from __future__ import annotations
 
@@ -229,73 +229,114 @@ def project_shared(t, lens, Q0, f0, shared, jacobian, basis):
 
 
 @_jit
-def _own_state(t, f, L, x, k, shared, X, Q, res, qf):
-    """Fill X, Q, res, qf of one stance's full model at own parameters x (a1, w1[, a_od]); R."""
-    S = shared.shape[0]
-    m = X.shape[0]
-    _pole_columns(t, L, x[0], x[1], X, 0)
-    for s in range(S):
-        _pole_columns(t, L, shared[s, 0], shared[s, 1], X, 2 + 2 * s)
-    col = 2 + 2 * S
-    if k == 3:
+def _own_state(t, f0, L, x, has_own, has_od, log_rate, X, Q, mf, m, res, qf):
+    """Fill rows mf..m of X and Q, res and qf at own parameters x (a1, w1, rate); R.
+
+    The moving columns (pole 1 with has_own, the overdamped term with has_od; the rate is
+    a_od, or ln(-a_od) with log_rate) orthonormalised against the fixed ones in Q[:mf], whose
+    projection f0 has left.
+    """
+    col = mf
+    if has_own:
+        _pole_columns(t, L, x[0], x[1], X, col)
+        col += 2
+    if has_od:
+        a_od = -math.exp(x[2]) if log_rate else x[2]
         for j in range(L):
-            X[col, j] = math.exp(x[2] * t[j])
-        col += 1
-    X[col, :L] = 1.0
-    R = _orthonormalise(X, L, Q, 0, m)
-    _residual(Q, f, L, 0, m, res, qf)
+            X[col, j] = math.exp(a_od * t[j])
+    R = _orthonormalise(X, L, Q, mf, m)
+    _residual(Q, f0, L, mf, m, res, qf)
     return R
 
 
 @_jit
-def own_fit(t, f, lens, own, a_od, has_od, shared, iterations, tol, lo, hi):
+def _own_fixed(t, f, L, x, has_own, shared, X, Q, mf, f0, qf):
+    """Orthonormalise a stance's fixed columns into Q[:mf]; f0: the force they leave.
+
+    The shared poles, pole 1 at x (a1, w1) without has_own, the offset.
+    """
+    S = shared.shape[0]
+    for s in range(S):
+        _pole_columns(t, L, shared[s, 0], shared[s, 1], X, 2 * s)
+    if not has_own:
+        _pole_columns(t, L, x[0], x[1], X, 2 * S)
+    X[mf - 1, :L] = 1.0
+    _orthonormalise(X, L, Q, 0, mf)
+    _residual(Q, f, L, 0, mf, f0, qf)
+
+
+@_jit
+def own_fit(t, f, lens, own, has_own, a_od, has_od, log_rate, shared, iterations, tol, lo, hi):
     """Fit each stance's pole 1 (a1, w1) and overdamped rate, the shared poles fixed.
 
-    Levenberg-Marquardt, each stance its own 2x2 or 3x3 system and damping (from 1e-3, / 5 on
-    a step that lowers its residual, x 8 on one that does not), at most iterations steps, done
-    once a step lowers the residual by at most tol times its variance a sample; bounds lo, hi
-    by clipping. Returns (own (N, 2), a_od (N,)).
+    Levenberg-Marquardt, each stance its own system of up to 3x3 and damping (from 1e-3, / 5
+    on a step that lowers its residual, x 8 on one that does not), at most iterations steps,
+    done once a step lowers the residual by at most tol times its variance a sample; bounds
+    lo, hi (a1, w1, a_od) by clipping. With log_rate the overdamped rate moves as ln(-a_od),
+    where its Gauss-Newton model holds over decades of rate. Without has_own, pole 1 stays
+    where own has it (a shared pole 1) and only the rate moves. The columns that do not move
+    (the shared poles, the offset) are orthonormalised once a stance. Returns (own (N, 2),
+    a_od (N,)).
     """
     N, n = t.shape
     S = shared.shape[0]
-    k = 3 if has_od else 2
-    m = 2 + 2 * S + (1 if has_od else 0) + 1
+    free = np.zeros(3, dtype=np.int64)          # the parameters that move
+    p = 0
+    if has_own:
+        free[0], free[1], p = 0, 1, 2
+    if has_od:
+        free[p] = 2
+        p += 1
+    mf = 2 * S + 1 + (0 if has_own else 2)      # the fixed columns, then the moving ones
+    m = mf + p
     own_out = own.copy()
     od_out = a_od.copy()
     X, Q, Xt, Qt = np.zeros((m, n)), np.zeros((m, n)), np.zeros((m, n)), np.zeros((m, n))
-    res, rest, qf, qft = np.zeros(n), np.zeros(n), np.zeros(m), np.zeros(m)
-    D = np.zeros((k, n))
-    x, trial = np.zeros(k), np.zeros(k)
-    A, g = np.zeros((k, k)), np.zeros(k)
-    for i in range(N):
+    f0, res, rest, qf, qft = np.zeros(n), np.zeros(n), np.zeros(n), np.zeros(m), np.zeros(m)
+    D = np.zeros((3, n))
+    x, trial = np.zeros(3), np.zeros(3)
+    A, g = np.zeros((p, p)), np.zeros(p)
+    lo_x, hi_x = lo.copy(), hi.copy()
+    if log_rate:
+        lo_x[2], hi_x[2] = math.log(-hi[2]), math.log(-lo[2])
+    for i in range(N if p else 0):
         L = lens[i]
         x[0], x[1] = own[i, 0], own[i, 1]
         if has_od:
-            x[2] = a_od[i]
-        R = _own_state(t[i], f[i], L, x, k, shared, X, Q, res, qf)
+            x[2] = min(max(a_od[i], lo[2]), hi[2])
+            if log_rate:
+                x[2] = math.log(-x[2])
+        _own_fixed(t[i], f[i], L, x, has_own, shared, X, Q, mf, f0, qf)
+        Qt[:mf] = Q[:mf]
+        R = _own_state(t[i], f0, L, x, has_own, has_od, log_rate, X, Q, mf, m, res, qf)
         cost = _dot(res, res, L)
         lam = 1e-3
         for _ in range(iterations):
-            coef = _back(R, qf, 0, m)
+            coef = _back(R, qf, mf, m)
             for j in range(L):
-                D[0, j] = t[i, j] * (X[0, j] * coef[0] + X[1, j] * coef[1])
-                D[1, j] = t[i, j] * (X[1, j] * coef[0] - X[0, j] * coef[1])
-                if k == 3:
-                    D[2, j] = t[i, j] * X[m - 2, j] * coef[m - 2]
-            for c in range(k):
+                if has_own:
+                    D[0, j] = t[i, j] * (X[mf, j] * coef[mf] + X[mf + 1, j] * coef[mf + 1])
+                    D[1, j] = t[i, j] * (X[mf + 1, j] * coef[mf] - X[mf, j] * coef[mf + 1])
+                if has_od:         # d/d ln(-a_od) = a_od d/d a_od
+                    D[p - 1, j] = t[i, j] * X[m - 1, j] * coef[m - 1] * \
+                        (-math.exp(x[2]) if log_rate else 1.0)
+            for c in range(p):
                 for j in range(m):
                     _axpy(_dot(Q[j], D[c], L), Q[j], D[c], L)
-            for a in range(k):              # J = -D: A = J'J, g = J'r
+            for a in range(p):              # J = -D: A = J'J, g = J'r
                 g[a] = -_dot(D[a], res, L)
-                for b in range(k):
+                for b in range(p):
                     A[a, b] = _dot(D[a], D[b], L)
             M = A.copy()
-            for c in range(k):
+            for c in range(p):
                 M[c, c] += lam * max(A[c, c], 1e-30)
-            step = _spd_solve(M, -g, k)
-            for c in range(k):
-                trial[c] = min(max(x[c] + step[c], lo[c]), hi[c])
-            Rt = _own_state(t[i], f[i], L, trial, k, shared, Xt, Qt, rest, qft)
+            step = _spd_solve(M, -g, p)
+            trial[:] = x
+            for c in range(p):
+                j = free[c]
+                trial[j] = min(max(x[j] + step[c], lo_x[j]), hi_x[j])
+            Rt = _own_state(t[i], f0, L, trial, has_own, has_od, log_rate, Xt, Qt, mf, m,
+                            rest, qft)
             ct = _dot(rest, rest, L)
             if ct < cost:
                 done = cost - ct <= tol * ct / L
@@ -312,7 +353,7 @@ def own_fit(t, f, lens, own, a_od, has_od, shared, iterations, tol, lo, hi):
                 lam *= 8.0
         own_out[i, 0], own_out[i, 1] = x[0], x[1]
         if has_od:
-            od_out[i] = x[2]
+            od_out[i] = -math.exp(x[2]) if log_rate else x[2]
     return own_out, od_out
 
 

@@ -31,6 +31,8 @@ POLISH_ITERATIONS = 8
 SEARCH_STOP = 1.0
 JOINT_STOP = 0.01
 OWN_STOP = 0.1        # each stance's own fit (at 1 they stopped short: the search took longer)
+PROFILE_ITERATIONS = 10   # each stance's own fit at a trial of the joint polish
+OD_STARTS = (-10.0, -100.0, -1000.0)   # overdamped rates (1/s) the joint polish starts from too
 GRID_ZETAS = (0.02, 0.08, 0.2)   # damping ratios of the scan's poles
 
 
@@ -286,17 +288,24 @@ OWN_LO = np.array([-TWO_PI * 15.0, TWO_PI * 0.5, -3000.0])     # a1, w1, a_od bo
 OWN_HI = np.array([0.0, TWO_PI * 15.0, -1.0])
 
 
-def refine_own(b: Batch, own, a_od, shared, iterations: int = 6):
+def refine_own(b: Batch, own, a_od, shared, iterations: int = 6, stop: float = OWN_STOP,
+               log_rate: bool = False):
     """Fit each stance's pole 1 (a1, w1) and overdamped rate, the shared poles fixed.
 
-    Levenberg-Marquardt, each stance its own 2x2 or 3x3 system (compiled:
-    grf_modal.fit.shared_kernels.own_fit); (own, a_od).
+    Levenberg-Marquardt, each stance its own system of up to 3x3 (compiled:
+    grf_modal.fit.shared_kernels.own_fit), until a step lowers its residual by at most stop
+    times its variance a sample; with log_rate the rate moves as ln(-a_od). own None: pole 1
+    is shared (the first row of shared) and only the rates move. (own, a_od), each None where
+    it was.
     """
-    N = own.shape[0]
-    o, od = kernels.own_fit(b.t, b.f, b.lens, _c(own, (N, 2)), _c(a_od, (N,)),
-                            a_od is not None, _c(shared, (0, 2)).reshape(-1, 2), iterations,
-                            OWN_STOP, OWN_LO, OWN_HI)
-    return o, (od if a_od is not None else None)
+    N = b.t.shape[0]
+    shared = _c(shared, (0, 2)).reshape(-1, 2)
+    has_own = own is not None
+    o = own if has_own else np.tile(shared[0], (N, 1))
+    o, od = kernels.own_fit(b.t, b.f, b.lens, _c(o, (N, 2)), has_own, _c(a_od, (N,)),
+                            a_od is not None, log_rate, shared if has_own else shared[1:],
+                            iterations, stop, OWN_LO, OWN_HI)
+    return (o if has_own else None), (od if a_od is not None else None)
 
 
 # --- the joint polish: shared poles and every stance's own parameters at once ----------------
@@ -397,76 +406,70 @@ def _schur(nq: _Normal, lam: float, free=None):
 
 
 def joint_fit(b: Batch, own, a_od, shared, iterations: int = 30) -> Joint:
-    """Polish the shared poles and every stance's own pole 1 and overdamped rate at once.
+    """Polish the shared poles, every stance's own pole 1 and overdamped rate profiled out.
 
-    Levenberg-Marquardt on all of them (variable projection: amplitudes linear), each stance's
-    own parameters eliminated from the normal equations by a Schur complement (as bundle
-    adjustment does), until a step lowers the residual by at most JOINT_STOP times its variance
-    a sample. The overdamped rate moves as ln(-a_od), where its Gauss-Newton model holds far
-    wider than in a_od. own (N, 2) and a_od (N,) may be None (pole 1 shared, no overdamped
-    term).
+    Levenberg-Marquardt on the shared poles of the profile: at each trial of them, every
+    stance's own parameters are fitted anew (refine_own, each its own damping, warm-started),
+    the step from the normal equations of all parameters with the own ones eliminated by a
+    Schur complement (as bundle adjustment does); an own parameter at its bound is held there
+    in the step. Done once a step lowers the residual by at most JOINT_STOP times its
+    variance a sample. One damping for all (the joint Levenberg-Marquardt this replaced)
+    spent most of its 30 steps on the stances whose overdamped rate the data hardly fix, and
+    stopped up to 20 variances short. own (N, 2) and a_od (N,) may be None (pole 1 shared,
+    no overdamped term).
     """
     shared = np.asarray(shared, dtype=float).reshape(-1, 2)
     N, S = b.t.shape[0], shared.shape[0]
-    lo, hi = OWN_LO.copy(), OWN_HI.copy()
-    lo[2], hi[2] = np.log(-OWN_HI[2]), np.log(-OWN_LO[2])
-    which = ([0, 1] if own is not None else []) + ([2] if a_od is not None else [])
-    lo_o, hi_o = lo[which], hi[which]
     lo_s, hi_s = _bounds(shared)
+    which = ([0, 1] if own is not None else []) + ([2] if a_od is not None else [])
+    lo_o, hi_o = OWN_LO[which], OWN_HI[which]
 
-    def unpack(x):
-        return (x[:, :2] if own is not None else None), \
-            (-np.exp(x[:, -1]) if a_od is not None else None)
-
-    def state(x_o, x_s):
-        o, od = unpack(x_o)
+    def profile(o, od, x_s):
+        o, od = refine_own(b, o, od, x_s.reshape(-1, 2), PROFILE_ITERATIONS, JOINT_STOP, True)
         r, Js, q = project(b, fixed(b, o, od), x_s.reshape(-1, 2), jacobian=True, basis=True)
-        return r, Js, q, float(np.sum(r * r))
+        return o, od, r, Js, q, float(np.sum(r * r))
 
-    def jacobian(x_o, x_s, r, q):
-        o, od = unpack(x_o)
-        Jo = _own_jacobian(b, o, od, x_s.reshape(-1, 2), r, q)
-        if od is not None:
-            Jo[:, -1] *= od[:, None]                     # d/d ln(-a_od) = a_od d/d a_od
-        return Jo
+    def normal(st, x_s):
+        o, od, r, Js, q, _ = st
+        return _normal(_own_jacobian(b, o, od, x_s.reshape(-1, 2), r, q), Js, r)
 
-    parts = ([own] if own is not None else []) + \
-        ([np.log(-np.minimum(a_od, OWN_HI[2]))[:, None]] if a_od is not None else [])
-    x_o = np.clip(np.concatenate(parts, axis=1), lo_o, hi_o) if parts else np.zeros((N, 0))
+    def inside(st):                  # (N, k): the own parameters off their bounds
+        parts = ([st[0]] if st[0] is not None else []) + \
+            ([st[1][:, None]] if st[1] is not None else [])
+        x = np.concatenate(parts, axis=1) if parts else np.zeros((N, 0))
+        tol = 1e-9 * np.maximum(np.abs(lo_o), np.abs(hi_o))
+        return (x > lo_o + tol) & (x < hi_o - tol)
+
     x_s = np.clip(shared.ravel(), lo_s, hi_s)
-    r, Js, q, cost = state(x_o, x_s)
+    st = profile(own, a_od, x_s)
+    for start in (OD_STARTS if a_od is not None else ()):   # the rate's other valleys
+        alt = profile(st[0], np.full(N, start), x_s)
+        better = np.sum(alt[2] ** 2, axis=1) < np.sum(st[2] ** 2, axis=1)
+        if better.any():
+            o = np.where(better[:, None], alt[0], st[0]) if st[0] is not None else None
+            st = profile(o, np.where(better, alt[1], st[1]), x_s)
     lam = 1e-3
-    for _ in range(iterations):
-        nq = _normal(jacobian(x_o, x_s, r, q), Js, r)
+    for _ in range(iterations if S else 0):
+        nq, free = normal(st, x_s), inside(st)
         for _ in range(8):
-            free = np.ones(x_o.shape, dtype=bool)
-            bound = x_o
-            for _ in range(2):      # an own parameter the step takes past a bound goes to it
-                Sm, rhs, own_step, _ = _schur(nq, lam, free)
-                ds = np.linalg.solve(Sm, rhs) if S else np.zeros(0)
-                t_o = np.where(free, x_o + own_step(ds), bound)
-                out = (t_o < lo_o) | (t_o > hi_o)
-                if not out.any():
-                    break
-                free &= ~out            # and is held there while the others' step is solved
-                bound = np.clip(t_o, lo_o, hi_o)
-            t_s, t_o = np.clip(x_s + ds, lo_s, hi_s), np.clip(t_o, lo_o, hi_o)
-            trial = state(t_o, t_s)
-            if trial[3] < cost:
+            Sm, rhs, _, _ = _schur(nq, lam, free)
+            t_s = np.clip(x_s + np.linalg.solve(Sm, rhs), lo_s, hi_s)
+            trial = profile(st[0], st[1], t_s)
+            if trial[5] < st[5]:
                 break
             lam *= 8.0
         else:
             break
-        done = cost - trial[3] <= JOINT_STOP * trial[3] / b.n
-        x_o, x_s, (r, Js, q, cost), lam = t_o, t_s, trial, max(lam / 5.0, 1e-9)
+        done = st[5] - trial[5] <= JOINT_STOP * trial[5] / b.n
+        x_s, st, lam = t_s, trial, max(lam / 5.0, 1e-9)
         if done:
             break
     cov = np.zeros((2 * S, 2 * S))
     if S:
-        Sm, _, _, h = _schur(_normal(jacobian(x_o, x_s, r, q), Js, r), 0.0)
+        Sm, _, _, h = _schur(normal(st, x_s), 0.0)
         bread = np.linalg.pinv(Sm)
         cov = bread @ (h.T @ h * (N / max(N - 1, 1))) @ bread
-    return Joint(*unpack(x_o), x_s.reshape(-1, 2), r, cov)
+    return Joint(st[0], st[1], x_s.reshape(-1, 2), st[2], cov)
 
 
 def bic(r, k: int, n: int) -> float:
