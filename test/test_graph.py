@@ -136,10 +136,11 @@ def test_runner_modes_follow_every_stance_and_settle_on_the_whole_trials_poles(
         live_bag, offline_runner):
     """One runner/modes message per fitted stance, of its foot (order 0 after its first);
     from a foot's 10th stance on, the whole trial's order, its lightly damped pole (the
-    plate's, zeta < 0.05) within 3 % of the offline whole-trial f_n and every pole within 15 %
-    (the body's poles of the first 10-30 stances of this real trial lie up to 14 % from the
+    plate's, zeta < 0.05) within 3 % of the offline whole-trial f_n and every pole within 20 %
+    (the body's poles of the first 10-30 stances of this real trial lie up to 15 % from the
     whole trial's: they drift, where on simulated trials they settle within 3 %,
-    test_running_runner)."""
+    test_running_runner); the foot's last estimate, of all its stances, has every pole within
+    3 %."""
     bag, _ = live_bag
     _, models = offline_runner
     msgs = [decode_runner_modes(array_dims(m), m.data) for m in read_bag(bag)['/runner/modes']]
@@ -155,7 +156,9 @@ def test_runner_modes_follow_every_stance_and_settle_on_the_whole_trials_poles(
             assert m['order'] == whole.order
             for k, p in enumerate(whole.poles, start=1):
                 rel = abs(m[f'fn{k}_hz'] / p.fn_hz - 1)
-                assert rel <= (0.03 if p.zeta < 0.05 else 0.15), (m['index'], k, rel)
+                assert rel <= (0.03 if p.zeta < 0.05 else 0.20), (m['index'], k, rel)
+        for k, p in enumerate(whole.poles, start=1):
+            assert abs(mine[-1][f'fn{k}_hz'] / p.fn_hz - 1) <= 0.03
 
 
 def test_the_live_mode2_pole_is_the_offline_one_for_95_percent_of_stances(live_bag,

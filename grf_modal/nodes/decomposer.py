@@ -3,7 +3,8 @@
 It publishes stance/modes and the fitted curve on model/wrench (at the stance's stamps, offset
 added back, to overlay the raw wrench), and after each stance its foot's runner model on
 runner/modes (grf_modal.offline.running_runner: estimated in a worker process; a stance's
-runner fields and mode2_pole are under its foot's estimate after the foot's previous stance).
+runner fields and mode2_pole are under its foot's estimate after the foot's previous stance,
+from its 11th on after its stance two before).
 
 It subscribes before its fit kernels load (15 s on a first run, when numba compiles them):
 windows queue in the subscription's history meanwhile. stance/window and stance/modes are
@@ -236,6 +237,7 @@ class Decomposer(GrfNode):
         row = fit_row(w, fit, identify=False)          # the message has no id_* fields
         if self.runner is not None:
             row.update(self.runner.fields(w, fit))
+            self.diagnostics.count('runner_wait_ms_total', 1e3 * self.runner.waited_s)
         self.modes_pub.publish(array_msg(encode(modes_fields(row))))
         if self.runner is not None and not fit.revised:
             self.runner.add(w, fit)
