@@ -17,7 +17,8 @@ reached the recorder after the liftoff sample (the stream's pacing and its hop: 
 `beyond` that no node after the player can take back); then where `beyond` goes, by the
 publish times the recorder keeps (when each message was sent): `seg`, from the player's
 sending of the confirming sample to the segmenter's of the window, `dec`, from there to the
-decomposer's of stance/modes, `rec`, from there to the recorder's reception. Then the cores
+decomposer's of stance/modes, `rec`, from there to the recorder's reception; after the
+slowest stances, how long the decomposer waited for runner estimates in all. Then the cores
 each process used while the player played (its CPU time over the wall time). --no-tentative
 runs the segmenter with publish_tentative:=false (the fit after the confirmation), in the same
 invocation, for the ratio; --py-spy profiles every process. Run it with another install's
@@ -129,7 +130,8 @@ def one_run(tmp: Path, csv: Path, last: int, tentative: bool, py_spy: str = ''):
         j = np.minimum(j, stamps.size - 1)
         return (recv[j] - recv[at]) * 1e-6 - conf_ms, \
             ((sent_w - sent[j]) * 1e-6, (sent_m - sent_w) * 1e-6, (recv_m - sent_m) * 1e-6)
-    return index.astype(int), lat, window, fit, early, cpu, late
+    return index.astype(int), lat, window, fit, early, cpu, late, \
+        count.get('runner_wait_ms_total', 0.0)
 
 
 def hot_frames(path: Path, n: int = 8) -> list[str]:
@@ -206,8 +208,8 @@ def main():
         for tentative in (True, False) if args.no_tentative else (True,):
             for k in range(args.runs):
                 run = tmp / f'{name}_{tentative}_{k}'
-                index, lat, window, fit, early, cpu, late = one_run(run, csv, last, tentative,
-                                                                    args.py_spy)
+                index, lat, window, fit, early, cpu, late, waited = one_run(
+                    run, csv, last, tentative, args.py_spy)
                 cores.append(cpu)
                 conf = np.array([confirmation[i] for i in index])
                 beyond = lat - conf
@@ -223,7 +225,8 @@ def main():
                       flush=True)
                 print('  slowest: ' + '; '.join(
                     f'stance {index[i]} {lat[i]:.1f} ms (confirmation {conf[i]:.1f}, fit '
-                    f'{fit[i]:.1f})' for i in np.argsort(lat)[::-1][:3]))
+                    f'{fit[i]:.1f})' for i in np.argsort(lat)[::-1][:3])
+                    + f'; the decomposer waited {waited:.1f} ms in all for runner estimates')
                 for stacks in sorted(run.glob('*.stacks')):
                     print(f'  {stacks.stem} ({cpu[stacks.stem]:.2f} cores):')
                     print('\n'.join(f'    {x}' for x in hot_frames(stacks)))

@@ -15,4 +15,4 @@ decomposer:
     modes: 'auto'  # 'auto': with or without the overdamped mode, by BIC; '3': always three; one of auto, 3
     runner: true  # estimate each foot's runner model and publish it on runner/modes (a worker process)
     runner_window: 60  # a foot's last stances its runner model is estimated from; >= 3
-    runner_every: 5  # past its 10th stance, re-estimate a foot's runner model after every this many; >= 1
+    runner_every: 5  # past its 10th stance, re-estimate a foot's runner model after every this many (and give a stance the estimate this many stances back); >= 1

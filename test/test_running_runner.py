@@ -9,7 +9,6 @@ from grf_modal.io.recording import Block
 from grf_modal.offline.analysis import analyse_stream
 from grf_modal.offline.rows import runner_row
 from grf_modal.offline.running_runner import FIRST
-from grf_modal.offline.running_runner import LAG
 from grf_modal.offline.running_runner import RunningRunner
 from grf_modal.offline.runners import TrialRunner
 from grf_modal.synthetic import runner_trial
@@ -65,19 +64,20 @@ def test_after_a_foots_10th_stance_its_poles_lie_within_3_percent_of_the_whole_t
                 assert abs(p.fn_hz / q.fn_hz - 1) <= 0.03, (e.index, p, q)
 
 
-def test_a_stance_is_given_its_foots_estimate_one_then_two_stances_back(trial):
+def test_a_stance_is_given_its_foots_estimate_one_then_every_stances_back(trial):
     """A stance's runner fields are runner_row under the estimate that followed its foot's
-    previous stance, from the foot's FIRST + 1-th stance on its stance two before (0 and NaN
-    before one exists: a foot's first estimate is after its second stance, so its third is the
-    first given one): they depend on the stances before it."""
+    previous stance, from the foot's FIRST + 1-th stance on its stance `every` before (0 and
+    NaN before one exists: a foot's first estimate is after its second stance, so its third is
+    the first given one): they depend on the stances before it."""
     fits, _ = trial
-    given, estimates = _live(fits, worker=False)
+    every = 5
+    given, estimates = _live(fits, worker=False, every=every)
     after = {(e.foot, e.index): e.model for e in estimates}
-    back: dict = {}                    # foot -> the estimates after its last two stances
+    back: dict = {}                    # foot -> the estimates after its last `every`
     seen: dict = {}                    # foot -> its stances so far
     for s, fit, model, fields in given:
         last = back.get(s.foot, [])
-        lag = LAG if seen.get(s.foot, 0) >= FIRST else 1
+        lag = every if seen.get(s.foot, 0) >= FIRST else 1
         assert model is (last[-lag] if len(last) >= lag else None)
         seen[s.foot] = seen.get(s.foot, 0) + ((s.foot, s.index) in after)
         if model is None:
@@ -87,7 +87,7 @@ def test_a_stance_is_given_its_foots_estimate_one_then_two_stances_back(trial):
         else:
             assert fields['mode2_pole'] >= 1 and np.isfinite(fields['runner_nrmse_pct'])
         if (s.foot, s.index) in after:
-            back[s.foot] = (last + [after[(s.foot, s.index)]])[-LAG:]
+            back[s.foot] = (last + [after[(s.foot, s.index)]])[-every:]
     firsts = {}
     for s, fit, model, fields in given:
         firsts.setdefault(s.foot, []).append(model is not None)

@@ -4,7 +4,7 @@ It publishes stance/modes and the fitted curve on model/wrench (at the stance's 
 added back, to overlay the raw wrench), and after each stance its foot's runner model on
 runner/modes (grf_modal.offline.running_runner: estimated in a worker process; a stance's
 runner fields and mode2_pole are under its foot's estimate after the foot's previous stance,
-from its 11th on after its stance two before).
+from its 11th on after its stance runner_every before).
 
 It subscribes before its fit kernels load (15 s on a first run, when numba compiles them):
 windows queue in the subscription's history meanwhile. stance/window and stance/modes are
@@ -90,7 +90,8 @@ class DecomposerConfig:
     runner_window: int = param(60, "a foot's last stances its runner model is estimated "
                                'from', min=3)
     runner_every: int = param(5, 'past its 10th stance, re-estimate a foot\'s runner model '
-                              'after every this many', min=1)
+                              'after every this many (and give a stance the estimate this '
+                              'many stances back)', min=1)
 
     def validate(self) -> DecomposerConfig:
         check(self)

@@ -5,10 +5,11 @@ from the foot's last `window` stances -- after each of its first FIRST stances f
 on (MIN_STANCES), then after every `every`-th, the estimate carried over between -- in a worker
 process started with its node, so that the next stances' fits do not wait for it. A stance's
 runner fields and mode2_pole are computed under its foot's estimate after the foot's previous
-stance, and from the foot's FIRST-th on (the estimates of many stances) after its stance LAG
-before it (waited for if it is not done yet; two of the foot's strides, a second or more,
-leave the worker time to spare late in a trial on busy cores, where one stride did not):
-what a stance is given depends on the stances before it, never on timing.
+stance, and past the foot's FIRST-th (the estimates of many stances, made every `every`-th)
+under the one after its stance `every` before it (waited for if it is not done yet: an
+estimate made `every` strides, seconds, before it is needed is ready even on busy cores,
+where one stride, and two, were not): what a stance is given depends on the stances before
+it, never on timing.
 """
 from __future__ import annotations
 
@@ -32,7 +33,6 @@ from grf_modal.segment import Stance
 
 FIRST = 10          # a foot's stances after each of which the model is re-estimated
 MIN_STANCES = 2     # the first estimate: early, so that a foot's third stance has a mode2_pole
-LAG = 2             # past FIRST, a stance is given its foot's estimate this many stances back
 
 
 @dataclass(frozen=True)
@@ -115,7 +115,7 @@ class RunningRunner:
         self._count: dict[int, int] = {}
         self._latest: dict[int, Future] = {}         # foot -> its last estimate (a job)
         self._after: dict[int, deque] = {}           # foot -> the jobs current after its last
-        self.waited_s = 0.0          # LAG stances; how long the last fields() waited for one
+        self.waited_s = 0.0          # `every` stances; how long the last fields() waited
         self._pending: deque = deque()               # (foot, index, job) in stance order
         self._worker = worker
         self._pool = None
@@ -131,11 +131,11 @@ class RunningRunner:
     def model(self, foot: int) -> runner.RunnerModel | None:
         """Give the estimate the foot's next stance is given (waits; None: none yet).
 
-        The foot's estimate after its last stance, from its FIRST-th on after its stance LAG
-        before the next one; waited_s: how long it took.
+        The foot's estimate after its last stance, from its FIRST-th on after its stance
+        `every` before the next one; waited_s: how long it took.
         """
         jobs = self._after.get(foot, ())
-        lag = LAG if self._count.get(foot, 0) >= FIRST else 1
+        lag = self.every if self._count.get(foot, 0) >= FIRST else 1
         job = jobs[-lag] if len(jobs) >= lag else None
         start = time.monotonic()
         model = _result(job) if job is not None else None
@@ -160,7 +160,8 @@ class RunningRunner:
         if n >= MIN_STANCES and (n <= FIRST or n % self.every == 0):
             self._latest[s.foot] = self._submit(list(bodies))
         self._pending.append((s.foot, s.index, self._latest.get(s.foot)))
-        self._after.setdefault(s.foot, deque(maxlen=LAG)).append(self._latest.get(s.foot))
+        self._after.setdefault(s.foot, deque(maxlen=self.every)).append(
+            self._latest.get(s.foot))
 
     def ready(self, wait: bool = False) -> list[Estimate]:
         """Give the estimates done since the last call, in stance order (wait: all of them)."""
