@@ -424,10 +424,13 @@ def joint_fit(b: Batch, own, a_od, shared, iterations: int = 30) -> Joint:
     which = ([0, 1] if own is not None else []) + ([2] if a_od is not None else [])
     lo_o, hi_o = OWN_LO[which], OWN_HI[which]
 
-    def profile(o, od, x_s):
-        o, od = refine_own(b, o, od, x_s.reshape(-1, 2), PROFILE_ITERATIONS, JOINT_STOP, True)
+    def state(o, od, x_s):
         r, Js, q = project(b, fixed(b, o, od), x_s.reshape(-1, 2), jacobian=True, basis=True)
         return o, od, r, Js, q, float(np.sum(r * r))
+
+    def profile(o, od, x_s):
+        return state(*refine_own(b, o, od, x_s.reshape(-1, 2), PROFILE_ITERATIONS, JOINT_STOP,
+                                 True), x_s)
 
     def normal(st, x_s):
         o, od, r, Js, q, _ = st
@@ -442,12 +445,16 @@ def joint_fit(b: Batch, own, a_od, shared, iterations: int = 30) -> Joint:
 
     x_s = np.clip(shared.ravel(), lo_s, hi_s)
     st = profile(own, a_od, x_s)
-    for start in (OD_STARTS if a_od is not None else ()):   # the rate's other valleys
-        alt = profile(st[0], np.full(N, start), x_s)
-        better = np.sum(alt[2] ** 2, axis=1) < np.sum(st[2] ** 2, axis=1)
-        if better.any():
-            o = np.where(better[:, None], alt[0], st[0]) if st[0] is not None else None
-            st = profile(o, np.where(better, alt[1], st[1]), x_s)
+    if a_od is not None:            # the rate's other valleys: each stance keeps its best
+        o, od, cost = st[0], st[1], np.sum(st[2] ** 2, axis=1)
+        for start in OD_STARTS:
+            o_k, od_k = refine_own(b, own, np.full(N, start), x_s.reshape(-1, 2),
+                                   PROFILE_ITERATIONS, JOINT_STOP, True)
+            cost_k = np.sum(project(b, fixed(b, o_k, od_k), x_s.reshape(-1, 2))[0] ** 2, axis=1)
+            better = cost_k < cost
+            o = np.where(better[:, None], o_k, o) if o is not None else None
+            od, cost = np.where(better, od_k, od), np.where(better, cost_k, cost)
+        st = state(o, od, x_s)
     lam = 1e-3
     for _ in range(iterations if S else 0):
         nq, free = normal(st, x_s), inside(st)
