@@ -338,3 +338,20 @@ def test_the_instrument_part_of_a_stance_is_its_declared_plate_poles_share():
     for i, (s, true) in enumerate(zip(stances, parts)):
         part = runner.instrument_part(model, i, s.t, s.f)
         assert np.sqrt(np.mean((part - true) ** 2)) <= 0.005 * 1800.0
+
+
+def test_the_feet_estimated_in_the_fit_processes_equal_those_estimated_here():
+    """With two fit processes, each foot's model is estimated in one of them, at once: the
+    models and every stance's runner fields equal those of one process, bit for bit."""
+    t, f, _ = runner_trial('jog', n_steps=24, rate_hz=1000.0, n_shared=2, noise_pct=0.5,
+                           seed=4)
+    here, there = TrialRunner(), TrialRunner()
+    rows = [[r.runner for r in analyse_stream([Block(t, f)], runner=runner, workers=workers)]
+            for runner, workers in ((here, 1), (there, 2))]
+    assert here.models.keys() == there.models.keys() == {1, 2}
+    for foot, m in here.models.items():
+        n = there.models[foot]
+        assert m.poles == n.poles and m.bic == n.bic
+        assert all(np.array_equal(getattr(m, k), getattr(n, k), equal_nan=True)
+                   for k in ('a1', 'w1', 'a_od', 'nrmse_pct', 'shared'))
+    assert json.dumps(rows[0]) == json.dumps(rows[1])

@@ -227,14 +227,14 @@ def analyse_stream(blocks, *, config: SegmenterConfig | None = None, method: str
                 report()
                 runner.add(s, done.fit)
                 yield done
-            runner.estimate()
+            runner.estimate(pool)
             return
         trial = TrialConsensus()
         with Spool() as spool:     # each stance and its free fit, waiting for the second pass
             failed = _first_pass(_in_order(found(stances), job(free_only=True), pool, workers),
                                  fitted, report, trial, runner, spool)
             priors = trial.priors(prior_budget_pct)
-            runner.estimate()
+            runner.estimate(pool)      # the feet at once, in the pool's processes
             if on_priors is not None:
                 on_priors(priors)
             total = 2 * count['fitted']

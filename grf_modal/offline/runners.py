@@ -73,11 +73,17 @@ class TrialRunner:
             b = stance_body(s, fit)
             self._starts[(s.stream, s.index)] = (b.a1, b.w1, b.a_od)
 
-    def estimate(self) -> dict[int, runner.RunnerModel | None]:
-        """Estimate every foot's model (None for a foot of fewer than 3 stances)."""
+    def estimate(self, pool=None) -> dict[int, runner.RunnerModel | None]:
+        """Estimate every foot's model (None for a foot of fewer than 3 stances).
+
+        pool: an executor whose processes estimate the feet at once (the same models).
+        """
         if not self.on:
             return {}
-        models = {foot: runner.estimate(b, plate_modes_hz=self.plate_modes_hz)
+        jobs = {foot: pool.submit(runner.estimate, b, plate_modes_hz=self.plate_modes_hz)
+                for foot, b in sorted(self.bodies.items())} if pool is not None else {}
+        models = {foot: jobs[foot].result() if jobs else
+                  runner.estimate(b, plate_modes_hz=self.plate_modes_hz)
                   for foot, b in sorted(self.bodies.items())}
         self.models = runner.flag_instrument(models)
         return self.models
