@@ -413,10 +413,11 @@ def joint_fit(b: Batch, own, a_od, shared, iterations: int = 30) -> Joint:
     the step from the normal equations of all parameters with the own ones eliminated by a
     Schur complement (as bundle adjustment does); an own parameter at its bound is held there
     in the step. Done once a step lowers the residual by at most JOINT_STOP times its
-    variance a sample. One damping for all (the joint Levenberg-Marquardt this replaced)
-    spent most of its 30 steps on the stances whose overdamped rate the data hardly fix, and
-    stopped up to 20 variances short. own (N, 2) and a_od (N,) may be None (pole 1 shared,
-    no overdamped term).
+    variance a sample. The rate is fitted also from each of OD_STARTS at the start, each
+    stance keeping its best. One damping for all (the joint Levenberg-Marquardt this
+    replaced) spent most of its 30 steps on the stances whose overdamped rate the data hardly
+    fix, and stopped up to 95 variances short. own (N, 2) and a_od (N,) may be None (pole 1
+    shared, no overdamped term).
     """
     shared = np.asarray(shared, dtype=float).reshape(-1, 2)
     N, S = b.t.shape[0], shared.shape[0]
