@@ -384,8 +384,8 @@ def _schur(nq: _Normal, lam: float, free=None):
     """Give the damped normal equations with every stance's own parameters eliminated.
 
     free (N, k): the own parameters that may move (the others held where they are). (Schur
-    complement (2 S, 2 S), its right-hand side, a function of the shared step giving every
-    stance's own step, each stance's profile score (N, 2 S)).
+    complement (2 S, 2 S), its right-hand side, each stance's profile score (N, 2 S)).
+    Every stance's own parameters are fitted anew at the step (joint_fit), not stepped.
     """
     k = nq.A_oo.shape[1]
     A_oo, A_os, g_o = nq.A_oo, nq.A_os, nq.g_o
@@ -399,10 +399,7 @@ def _schur(nq: _Normal, lam: float, free=None):
     S = nq.A_ss - np.einsum('iks,ikt->st', A_os, MA)
     S += lam * np.diag(np.maximum(np.diag(nq.A_ss), 1e-30))
     h = nq.g_s - np.einsum('iks,ik->is', MA, g_o)
-
-    def own_step(ds):
-        return -np.einsum('ikl,il->ik', M, g_o) - MA @ ds
-    return S, -h.sum(axis=0), own_step, h
+    return S, -h.sum(axis=0), h
 
 
 def joint_fit(b: Batch, own, a_od, shared, iterations: int = 30) -> Joint:
@@ -460,7 +457,7 @@ def joint_fit(b: Batch, own, a_od, shared, iterations: int = 30) -> Joint:
     for _ in range(iterations if S else 0):
         nq, free = normal(st, x_s), inside(st)
         for _ in range(8):
-            Sm, rhs, _, _ = _schur(nq, lam, free)
+            Sm, rhs, _ = _schur(nq, lam, free)
             t_s = np.clip(x_s + np.linalg.solve(Sm, rhs), lo_s, hi_s)
             trial = profile(st[0], st[1], t_s)
             if trial[5] < st[5]:
@@ -474,7 +471,7 @@ def joint_fit(b: Batch, own, a_od, shared, iterations: int = 30) -> Joint:
             break
     cov = np.zeros((2 * S, 2 * S))
     if S:
-        Sm, _, _, h = _schur(normal(st, x_s), 0.0)
+        Sm, _, h = _schur(normal(st, x_s), 0.0)
         bread = np.linalg.pinv(Sm)
         cov = bread @ (h.T @ h * (N / max(N - 1, 1))) @ bread
     return Joint(st[0], st[1], x_s.reshape(-1, 2), st[2], cov)

@@ -113,7 +113,6 @@ class RunningRunner:
         self.plate_modes_hz = tuple(plate_modes_hz)
         self._bodies: dict[int, deque] = {}
         self._count: dict[int, int] = {}
-        self._latest: dict[int, Future] = {}         # foot -> its last estimate (a job)
         self._after: dict[int, deque] = {}           # foot -> the jobs current after its last
         self.waited_s = 0.0          # `every` stances; how long the last fields() waited
         self._pending: deque = deque()               # (foot, index, job) in stance order
@@ -157,11 +156,11 @@ class RunningRunner:
         bodies = self._bodies.setdefault(s.foot, deque(maxlen=self.window))
         bodies.append(stance_body(s, fit))
         n = self._count[s.foot] = self._count.get(s.foot, 0) + 1
-        if n >= MIN_STANCES and (n <= FIRST or n % self.every == 0):
-            self._latest[s.foot] = self._submit(list(bodies))
-        self._pending.append((s.foot, s.index, self._latest.get(s.foot)))
-        self._after.setdefault(s.foot, deque(maxlen=self.every)).append(
-            self._latest.get(s.foot))
+        after = self._after.setdefault(s.foot, deque(maxlen=self.every))
+        job = self._submit(list(bodies)) if n >= MIN_STANCES and (
+            n <= FIRST or n % self.every == 0) else (after[-1] if after else None)
+        self._pending.append((s.foot, s.index, job))
+        after.append(job)
 
     def ready(self, wait: bool = False) -> list[Estimate]:
         """Give the estimates done since the last call, in stance order (wait: all of them)."""
